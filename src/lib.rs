@@ -1,0 +1,9 @@
+//! pigeon: training data, verifiable rewards and checkpoint validation for
+//! VLM object navigation by Points of Interest (PIGEON).
+//!
+//! Modules follow the data flow of SPEC §2: `scene` -> ground truth ->
+//! simulator -> agent <-> policy -> dataset; `reward` and `server` score what a
+//! trainer samples; `cli` is the command line over all of them.
+
+pub mod cli;
+pub mod scene;
