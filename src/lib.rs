@@ -6,4 +6,5 @@
 //! trainer samples; `cli` is the command line over all of them.
 
 pub mod cli;
+pub mod reward;
 pub mod scene;

@@ -1,0 +1,86 @@
+//! The verifiable reward engine (SPEC §8): pure functions that score one
+//! sampled model response against its ground-truth target.
+//!
+//! Targets ([`Answer`]) are parsed strictly: a malformed one is an
+//! [`AnswerError`] naming the field. Responses are read leniently and never
+//! fail: text whose answer cannot be read scores accuracy 0. Every decision
+//! on edge cases is written down in `docs/rewards.md`; the golden vectors in
+//! `reward-tests/golden.jsonl` pin them, and the pure-Python reference scorer
+//! `integrations/reference/pigeon_reference.py` reproduces them.
+
+pub mod answer;
+pub mod config;
+mod confirm;
+mod draw;
+mod reading;
+mod response;
+mod selection;
+
+pub use answer::{
+    ANSWER_VERSION, Answer, AnswerError, Confirmation, Selection, Target, Task, parse_answer,
+};
+pub use config::{ConfigError, RewardConfig, SelectionMode};
+
+use serde::Serialize;
+
+/// The reward of one response. Every result has exactly these three numeric
+/// keys, because EasyR1 averages every key it is given.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Score {
+    /// (1 - w) * accuracy + w * format, in [0, 1].
+    pub overall: f64,
+    /// How right the answer is, in [0, 1].
+    pub accuracy: f64,
+    /// 1 when the response is exactly one reasoning block then one answer block, else 0.
+    pub format: f64,
+}
+
+/// Score `response` against `answer`. Never fails: unreadable text scores
+/// accuracy 0, and every number is finite and within [0, 1].
+pub fn score(response: &str, answer: &Answer, cfg: &RewardConfig) -> Score {
+    let structure = response::read_structure(response, &cfg.think_tag, &cfg.answer_tag);
+    let value = reading::read_value(structure.answer_text);
+    let accuracy = match &answer.target {
+        Target::FrontierSelect(s) | Target::StairSelect(s) => {
+            selection::selection_accuracy(s, value, cfg.selection_mode, || {
+                draw::random_draw(response, answer.task(), s)
+            })
+        }
+        Target::ObjectConfirm(c) => confirm::confirm_accuracy(c, value),
+        Target::FloorSwitch { should_switch: truth } | Target::StagnationBan { should_ban: truth } => {
+            binary_accuracy(*truth, value)
+        }
+    };
+    let accuracy = clamp_unit(accuracy, 0.0);
+    let format = if structure.format_ok { 1.0 } else { 0.0 };
+    // A config that skipped validation must still give scores in [0, 1].
+    let w = clamp_unit(cfg.format_weight, RewardConfig::default().format_weight);
+    Score {
+        overall: (1.0 - w) * accuracy + w * format,
+        accuracy,
+        format,
+    }
+}
+
+/// Parse `answer_json` (the dataset's `answer` string) and score `response`
+/// against it; the error is about the target, never about the response.
+pub fn score_json(response: &str, answer_json: &str, cfg: &RewardConfig) -> Result<Score, AnswerError> {
+    let answer = parse_answer(answer_json)?;
+    Ok(score(response, &answer, cfg))
+}
+
+/// floor_switch / stagnation_ban: 1 when the 1/0 (or yes/no, true/false)
+/// answer matches the truth; any other answer 0.
+fn binary_accuracy(truth: bool, value: Option<reading::Value>) -> f64 {
+    use reading::Value;
+    let said = match value {
+        Some(Value::Number { negative: false, magnitude: 1 } | Value::Yes) => true,
+        Some(Value::Number { negative: false, magnitude: 0 } | Value::No) => false,
+        _ => return 0.0,
+    };
+    if said == truth { 1.0 } else { 0.0 }
+}
+
+fn clamp_unit(x: f64, fallback: f64) -> f64 {
+    if x.is_finite() { x.clamp(0.0, 1.0) } else { fallback }
+}
