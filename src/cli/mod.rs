@@ -4,6 +4,8 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+mod score;
+
 /// Training data, verifiable rewards and checkpoint validation for VLM object
 /// navigation by Points of Interest (PIGEON).
 #[derive(Debug, Parser)]
@@ -18,7 +20,20 @@ pub struct Cli {
 }
 
 #[derive(Debug, Subcommand)]
-pub enum Command {}
+pub enum Command {
+    /// Score a JSONL file of model responses against their targets, offline.
+    ///
+    /// Same engine and rules as the reward server (docs/rewards.md), for
+    /// checking a checkpoint's outputs without one. Each input line is
+    /// {"response": "...", "ground_truth": "<answer JSON>"} (ground_truth may
+    /// also be a JSON object; other keys are ignored); each output line, in
+    /// input order, is {"overall", "accuracy", "format"}. Blank lines are
+    /// skipped. A line that cannot be scored gets {"error": {"line", "field",
+    /// "message"}} in its place and a message on stderr naming the file, line
+    /// and field; the other lines are still scored and the exit code is 1
+    /// (with --fail-fast: stop at the first bad line).
+    Score(score::ScoreArgs),
+}
 
 /// Parse the command line, run the subcommand, and turn errors into a message
 /// and a non-zero exit code.
@@ -35,7 +50,9 @@ pub fn main() -> ExitCode {
 }
 
 fn run(command: Command) -> anyhow::Result<()> {
-    match command {}
+    match command {
+        Command::Score(args) => score::run(args),
+    }
 }
 
 fn init_logging(filter: &str) {
