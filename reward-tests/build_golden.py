@@ -249,5 +249,5 @@ names = [c["name"] for c in cases]
 assert len(names) == len(set(names)), "duplicate case names"
 with OUT.open("w", encoding="utf-8") as f:
     for c in cases:
-        f.write(json.dumps(c, ensure_ascii=False) + "\n")
+        f.write(json.dumps(c) + "\n")  # ASCII-only, so no reader splits a line at U+2028 or NEL
 print(f"wrote {len(cases)} cases to {OUT}")
