@@ -224,6 +224,7 @@ error("gt_version_string", json.dumps({"v": "1", "task": "floor_switch", "should
 error("gt_missing_task", json.dumps({"v": 1, "should_switch": True}), "task")
 error("gt_unknown_task", json.dumps({"v": 1, "task": "teleport"}), "task")
 error("gt_unknown_field_typo", json.dumps({"v": 1, "task": "frontier_select", "candidates": [1], "distance": [1]}), "distance")
+error("gt_empty_key", json.dumps({"v": 1, "task": "floor_switch", "should_switch": True, "": 1}), '""')
 error("gt_field_of_another_task", json.dumps({"v": 1, "task": "floor_switch", "should_switch": True, "should_ban": False}), "should_ban")
 error("gt_goal_not_a_string", sel([1], [1.0], goal=7), "goal")
 error("gt_missing_candidates", json.dumps({"v": 1, "task": "frontier_select", "distances": [1.0]}), "candidates")

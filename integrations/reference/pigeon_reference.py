@@ -135,7 +135,8 @@ def parse_answer(text: str) -> dict:
     unknown = [k for k in doc if k not in allowed]
     if unknown:
         # Smallest name first, as the Rust engine reports it (code-point order).
-        raise _field_error(min(unknown), f"is not a field of a {task} answer")
+        # An empty key would give an empty path; name it as the JSON `""`.
+        raise _field_error(min(unknown) or '""', f"is not a field of a {task} answer")
 
     goal = doc.get("goal")
     if goal is not None and not isinstance(goal, str):

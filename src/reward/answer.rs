@@ -307,10 +307,9 @@ pub fn parse_answer(json: &str) -> Result<Answer, AnswerError> {
         .filter(|k| !matches!(k.as_str(), "v" | "task" | "goal") && !task.fields().contains(&k.as_str()))
         .min()
     {
-        return Err(AnswerError::at(
-            unknown.as_str(),
-            format!("is not a field of a {task} answer"),
-        ));
+        // An empty key would give an empty path; name it as the JSON `""`.
+        let field = if unknown.is_empty() { "\"\"" } else { unknown.as_str() };
+        return Err(AnswerError::at(field, format!("is not a field of a {task} answer")));
     }
     let goal = match map.get("goal") {
         None | Some(Value::Null) => None,
