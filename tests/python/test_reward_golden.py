@@ -172,3 +172,46 @@ def test_bad_config_is_named(tmp_path):
     proc = run_score(tmp_path, [], {"format_weight": 2.0})
     assert proc.returncode != 0
     assert "format_weight" in proc.stderr
+
+
+PIECES = [
+    "<think>", "</think>", "<answer>", "</answer>", "< answer >", "< / think >", "<THINK>", "</ANSWER >",
+    "<answer id=1>", "<reasoning>", "</action>", "<action>", "<<", ">>", "<", ">", "/", "</", "Marker",
+    "marker 3", "Final answer:", "The answer is", "**", "`", "#", "-", "--", ".", ",", "0", "1", "2", "3", "7",
+    "007", "-1", "-0", "4294967296", "9" * 30, "True", "false", "Unconfirmed", "Outdoor", "yes", "No.", "maybe",
+    "3.5", "\uff19", "\u3002", "\u00a0", "\u2028", "\u0085", "\u1680", "\u200b", "\ufffd", "\x00", "\x1c",
+    "\U0001f6aa", "客厅", "K\u212aelvin", "\u0130", " ", "\n", "\t", "\r\n", "\x0b", "\x0c",
+]
+
+
+def generated_responses(rng, n):
+    for _ in range(n):
+        kind = rng.randrange(6)
+        if kind == 0:
+            cps = [rng.randrange(0x110000) for _ in range(rng.randrange(60))]
+            yield "".join(chr(c) for c in cps if not 0xD800 <= c < 0xE000)
+        else:
+            s = "".join(rng.choice(PIECES) for _ in range(rng.randrange(25)))
+            if kind == 1:
+                s = f"<think>x</think><answer>{s}</answer>"
+            yield s
+
+
+@pytest.mark.parametrize(
+    "config",
+    [None, {"selection_mode": "binary"}, {"selection_mode": "random"},
+     {"think_tag": "reasoning", "answer_tag": "action", "format_weight": 0.3}],
+    ids=["soft", "binary", "random", "custom_tags"],
+)
+def test_reference_and_engine_agree_on_generated_responses(tmp_path, config):
+    import random
+
+    rng = random.Random(2026)
+    targets = sorted({c["ground_truth"] for c in CASES if "expected" in c})
+    items = [(r, targets[i % len(targets)]) for i, r in enumerate(generated_responses(rng, 6000))]
+    proc = run_score(tmp_path, [json.dumps({"response": r, "ground_truth": gt}) for r, gt in items], config)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    out = proc.stdout.splitlines()
+    assert len(out) == len(items)
+    for (response, gt), line in zip(items, out):
+        assert_close(json.loads(line), pigeon_reference.score(response, gt, config), repr(response)[:200])
