@@ -12,7 +12,8 @@ fn golden_cases() -> Vec<Value> {
     text.lines()
         .enumerate()
         .map(|(i, line)| {
-            serde_json::from_str(line).unwrap_or_else(|e| panic!("golden.jsonl line {}: {e}", i + 1))
+            serde_json::from_str(line)
+                .unwrap_or_else(|e| panic!("golden.jsonl line {}: {e}", i + 1))
         })
         .collect()
 }
@@ -25,7 +26,9 @@ fn reward_golden_vectors() {
     for case in &cases {
         let name = case["name"].as_str().expect("name");
         let response = case["response"].as_str().expect("response");
-        let ground_truth = case["ground_truth"].as_str().expect("ground_truth is a string");
+        let ground_truth = case["ground_truth"]
+            .as_str()
+            .expect("ground_truth is a string");
         let cfg: RewardConfig = match case.get("config") {
             Some(c) => serde_json::from_value(c.clone()).expect("config"),
             None => RewardConfig::default(),
@@ -49,13 +52,22 @@ fn reward_golden_vectors() {
             }
             (None, Some(expected), Err(err)) => {
                 if err.field() != expected["field"].as_str().unwrap() {
-                    failures.push(format!("{name}: error on `{}` ({err}), want {}", err.field(), expected["field"]));
+                    failures.push(format!(
+                        "{name}: error on `{}` ({err}), want {}",
+                        err.field(),
+                        expected["field"]
+                    ));
                 }
             }
             (_, _, got) => failures.push(format!("{name}: unexpected outcome {got:?}")),
         }
     }
-    assert!(failures.is_empty(), "{} golden failures:\n{}", failures.len(), failures.join("\n"));
+    assert!(
+        failures.is_empty(),
+        "{} golden failures:\n{}",
+        failures.len(),
+        failures.join("\n")
+    );
 }
 
 #[test]
@@ -66,8 +78,17 @@ fn reward_golden_covers_every_task_and_mode() {
         .filter_map(|c| serde_json::from_str::<Value>(c["ground_truth"].as_str()?).ok())
         .filter_map(|gt| gt["task"].as_str().map(str::to_string))
         .collect();
-    for task in ["frontier_select", "stair_select", "object_confirm", "floor_switch", "stagnation_ban"] {
-        assert!(tasks.iter().any(|t| t == task), "no golden case for task {task}");
+    for task in [
+        "frontier_select",
+        "stair_select",
+        "object_confirm",
+        "floor_switch",
+        "stagnation_ban",
+    ] {
+        assert!(
+            tasks.iter().any(|t| t == task),
+            "no golden case for task {task}"
+        );
     }
     for mode in ["binary", "random"] {
         assert!(
@@ -75,5 +96,11 @@ fn reward_golden_covers_every_task_and_mode() {
             "no golden case for selection_mode {mode}"
         );
     }
-    assert!(cases.iter().filter(|c| c.get("expected_error").is_some()).count() >= 20);
+    assert!(
+        cases
+            .iter()
+            .filter(|c| c.get("expected_error").is_some())
+            .count()
+            >= 20
+    );
 }

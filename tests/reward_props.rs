@@ -12,12 +12,66 @@ use rand::{Rng, RngCore, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 const PIECES: &[&str] = &[
-    "<think>", "</think>", "<answer>", "</answer>", "< answer >", "< / think >", "<THINK>", "</ANSWER >",
-    "<answer id=1>", "<<", ">>", "<", ">", "/", "</", "Marker", "marker 3", "Final answer:", "**", "`", "#",
-    "-", "--", ".", ",", "0", "1", "2", "3", "7", "007", "-1", "-0", "4294967296", "99999999999999999999999999",
-    "True", "false", "Unconfirmed", "Outdoor", "yes", "No.", "maybe", "NaN", "1e400", "3.5", "\u{FF19}",
-    "\u{3002}", "\u{00A0}", "\u{2028}", "\u{0085}", "\u{FFFD}", "\u{0}", "\u{1F6AA}", "客厅", " ", "\n", "\t",
-    "\r\n", "\u{b}", "\u{c}",
+    "<think>",
+    "</think>",
+    "<answer>",
+    "</answer>",
+    "< answer >",
+    "< / think >",
+    "<THINK>",
+    "</ANSWER >",
+    "<answer id=1>",
+    "<<",
+    ">>",
+    "<",
+    ">",
+    "/",
+    "</",
+    "Marker",
+    "marker 3",
+    "Final answer:",
+    "**",
+    "`",
+    "#",
+    "-",
+    "--",
+    ".",
+    ",",
+    "0",
+    "1",
+    "2",
+    "3",
+    "7",
+    "007",
+    "-1",
+    "-0",
+    "4294967296",
+    "99999999999999999999999999",
+    "True",
+    "false",
+    "Unconfirmed",
+    "Outdoor",
+    "yes",
+    "No.",
+    "maybe",
+    "NaN",
+    "1e400",
+    "3.5",
+    "\u{FF19}",
+    "\u{3002}",
+    "\u{00A0}",
+    "\u{2028}",
+    "\u{0085}",
+    "\u{FFFD}",
+    "\u{0}",
+    "\u{1F6AA}",
+    "客厅",
+    " ",
+    "\n",
+    "\t",
+    "\r\n",
+    "\u{b}",
+    "\u{c}",
 ];
 
 fn targets() -> Vec<Answer> {
@@ -26,14 +80,22 @@ fn targets() -> Vec<Answer> {
         distances: d,
     };
     vec![
-        Answer::new(Target::FrontierSelect(sel(vec![1, 2, 3, 4], vec![Some(2.0), Some(4.0), Some(10.0), None]))),
+        Answer::new(Target::FrontierSelect(sel(
+            vec![1, 2, 3, 4],
+            vec![Some(2.0), Some(4.0), Some(10.0), None],
+        ))),
         Answer::new(Target::FrontierSelect(sel(vec![3], vec![Some(1.5)]))),
         Answer::new(Target::StairSelect(sel(vec![1, 2], vec![None, None]))),
-        Answer::new(Target::StairSelect(sel(vec![1, 2, 3], vec![Some(5.0), Some(5.0), Some(5.0)]))),
+        Answer::new(Target::StairSelect(sel(
+            vec![1, 2, 3],
+            vec![Some(5.0), Some(5.0), Some(5.0)],
+        ))),
         Answer::new(Target::ObjectConfirm(Confirmation::new(500, 10_000))),
         Answer::new(Target::ObjectConfirm(Confirmation::new(50, 10_000))),
         Answer::new(Target::ObjectConfirm(Confirmation::new(0, 10_000))),
-        Answer::new(Target::FloorSwitch { should_switch: true }),
+        Answer::new(Target::FloorSwitch {
+            should_switch: true,
+        }),
         Answer::new(Target::StagnationBan { should_ban: false }),
     ]
 }
@@ -106,10 +168,17 @@ fn response(rng: &mut ChaCha8Rng, big: bool) -> String {
 
 fn check(s: &pigeon::reward::Score, cfg: &RewardConfig, what: &dyn Fn() -> String) {
     let in_unit = |x: f64| x.is_finite() && (0.0..=1.0).contains(&x);
-    assert!(in_unit(s.overall) && in_unit(s.accuracy), "{s:?} for {}", what());
+    assert!(
+        in_unit(s.overall) && in_unit(s.accuracy),
+        "{s:?} for {}",
+        what()
+    );
     assert!(s.format == 0.0 || s.format == 1.0, "{s:?} for {}", what());
     let w = cfg.format_weight;
-    assert!((s.overall - ((1.0 - w) * s.accuracy + w * s.format)).abs() < 1e-12, "{s:?}");
+    assert!(
+        (s.overall - ((1.0 - w) * s.accuracy + w * s.format)).abs() < 1e-12,
+        "{s:?}"
+    );
 }
 
 #[test]
@@ -141,9 +210,35 @@ const VALID: &[&str] = &[
 ];
 
 const TOKENS: &[&str] = &[
-    "-1", "1e400", "-1e400", "NaN", "Infinity", "null", "true", "\"x\"", "[]", "{}", "1.5", "0", "2", "1.0",
-    "4294967296", "18446744073709551616", "1e-400", "\"\\ud800\"", "[1,1]", "[null]", "\"v\"", ",", ":", "}", "]",
-    "\"task\"", "\"teleport\"", "\"candidates\"", "\"distances\"",
+    "-1",
+    "1e400",
+    "-1e400",
+    "NaN",
+    "Infinity",
+    "null",
+    "true",
+    "\"x\"",
+    "[]",
+    "{}",
+    "1.5",
+    "0",
+    "2",
+    "1.0",
+    "4294967296",
+    "18446744073709551616",
+    "1e-400",
+    "\"\\ud800\"",
+    "[1,1]",
+    "[null]",
+    "\"v\"",
+    ",",
+    ":",
+    "}",
+    "]",
+    "\"task\"",
+    "\"teleport\"",
+    "\"candidates\"",
+    "\"distances\"",
 ];
 
 fn mutate(rng: &mut ChaCha8Rng, doc: &str) -> String {
@@ -171,7 +266,10 @@ fn mutate(rng: &mut ChaCha8Rng, doc: &str) -> String {
                     s.replace_range(colon..end, TOKENS[rng.random_range(0..TOKENS.len())]);
                 }
             }
-            _ => s.insert(at, char::from_u32(rng.random_range(0..0x800)).unwrap_or('?')),
+            _ => s.insert(
+                at,
+                char::from_u32(rng.random_range(0..0x800)).unwrap_or('?'),
+            ),
         }
     }
     s
@@ -188,7 +286,11 @@ fn reward_engine_survives_60k_malformed_targets() {
             Ok(answer) => {
                 // Whatever parses also passes validation and serialises back to itself.
                 answer.validate().expect("a parsed answer is valid");
-                assert_eq!(parse_answer(&answer.to_json()).as_ref(), Ok(&answer), "{doc}");
+                assert_eq!(
+                    parse_answer(&answer.to_json()).as_ref(),
+                    Ok(&answer),
+                    "{doc}"
+                );
                 let text = response(&mut rng, false);
                 check(&score(&text, &answer, &cfg), &cfg, &|| doc.clone());
                 accepted += 1;
@@ -200,7 +302,10 @@ fn reward_engine_survives_60k_malformed_targets() {
             }
         }
     }
-    assert!(rejected > 30_000, "mutations too gentle: {rejected} rejected");
+    assert!(
+        rejected > 30_000,
+        "mutations too gentle: {rejected} rejected"
+    );
     assert!(accepted > 500, "mutations too harsh: {accepted} accepted");
 }
 
@@ -208,20 +313,56 @@ fn reward_engine_survives_60k_malformed_targets() {
 fn reward_engine_survives_unvalidated_targets_and_configs() {
     // Targets built in code skip parse_answer; scoring them must still be safe.
     let odd = [
-        Selection { candidates: vec![], distances: vec![] },
-        Selection { candidates: vec![1, 2], distances: vec![Some(1.0)] },
-        Selection { candidates: vec![1], distances: vec![Some(f64::NAN)] },
-        Selection { candidates: vec![1, 2], distances: vec![Some(f64::INFINITY), Some(-3.0)] },
-        Selection { candidates: vec![1, 1], distances: vec![Some(1.0), Some(2.0)] },
+        Selection {
+            candidates: vec![],
+            distances: vec![],
+        },
+        Selection {
+            candidates: vec![1, 2],
+            distances: vec![Some(1.0)],
+        },
+        Selection {
+            candidates: vec![1],
+            distances: vec![Some(f64::NAN)],
+        },
+        Selection {
+            candidates: vec![1, 2],
+            distances: vec![Some(f64::INFINITY), Some(-3.0)],
+        },
+        Selection {
+            candidates: vec![1, 1],
+            distances: vec![Some(1.0), Some(2.0)],
+        },
     ];
     let confirmations = [
-        Confirmation { pixel_count: 5, image_pixels: 0, present_threshold: f64::NAN, absent_threshold: 2.0 },
-        Confirmation { pixel_count: u64::MAX, image_pixels: 1, present_threshold: 0.0, absent_threshold: 0.0 },
+        Confirmation {
+            pixel_count: 5,
+            image_pixels: 0,
+            present_threshold: f64::NAN,
+            absent_threshold: 2.0,
+        },
+        Confirmation {
+            pixel_count: u64::MAX,
+            image_pixels: 1,
+            present_threshold: 0.0,
+            absent_threshold: 0.0,
+        },
     ];
     let cfgs = [
-        RewardConfig { format_weight: f64::NAN, ..RewardConfig::default() },
-        RewardConfig { format_weight: 7.0, think_tag: String::new(), answer_tag: String::new(), ..RewardConfig::default() },
-        RewardConfig { selection_mode: SelectionMode::Binary, ..RewardConfig::default() },
+        RewardConfig {
+            format_weight: f64::NAN,
+            ..RewardConfig::default()
+        },
+        RewardConfig {
+            format_weight: 7.0,
+            think_tag: String::new(),
+            answer_tag: String::new(),
+            ..RewardConfig::default()
+        },
+        RewardConfig {
+            selection_mode: SelectionMode::Binary,
+            ..RewardConfig::default()
+        },
     ];
     let mut rng = ChaCha8Rng::seed_from_u64(3);
     for cfg in &cfgs {
@@ -229,12 +370,18 @@ fn reward_engine_survives_unvalidated_targets_and_configs() {
             let text = response(&mut rng, false);
             for s in &odd {
                 let s = score(&text, &Answer::new(Target::FrontierSelect(s.clone())), cfg);
-                assert!(s.overall.is_finite() && (0.0..=1.0).contains(&s.overall), "{s:?}");
+                assert!(
+                    s.overall.is_finite() && (0.0..=1.0).contains(&s.overall),
+                    "{s:?}"
+                );
                 assert!((0.0..=1.0).contains(&s.accuracy), "{s:?}");
             }
             for c in &confirmations {
                 let s = score(&text, &Answer::new(Target::ObjectConfirm(c.clone())), cfg);
-                assert!(s.overall.is_finite() && (0.0..=1.0).contains(&s.overall), "{s:?}");
+                assert!(
+                    s.overall.is_finite() && (0.0..=1.0).contains(&s.overall),
+                    "{s:?}"
+                );
             }
         }
     }

@@ -39,12 +39,17 @@ pub fn run(args: ScoreArgs) -> anyhow::Result<()> {
         Some(path) => {
             let text = std::fs::read_to_string(path)
                 .with_context(|| format!("cannot read config {}", path.display()))?;
-            RewardConfig::from_toml_str(&text).with_context(|| format!("config {}", path.display()))?
+            RewardConfig::from_toml_str(&text)
+                .with_context(|| format!("config {}", path.display()))?
         }
         None => RewardConfig::default(),
     };
     let from_stdin = args.input == Path::new("-");
-    let name = if from_stdin { "<stdin>".to_string() } else { args.input.display().to_string() };
+    let name = if from_stdin {
+        "<stdin>".to_string()
+    } else {
+        args.input.display().to_string()
+    };
     let input: Box<dyn BufRead> = if from_stdin {
         Box::new(io::stdin().lock())
     } else {
@@ -56,7 +61,10 @@ pub fn run(args: ScoreArgs) -> anyhow::Result<()> {
     out.flush().context("cannot write results to stdout")?;
     tracing::debug!(scored, failed, input = %name, "scored");
     if failed > 0 {
-        bail!("{failed} of {} lines in {name} could not be scored (see the errors above)", scored + failed);
+        bail!(
+            "{failed} of {} lines in {name} could not be scored (see the errors above)",
+            scored + failed
+        );
     }
     Ok(())
 }
@@ -89,16 +97,21 @@ fn score_lines(
                 scored += 1;
             }
             Err(e) => {
-                eprintln!("error: {name}:{line_no}: field `{}`: {}", e.field, e.message);
+                eprintln!(
+                    "error: {name}:{line_no}: field `{}`: {}",
+                    e.field, e.message
+                );
                 if fail_fast {
                     bail!("stopped at {name}:{line_no} (--fail-fast)");
                 }
-                let record = json!({"error": {"line": line_no, "field": e.field, "message": e.message}});
+                let record =
+                    json!({"error": {"line": line_no, "field": e.field, "message": e.message}});
                 serde_json::to_writer(&mut *out, &record)?;
                 failed += 1;
             }
         }
-        out.write_all(b"\n").context("cannot write results to stdout")?;
+        out.write_all(b"\n")
+            .context("cannot write results to stdout")?;
     }
     Ok((scored, failed))
 }
@@ -108,10 +121,13 @@ fn score_line(bytes: &[u8], cfg: &RewardConfig) -> Result<reward::Score, LineErr
         field: field.to_string(),
         message,
     };
-    let value: Value =
-        serde_json::from_slice(bytes).map_err(|e| line_error("$", format!("the line is not JSON: {e}")))?;
+    let value: Value = serde_json::from_slice(bytes)
+        .map_err(|e| line_error("$", format!("the line is not JSON: {e}")))?;
     let Value::Object(map) = value else {
-        return Err(line_error("$", "the line must be a JSON object {\"response\", \"ground_truth\"}".into()));
+        return Err(line_error(
+            "$",
+            "the line must be a JSON object {\"response\", \"ground_truth\"}".into(),
+        ));
     };
     let response = match map.get("response") {
         Some(Value::String(s)) => s.as_str(),

@@ -47,9 +47,10 @@ pub fn score(response: &str, answer: &Answer, cfg: &RewardConfig) -> Score {
             })
         }
         Target::ObjectConfirm(c) => confirm::confirm_accuracy(c, value),
-        Target::FloorSwitch { should_switch: truth } | Target::StagnationBan { should_ban: truth } => {
-            binary_accuracy(*truth, value)
+        Target::FloorSwitch {
+            should_switch: truth,
         }
+        | Target::StagnationBan { should_ban: truth } => binary_accuracy(*truth, value),
     };
     let accuracy = clamp_unit(accuracy, 0.0);
     let format = if structure.format_ok { 1.0 } else { 0.0 };
@@ -64,7 +65,11 @@ pub fn score(response: &str, answer: &Answer, cfg: &RewardConfig) -> Score {
 
 /// Parse `answer_json` (the dataset's `answer` string) and score `response`
 /// against it; the error is about the target, never about the response.
-pub fn score_json(response: &str, answer_json: &str, cfg: &RewardConfig) -> Result<Score, AnswerError> {
+pub fn score_json(
+    response: &str,
+    answer_json: &str,
+    cfg: &RewardConfig,
+) -> Result<Score, AnswerError> {
     let answer = parse_answer(answer_json)?;
     Ok(score(response, &answer, cfg))
 }
@@ -74,13 +79,29 @@ pub fn score_json(response: &str, answer_json: &str, cfg: &RewardConfig) -> Resu
 fn binary_accuracy(truth: bool, value: Option<reading::Value>) -> f64 {
     use reading::Value;
     let said = match value {
-        Some(Value::Number { negative: false, magnitude: 1 } | Value::Yes) => true,
-        Some(Value::Number { negative: false, magnitude: 0 } | Value::No) => false,
+        Some(
+            Value::Number {
+                negative: false,
+                magnitude: 1,
+            }
+            | Value::Yes,
+        ) => true,
+        Some(
+            Value::Number {
+                negative: false,
+                magnitude: 0,
+            }
+            | Value::No,
+        ) => false,
         _ => return 0.0,
     };
     if said == truth { 1.0 } else { 0.0 }
 }
 
 fn clamp_unit(x: f64, fallback: f64) -> f64 {
-    if x.is_finite() { x.clamp(0.0, 1.0) } else { fallback }
+    if x.is_finite() {
+        x.clamp(0.0, 1.0)
+    } else {
+        fallback
+    }
 }

@@ -61,7 +61,10 @@ pub(crate) fn read_value(text: &str) -> Option<Value> {
     let mut value = None;
     let mut word_start: Option<usize> = None;
     // Iterate with one extra separator at the end so the last word closes.
-    for (i, c) in text.char_indices().chain(std::iter::once((text.len(), ' '))) {
+    for (i, c) in text
+        .char_indices()
+        .chain(std::iter::once((text.len(), ' ')))
+    {
         if !is_separator(c) {
             word_start.get_or_insert(i);
             continue;
@@ -119,7 +122,10 @@ fn has_minus_sign(text: &str, start: usize) -> bool {
     if start == 0 || text.as_bytes()[start - 1] != b'-' {
         return false;
     }
-    text[..start - 1].chars().next_back().is_none_or(is_separator)
+    text[..start - 1]
+        .chars()
+        .next_back()
+        .is_none_or(is_separator)
 }
 
 #[cfg(test)]
@@ -135,7 +141,16 @@ mod tests {
 
     #[test]
     fn decorated_numbers() {
-        for text in ["3", " 3 ", "Marker 3.", "**3**", "`3`", "Final answer: Marker #3", "(3)", "3\u{3002}"] {
+        for text in [
+            "3",
+            " 3 ",
+            "Marker 3.",
+            "**3**",
+            "`3`",
+            "Final answer: Marker #3",
+            "(3)",
+            "3\u{3002}",
+        ] {
             assert_eq!(read_value(text), num(3), "{text:?}");
         }
         assert_eq!(read_value("007"), num(7));
@@ -157,13 +172,27 @@ mod tests {
     fn words() {
         assert_eq!(read_value("True."), Some(Value::Yes));
         assert_eq!(read_value("no"), Some(Value::No));
-        assert_eq!(read_value("The answer is Unconfirmed"), Some(Value::Unconfirmed));
+        assert_eq!(
+            read_value("The answer is Unconfirmed"),
+            Some(Value::Unconfirmed)
+        );
         assert_eq!(read_value("OUTDOOR"), Some(Value::Outdoor));
     }
 
     #[test]
     fn unreadable() {
-        for text in ["", "   ", "3 or 4", "3.5", "I choose 3", "3 marker", "３", "truee", "yes no", "marker"] {
+        for text in [
+            "",
+            "   ",
+            "3 or 4",
+            "3.5",
+            "I choose 3",
+            "3 marker",
+            "３",
+            "truee",
+            "yes no",
+            "marker",
+        ] {
             assert_eq!(read_value(text), None, "{text:?}");
         }
     }

@@ -65,7 +65,8 @@ pub(crate) fn read_structure<'a>(response: &'a str, think: &str, answer: &str) -
         };
         if format_ok {
             let gap_must_be_space = matches!(tag, Tag::ThinkOpen | Tag::AnswerOpen);
-            if events != tag as usize || (gap_must_be_space && !all_space(&bytes[prev_end..start])) {
+            if events != tag as usize || (gap_must_be_space && !all_space(&bytes[prev_end..start]))
+            {
                 format_ok = false;
             }
         }
@@ -126,9 +127,17 @@ fn tag_at(bytes: &[u8], start: usize, think: &[u8], answer: &[u8]) -> Option<(Ta
         return None;
     }
     let tag = if name.eq_ignore_ascii_case(think) {
-        if closing { Tag::ThinkClose } else { Tag::ThinkOpen }
+        if closing {
+            Tag::ThinkClose
+        } else {
+            Tag::ThinkOpen
+        }
     } else if name.eq_ignore_ascii_case(answer) {
-        if closing { Tag::AnswerClose } else { Tag::AnswerOpen }
+        if closing {
+            Tag::AnswerClose
+        } else {
+            Tag::AnswerOpen
+        }
     } else {
         return None;
     };
