@@ -134,13 +134,9 @@ fn score_line(bytes: &[u8], cfg: &RewardConfig) -> Result<reward::Score, LineErr
         Some(_) => return Err(line_error("response", "must be a string".into())),
         None => return Err(line_error("response", "is required".into())),
     };
-    let gt_text;
-    let ground_truth = match map.get("ground_truth") {
-        Some(Value::String(s)) => s.as_str(),
-        Some(obj @ Value::Object(_)) => {
-            gt_text = obj.to_string();
-            gt_text.as_str()
-        }
+    let answer = match map.get("ground_truth") {
+        Some(Value::String(s)) => reward::parse_answer(s),
+        Some(doc @ Value::Object(_)) => reward::parse_answer_value(doc),
         Some(_) => {
             return Err(line_error(
                 "ground_truth",
@@ -149,7 +145,7 @@ fn score_line(bytes: &[u8], cfg: &RewardConfig) -> Result<reward::Score, LineErr
         }
         None => return Err(line_error("ground_truth", "is required".into())),
     };
-    reward::score_json(response, ground_truth, cfg).map_err(|e| {
+    let answer = answer.map_err(|e| {
         let field = match e.field() {
             "$" => "ground_truth".to_string(),
             inner => format!("ground_truth.{inner}"),
@@ -158,5 +154,6 @@ fn score_line(bytes: &[u8], cfg: &RewardConfig) -> Result<reward::Score, LineErr
             field,
             message: e.to_string(),
         }
-    })
+    })?;
+    Ok(reward::score(response, &answer, cfg))
 }

@@ -297,11 +297,17 @@ const DISTANCE_RULE: &str = "must be a non-negative number of metres, or null if
 /// fields one by one (types), then the rules of [`Answer::validate`].
 pub fn parse_answer(json: &str) -> Result<Answer, AnswerError> {
     let value: Value = serde_json::from_str(json).map_err(|e| AnswerError::Json(e.to_string()))?;
+    parse_answer_value(&value)
+}
+
+/// [`parse_answer`] for a target that arrived already decoded (a request
+/// that carries the answer as a JSON object rather than as a string).
+pub fn parse_answer_value(value: &Value) -> Result<Answer, AnswerError> {
     let Value::Object(map) = value else {
         return Err(AnswerError::at("$", "must be a JSON object"));
     };
-    read_version(&map)?;
-    let task = read_task(&map)?;
+    read_version(map)?;
+    let task = read_task(map)?;
     if let Some(unknown) = map
         .keys()
         .filter(|k| {
@@ -331,14 +337,14 @@ pub fn parse_answer(json: &str) -> Result<Answer, AnswerError> {
         }
     };
     let target = match task {
-        Task::FrontierSelect => Target::FrontierSelect(read_selection(&map)?),
-        Task::StairSelect => Target::StairSelect(read_selection(&map)?),
-        Task::ObjectConfirm => Target::ObjectConfirm(read_confirmation(&map)?),
+        Task::FrontierSelect => Target::FrontierSelect(read_selection(map)?),
+        Task::StairSelect => Target::StairSelect(read_selection(map)?),
+        Task::ObjectConfirm => Target::ObjectConfirm(read_confirmation(map)?),
         Task::FloorSwitch => Target::FloorSwitch {
-            should_switch: read_bool(&map, "should_switch")?,
+            should_switch: read_bool(map, "should_switch")?,
         },
         Task::StagnationBan => Target::StagnationBan {
-            should_ban: read_bool(&map, "should_ban")?,
+            should_ban: read_bool(map, "should_ban")?,
         },
     };
     let answer = Answer { goal, target };
@@ -513,6 +519,17 @@ mod tests {
         ];
         for a in answers {
             assert_eq!(parse_answer(&a.to_json()).unwrap(), a);
+        }
+    }
+
+    #[test]
+    fn decoded_and_text_targets_parse_alike() {
+        for text in [
+            r#"{"v":1,"task":"stair_select","candidates":[2,5],"distances":[null,3]}"#,
+            r#"{"v":1,"task":"object_confirm","pixel_count":7,"image_pixels":100,"absent_threshold":0.5}"#,
+        ] {
+            let value: Value = serde_json::from_str(text).unwrap();
+            assert_eq!(parse_answer_value(&value), parse_answer(text));
         }
     }
 

@@ -18,14 +18,15 @@ mod selection;
 
 pub use answer::{
     ANSWER_VERSION, Answer, AnswerError, Confirmation, Selection, Target, Task, parse_answer,
+    parse_answer_value,
 };
 pub use config::{ConfigError, RewardConfig, SelectionMode};
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// The reward of one response. Every result has exactly these three numeric
 /// keys, because EasyR1 averages every key it is given.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Score {
     /// (1 - w) * accuracy + w * format, in [0, 1].
     pub overall: f64,

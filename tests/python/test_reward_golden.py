@@ -136,6 +136,9 @@ def test_score_lines_match_their_schemas(tmp_path):
 
 def test_answer_schema_accepts_every_valid_target_and_refuses_bad_ones():
     answers = validator("answer.schema.json")
+    for example in schema("answer.schema.json")["examples"]:
+        answers.validate(example)
+        pigeon_reference.parse_answer(json.dumps(example))
     for case in CASES:
         if "expected" in case:
             answers.validate(json.loads(case["ground_truth"]))
