@@ -386,3 +386,32 @@ fn reward_engine_survives_unvalidated_targets_and_configs() {
         }
     }
 }
+
+/// Megabyte texts built to make a backtracking or rescanning parser go
+/// quadratic; scanning stays linear, so this test finishes in milliseconds.
+const ADVERSARIAL_LEN: usize = 1 << 20;
+
+#[test]
+fn reward_engine_survives_adversarial_megabytes() {
+    let n = ADVERSARIAL_LEN;
+    let texts = [
+        format!("<{}", " ".repeat(n)),
+        format!("< / {}", " ".repeat(n)),
+        "< ".repeat(n / 2),
+        format!("<{}", "a".repeat(n)),
+        "<".repeat(n),
+        "<think>".repeat(n / 7),
+        "</answer>".repeat(n / 9),
+        format!("<answer>{}</answer>", "1 ".repeat(n / 2)),
+        format!("<answer>{}", "marker ".repeat(n / 7)),
+        "-".repeat(n) + "1",
+    ];
+    let cfg = RewardConfig::default();
+    for answer in targets() {
+        for text in &texts {
+            check(&score(text, &answer, &cfg), &cfg, &|| {
+                text[..40].to_string()
+            });
+        }
+    }
+}

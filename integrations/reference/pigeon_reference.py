@@ -279,7 +279,8 @@ def make_config(config: dict | None = None) -> dict:
 
 _WS = " \t\n\r\x0b\x0c"
 # `<` name `>` or `<` `/` name `>`, whitespace allowed after `<`, around `/`, before `>`.
-_TAG = re.compile(r"<[ \t\n\r\x0b\x0c]*(/?)[ \t\n\r\x0b\x0c]*([A-Za-z0-9_.:-]+)[ \t\n\r\x0b\x0c]*>")
+# (The optional `/` group keeps the two whitespace runs apart, so matching stays linear.)
+_TAG = re.compile(r"<[ \t\n\r\x0b\x0c]*(?:(/)[ \t\n\r\x0b\x0c]*)?([A-Za-z0-9_.:-]+)[ \t\n\r\x0b\x0c]*>")
 THINK_OPEN, THINK_CLOSE, ANSWER_OPEN, ANSWER_CLOSE = range(4)
 
 
@@ -297,7 +298,7 @@ def read_structure(response: str, think: str, answer: str) -> tuple[bool, str]:
     fallback_close = None
     for m in _TAG.finditer(response):
         name = m.group(2).lower()
-        closing = m.group(1) == "/"
+        closing = m.group(1) is not None
         if name == think:
             tag = THINK_CLOSE if closing else THINK_OPEN
         elif name == answer:

@@ -218,3 +218,16 @@ def test_reference_and_engine_agree_on_generated_responses(tmp_path, config):
     assert len(out) == len(items)
     for (response, gt), line in zip(items, out):
         assert_close(json.loads(line), pigeon_reference.score(response, gt, config), repr(response)[:200])
+
+
+def test_reference_and_engine_agree_on_adversarial_megabytes(tmp_path):
+    n = 1 << 20
+    texts = [
+        "<" + " " * n, "< / " + " " * n, "< " * (n // 2), "<" + "a" * n, "<" * n, "<think>" * (n // 7),
+        "<answer>" + "marker " * (n // 7), "-" * n + "1", "<think>" + "x" * n + "</think><answer>1</answer>",
+    ]
+    gt = CASES[0]["ground_truth"]
+    proc = run_score(tmp_path, [json.dumps({"response": t, "ground_truth": gt}) for t in texts])
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    for text, line in zip(texts, proc.stdout.splitlines(), strict=True):
+        assert_close(json.loads(line), pigeon_reference.score(text, gt), text[:20])
