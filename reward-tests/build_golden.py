@@ -216,6 +216,10 @@ error("gt_empty_string", "", "$")
 error("gt_not_an_object", "[1, 2]", "$")
 error("gt_nan_literal", '{"v":1,"task":"frontier_select","candidates":[1],"distances":[NaN]}', "$")
 error("gt_number_out_of_range", '{"v":1,"task":"frontier_select","candidates":[1],"distances":[1e400]}', "$")
+error("gt_nested_127_deep_is_read", json.dumps({"v": 1, "task": "floor_switch", "should_switch": True})[:-1]
+      + ', "goal": ' + "[" * 126 + "]" * 126 + "}", "goal")
+error("gt_nested_128_deep_is_refused", json.dumps({"v": 1, "task": "floor_switch", "should_switch": True})[:-1]
+      + ', "goal": ' + "[" * 127 + "]" * 127 + "}", "$")
 error("gt_missing_version", json.dumps({"task": "floor_switch", "should_switch": True}), "v")
 error("gt_newer_version", json.dumps({"v": 2, "task": "floor_switch", "should_switch": True}), "v")
 error("gt_newer_version_checked_before_task", json.dumps({"v": 3, "task": "teleport", "where": 1}), "v")
