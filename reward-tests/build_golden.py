@@ -220,6 +220,8 @@ error("gt_nested_127_deep_is_read", json.dumps({"v": 1, "task": "floor_switch", 
       + ', "goal": ' + "[" * 126 + "]" * 126 + "}", "goal")
 error("gt_nested_128_deep_is_refused", json.dumps({"v": 1, "task": "floor_switch", "should_switch": True})[:-1]
       + ', "goal": ' + "[" * 127 + "]" * 127 + "}", "$")
+error("gt_lone_surrogate_escape", '{"v": 1, "task": "floor_switch", "should_switch": true, "goal": "\\ud800"}', "$")
+case("surrogate_pair_escape_is_fine", fmt("1"), '{"v": 1, "task": "floor_switch", "should_switch": true, "goal": "\\ud83d\\udeaa"}', 1.0, 1.0)
 error("gt_missing_version", json.dumps({"task": "floor_switch", "should_switch": True}), "v")
 error("gt_newer_version", json.dumps({"v": 2, "task": "floor_switch", "should_switch": True}), "v")
 error("gt_newer_version_checked_before_task", json.dumps({"v": 3, "task": "teleport", "where": 1}), "v")

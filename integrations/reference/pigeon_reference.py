@@ -123,6 +123,20 @@ def _nesting_depth(text: str) -> int:
     return deepest
 
 
+def _all_strings_encodable(value) -> bool:
+    if isinstance(value, str):
+        try:
+            value.encode("utf-8")
+        except UnicodeEncodeError:
+            return False
+        return True
+    if isinstance(value, list):
+        return all(map(_all_strings_encodable, value))
+    if isinstance(value, dict):
+        return all(_all_strings_encodable(k) and _all_strings_encodable(v) for k, v in value.items())
+    return True
+
+
 def parse_answer(text: str) -> dict:
     """Parse and check a target document; checks run in the Rust engine's order."""
     if text.count("[") + text.count("{") > MAX_NESTING and _nesting_depth(text) > MAX_NESTING:
@@ -135,6 +149,9 @@ def parse_answer(text: str) -> dict:
         raise
     except (ValueError, TypeError, RecursionError) as e:
         raise AnswerError("$", f"answer is not valid JSON: {e}") from None
+    if "\\u" in text and not _all_strings_encodable(doc):
+        # serde_json refuses an escaped lone surrogate ("\ud800"); Python keeps it.
+        raise AnswerError("$", "answer is not valid JSON: lone surrogate in a \\u escape")
     if not isinstance(doc, dict):
         raise _field_error("$", "must be a JSON object")
 
