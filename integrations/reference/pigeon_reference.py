@@ -99,8 +99,48 @@ def _is_number(x) -> bool:
     return isinstance(x, (int, float)) and not isinstance(x, bool)
 
 
+MAX_NESTING = 127  # serde_json's recursion limit: 128 nested arrays/objects are refused
+
+
+def _nesting_depth(text: str) -> int:
+    depth = deepest = 0
+    in_string = escaped = False
+    for ch in text:
+        if in_string:
+            if escaped:
+                escaped = False
+            elif ch == "\\":
+                escaped = True
+            elif ch == '"':
+                in_string = False
+        elif ch == '"':
+            in_string = True
+        elif ch in "[{":
+            depth += 1
+            deepest = max(deepest, depth)
+        elif ch in "]}":
+            depth -= 1
+    return deepest
+
+
+def _all_strings_encodable(value) -> bool:
+    if isinstance(value, str):
+        try:
+            value.encode("utf-8")
+        except UnicodeEncodeError:
+            return False
+        return True
+    if isinstance(value, list):
+        return all(map(_all_strings_encodable, value))
+    if isinstance(value, dict):
+        return all(_all_strings_encodable(k) and _all_strings_encodable(v) for k, v in value.items())
+    return True
+
+
 def parse_answer(text: str) -> dict:
     """Parse and check a target document; checks run in the Rust engine's order."""
+    if text.count("[") + text.count("{") > MAX_NESTING and _nesting_depth(text) > MAX_NESTING:
+        raise AnswerError("$", "answer is not valid JSON: recursion limit exceeded")
     try:
         doc = json.loads(
             text, parse_constant=_reject_constant, parse_float=_finite_float, parse_int=_bounded_int
@@ -109,6 +149,9 @@ def parse_answer(text: str) -> dict:
         raise
     except (ValueError, TypeError, RecursionError) as e:
         raise AnswerError("$", f"answer is not valid JSON: {e}") from None
+    if "\\u" in text and not _all_strings_encodable(doc):
+        # serde_json refuses an escaped lone surrogate ("\ud800"); Python keeps it.
+        raise AnswerError("$", "answer is not valid JSON: lone surrogate in a \\u escape")
     if not isinstance(doc, dict):
         raise _field_error("$", "must be a JSON object")
 
@@ -279,7 +322,8 @@ def make_config(config: dict | None = None) -> dict:
 
 _WS = " \t\n\r\x0b\x0c"
 # `<` name `>` or `<` `/` name `>`, whitespace allowed after `<`, around `/`, before `>`.
-_TAG = re.compile(r"<[ \t\n\r\x0b\x0c]*(/?)[ \t\n\r\x0b\x0c]*([A-Za-z0-9_.:-]+)[ \t\n\r\x0b\x0c]*>")
+# (The optional `/` group keeps the two whitespace runs apart, so matching stays linear.)
+_TAG = re.compile(r"<[ \t\n\r\x0b\x0c]*(?:(/)[ \t\n\r\x0b\x0c]*)?([A-Za-z0-9_.:-]+)[ \t\n\r\x0b\x0c]*>")
 THINK_OPEN, THINK_CLOSE, ANSWER_OPEN, ANSWER_CLOSE = range(4)
 
 
@@ -297,7 +341,7 @@ def read_structure(response: str, think: str, answer: str) -> tuple[bool, str]:
     fallback_close = None
     for m in _TAG.finditer(response):
         name = m.group(2).lower()
-        closing = m.group(1) == "/"
+        closing = m.group(1) is not None
         if name == think:
             tag = THINK_CLOSE if closing else THINK_OPEN
         elif name == answer:

@@ -39,12 +39,17 @@ pub fn run(args: ScoreArgs) -> anyhow::Result<()> {
         Some(path) => {
             let text = std::fs::read_to_string(path)
                 .with_context(|| format!("cannot read config {}", path.display()))?;
-            RewardConfig::from_toml_str(&text).with_context(|| format!("config {}", path.display()))?
+            RewardConfig::from_toml_str(&text)
+                .with_context(|| format!("config {}", path.display()))?
         }
         None => RewardConfig::default(),
     };
     let from_stdin = args.input == Path::new("-");
-    let name = if from_stdin { "<stdin>".to_string() } else { args.input.display().to_string() };
+    let name = if from_stdin {
+        "<stdin>".to_string()
+    } else {
+        args.input.display().to_string()
+    };
     let input: Box<dyn BufRead> = if from_stdin {
         Box::new(io::stdin().lock())
     } else {
@@ -56,7 +61,10 @@ pub fn run(args: ScoreArgs) -> anyhow::Result<()> {
     out.flush().context("cannot write results to stdout")?;
     tracing::debug!(scored, failed, input = %name, "scored");
     if failed > 0 {
-        bail!("{failed} of {} lines in {name} could not be scored (see the errors above)", scored + failed);
+        bail!(
+            "{failed} of {} lines in {name} could not be scored (see the errors above)",
+            scored + failed
+        );
     }
     Ok(())
 }
@@ -89,16 +97,21 @@ fn score_lines(
                 scored += 1;
             }
             Err(e) => {
-                eprintln!("error: {name}:{line_no}: field `{}`: {}", e.field, e.message);
+                eprintln!(
+                    "error: {name}:{line_no}: field `{}`: {}",
+                    e.field, e.message
+                );
                 if fail_fast {
                     bail!("stopped at {name}:{line_no} (--fail-fast)");
                 }
-                let record = json!({"error": {"line": line_no, "field": e.field, "message": e.message}});
+                let record =
+                    json!({"error": {"line": line_no, "field": e.field, "message": e.message}});
                 serde_json::to_writer(&mut *out, &record)?;
                 failed += 1;
             }
         }
-        out.write_all(b"\n").context("cannot write results to stdout")?;
+        out.write_all(b"\n")
+            .context("cannot write results to stdout")?;
     }
     Ok((scored, failed))
 }
@@ -108,23 +121,22 @@ fn score_line(bytes: &[u8], cfg: &RewardConfig) -> Result<reward::Score, LineErr
         field: field.to_string(),
         message,
     };
-    let value: Value =
-        serde_json::from_slice(bytes).map_err(|e| line_error("$", format!("the line is not JSON: {e}")))?;
+    let value: Value = serde_json::from_slice(bytes)
+        .map_err(|e| line_error("$", format!("the line is not JSON: {e}")))?;
     let Value::Object(map) = value else {
-        return Err(line_error("$", "the line must be a JSON object {\"response\", \"ground_truth\"}".into()));
+        return Err(line_error(
+            "$",
+            "the line must be a JSON object {\"response\", \"ground_truth\"}".into(),
+        ));
     };
     let response = match map.get("response") {
         Some(Value::String(s)) => s.as_str(),
         Some(_) => return Err(line_error("response", "must be a string".into())),
         None => return Err(line_error("response", "is required".into())),
     };
-    let gt_text;
-    let ground_truth = match map.get("ground_truth") {
-        Some(Value::String(s)) => s.as_str(),
-        Some(obj @ Value::Object(_)) => {
-            gt_text = obj.to_string();
-            gt_text.as_str()
-        }
+    let answer = match map.get("ground_truth") {
+        Some(Value::String(s)) => reward::parse_answer(s),
+        Some(doc @ Value::Object(_)) => reward::parse_answer_value(doc),
         Some(_) => {
             return Err(line_error(
                 "ground_truth",
@@ -133,7 +145,7 @@ fn score_line(bytes: &[u8], cfg: &RewardConfig) -> Result<reward::Score, LineErr
         }
         None => return Err(line_error("ground_truth", "is required".into())),
     };
-    reward::score_json(response, ground_truth, cfg).map_err(|e| {
+    let answer = answer.map_err(|e| {
         let field = match e.field() {
             "$" => "ground_truth".to_string(),
             inner => format!("ground_truth.{inner}"),
@@ -142,5 +154,6 @@ fn score_line(bytes: &[u8], cfg: &RewardConfig) -> Result<reward::Score, LineErr
             field,
             message: e.to_string(),
         }
-    })
+    })?;
+    Ok(reward::score(response, &answer, cfg))
 }
