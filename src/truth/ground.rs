@@ -1,0 +1,228 @@
+//! `GroundTruth`: the layers, goal regions and cached distance fields of one scene.
+
+use std::collections::HashMap;
+use std::sync::{Arc, Mutex, OnceLock};
+
+use crate::scene::{Category, Scene};
+
+use super::config::{TruthConfig, TruthError};
+use super::field::DistanceField;
+use super::goals::{goal_region, GoalRegion};
+use super::graph::NavGraph;
+use super::grid::GridGeometry;
+use super::layers::{build_floors, FloorLayers};
+
+type FieldSlot = Arc<OnceLock<Arc<DistanceField>>>;
+
+/// Everything ground truth knows about one scene. Build once per scene;
+/// share it (`Send + Sync`): distance fields are computed on first use per
+/// category and reused by every later query.
+pub struct GroundTruth {
+    scene_id: String,
+    config: TruthConfig,
+    geometry: GridGeometry,
+    floors: Vec<FloorLayers>,
+    goals: Vec<GoalRegion>,
+    graph: NavGraph,
+    fields: Mutex<HashMap<Category, FieldSlot>>,
+}
+
+impl std::fmt::Debug for GroundTruth {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("GroundTruth")
+            .field("scene_id", &self.scene_id)
+            .field("geometry", &self.geometry)
+            .field("floors", &self.floors.len())
+            .field("objects", &self.goals.len())
+            .finish()
+    }
+}
+
+impl GroundTruth {
+    /// Rasterise the scene's floors, erode, and compute every goal region.
+    pub fn build(scene: &Scene, config: &TruthConfig) -> Result<GroundTruth, TruthError> {
+        config.validate()?;
+        let (geometry, floors) = build_floors(scene, config)?;
+        let goals = scene
+            .objects()
+            .map(|(f, o)| goal_region(f, o, &floors[f], config.goal_radius))
+            .collect();
+        let graph = NavGraph::build(scene, &floors);
+        Ok(GroundTruth {
+            scene_id: scene.id.clone(),
+            config: config.clone(),
+            geometry,
+            floors,
+            goals,
+            graph,
+            fields: Mutex::new(HashMap::new()),
+        })
+    }
+
+    /// Id of the scene this was built from.
+    pub fn scene_id(&self) -> &str {
+        &self.scene_id
+    }
+
+    /// The parameters it was built with.
+    pub fn config(&self) -> &TruthConfig {
+        &self.config
+    }
+
+    /// The grid shared by every floor.
+    pub fn geometry(&self) -> &GridGeometry {
+        &self.geometry
+    }
+
+    /// Number of floors.
+    pub fn floor_count(&self) -> usize {
+        self.floors.len()
+    }
+
+    /// BEV layers of floor `i`. Panics if `i` is not a floor of the scene.
+    pub fn floor(&self, i: usize) -> &FloorLayers {
+        &self.floors[i]
+    }
+
+    /// All floors' layers.
+    pub fn floors(&self) -> &[FloorLayers] {
+        &self.floors
+    }
+
+    /// Can the agent's centre stand at plan point `p` on `floor`? Collision
+    /// test for motion: off the grid or an unknown floor is not navigable.
+    pub fn is_navigable(&self, floor: usize, p: [f32; 2]) -> bool {
+        self.floors.get(floor).is_some_and(|f| f.is_navigable(p))
+    }
+
+    /// Goal region of object `object_index` (position in `Scene::objects()`,
+    /// i.e. instance id - 1).
+    pub fn goal_region(&self, object_index: usize) -> Option<&GoalRegion> {
+        self.goals.get(object_index)
+    }
+
+    /// Every object's goal region, in `Scene::objects()` order.
+    pub fn goal_regions(&self) -> &[GoalRegion] {
+        &self.goals
+    }
+
+    /// Number of stair-top links in the walking graph (0: floors not joined).
+    pub fn stair_link_count(&self) -> usize {
+        self.graph.link_count()
+    }
+
+    /// Does stair `si`'s top edge join navigable floor on its upper floor?
+    pub fn stair_linked(&self, si: usize) -> bool {
+        self.graph.stair_links(si) > 0
+    }
+
+    pub(crate) fn graph(&self) -> &NavGraph {
+        &self.graph
+    }
+
+    /// The distance field to the nearest instance of `category`, computed on
+    /// first request and cached. A category absent from the scene gets a
+    /// field that answers `None` everywhere.
+    pub fn distance_field(&self, category: Category) -> Arc<DistanceField> {
+        let slot = {
+            let mut map = self.fields.lock().unwrap_or_else(|e| e.into_inner());
+            map.entry(category).or_default().clone()
+        };
+        slot.get_or_init(|| Arc::new(self.compute_distance_field(category))).clone()
+    }
+
+    /// The distance field of `category` computed afresh, bypassing the cache
+    /// (benchmarks; everyone else calls [`GroundTruth::distance_field`]).
+    pub fn compute_distance_field(&self, category: Category) -> DistanceField {
+        let n = self.geometry.len();
+        let mut sources = Vec::new();
+        let mut goal_floors = vec![false; self.floors.len()];
+        for (k, g) in self.goals.iter().enumerate() {
+            if g.category != category || g.cells.is_empty() {
+                continue;
+            }
+            goal_floors[g.floor] = true;
+            let base = g.floor * n;
+            sources.extend(g.cells.iter().map(|&c| ((base + c as usize) as u32, k as u32 + 1)));
+        }
+        let run = self.graph.dial(&sources, None);
+        let object_floors = self.goals.iter().map(|g| g.floor).collect();
+        DistanceField::from_dial(Some(category), &self.graph, run, object_floors, goal_floors)
+    }
+
+    /// Geodesic distance (metres) from `(floor, [x, y])` to the nearest
+    /// instance of `category`; `None` when none can be reached. A point just
+    /// off the navigable area snaps to the nearest navigable cell within
+    /// `snap_radius`.
+    pub fn distance_to(&self, category: Category, floor: usize, p: [f32; 2]) -> Option<f32> {
+        let field = self.distance_field(category);
+        let (index, extra) = self.snap(floor, p)?;
+        field.cell(floor, index).map(|d| d + extra)
+    }
+
+    /// Floor of the instance of `category` nearest (geodesically) to the point.
+    pub fn nearest_goal_floor(&self, category: Category, floor: usize, p: [f32; 2]) -> Option<usize> {
+        let (index, _) = self.snap(floor, p)?;
+        self.distance_field(category).nearest_goal_floor(floor, index)
+    }
+
+    /// Object index (position in `Scene::objects()`) of the instance of
+    /// `category` nearest (geodesically) to the point.
+    pub fn nearest_object(&self, category: Category, floor: usize, p: [f32; 2]) -> Option<usize> {
+        let (index, _) = self.snap(floor, p)?;
+        self.distance_field(category).nearest_object(floor, index)
+    }
+
+    /// Point-to-point geodesic distance in metres; `None` if either point is
+    /// off the navigable area (after snapping) or they are not connected.
+    pub fn geodesic(&self, from: (usize, [f32; 2]), to: (usize, [f32; 2])) -> Option<f32> {
+        let (fi, fe) = self.snap(from.0, from.1)?;
+        let (ti, te) = self.snap(to.0, to.1)?;
+        let a = self.graph.node(from.0, fi) as u32;
+        let b = self.graph.node(to.0, ti) as u32;
+        let run = self.graph.dial(&[(a, 1)], Some(b));
+        let d = run.dist[b as usize];
+        (d != u32::MAX).then(|| d as f32 * self.graph.metres_per_unit() + fe + te)
+    }
+
+    /// Single-source distance field from one point (for the oracle and
+    /// metrics that need many distances from the same start).
+    pub fn field_from(&self, floor: usize, p: [f32; 2]) -> Option<DistanceField> {
+        let (i, _) = self.snap(floor, p)?;
+        let node = self.graph.node(floor, i) as u32;
+        let run = self.graph.dial(&[(node, 1)], None);
+        let mut goal_floors = vec![false; self.floors.len()];
+        goal_floors[floor] = true;
+        Some(DistanceField::from_dial(None, &self.graph, run, Vec::new(), goal_floors))
+    }
+
+    /// The navigable cell a point stands on, or the nearest one within
+    /// `snap_radius` with the plan distance to its centre.
+    fn snap(&self, floor: usize, p: [f32; 2]) -> Option<(usize, f32)> {
+        let layers = self.floors.get(floor)?;
+        let g = &self.geometry;
+        let nav = layers.navigable();
+        if let Some(i) = g.index_of(p) {
+            if nav[i] {
+                return Some((i, 0.0));
+            }
+        }
+        let r = self.config.snap_radius;
+        let (c0, r0, c1, r1) = g.cell_box([p[0] - r, p[1] - r], [p[0] + r, p[1] + r])?;
+        let mut best: Option<(usize, f32)> = None;
+        for row in r0..=r1 {
+            for col in c0..=c1 {
+                let i = g.index(col, row);
+                if !nav[i] {
+                    continue;
+                }
+                let c = g.center(col, row);
+                let d = ((c[0] - p[0]).powi(2) + (c[1] - p[1]).powi(2)).sqrt();
+                if d <= r && best.is_none_or(|(_, bd)| d < bd) {
+                    best = Some((i, d));
+                }
+            }
+        }
+        best
+    }
+}

@@ -1,0 +1,27 @@
+//! Ground truth (SPEC §4): everything a verifiable target is computed from.
+//!
+//! From a [`Scene`](crate::scene::Scene) we build, per floor, bird's-eye
+//! layers on one shared 5 cm grid (navigable, walls, doors, object instances,
+//! rooms, stairs), a goal region per object instance, and on demand geodesic
+//! distance fields per category (multi-source, across floors through stairs,
+//! cached). `check` turns these into a list of problems with a scene; `bev`
+//! draws them as pictures. This module reads `scene` only.
+
+pub mod check;
+mod config;
+mod field;
+mod goals;
+mod graph;
+pub mod grid;
+mod ground;
+mod layers;
+mod raster;
+mod stairs;
+
+pub use check::{check_scene, CheckReport, Problem};
+pub use config::{TruthConfig, TruthError};
+pub use field::DistanceField;
+pub use goals::GoalRegion;
+pub use grid::GridGeometry;
+pub use ground::GroundTruth;
+pub use layers::FloorLayers;

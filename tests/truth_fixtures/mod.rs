@@ -1,0 +1,117 @@
+//! Hand-built scenes for the ground-truth tests: rooms, walls with doors,
+//! a stair between two floors.
+#![allow(dead_code)]
+
+use pigeon::scene::{Category, Floor, Object, Opening, OpeningKind, Room, RoomType, Scene, SceneSource, Stair, Wall};
+
+pub fn room(id: &str, t: RoomType, x0: f32, y0: f32, x1: f32, y1: f32) -> Room {
+    Room { id: id.into(), room_type: t, polygon: vec![[x0, y0], [x1, y0], [x1, y1], [x0, y1]] }
+}
+
+pub fn wall(id: &str, a: [f32; 2], b: [f32; 2], doors: &[(f32, f32)]) -> Wall {
+    Wall {
+        id: id.into(),
+        a,
+        b,
+        thickness: 0.1,
+        height: 2.5,
+        openings: doors
+            .iter()
+            .map(|&(s, e)| Opening { kind: OpeningKind::Door, start: s, end: e, bottom: 0.0, top: 2.0 })
+            .collect(),
+    }
+}
+
+/// The four walls around a rectangle.
+pub fn box_walls(prefix: &str, x0: f32, y0: f32, x1: f32, y1: f32) -> Vec<Wall> {
+    vec![
+        wall(&format!("{prefix}s"), [x0, y0], [x1, y0], &[]),
+        wall(&format!("{prefix}e"), [x1, y0], [x1, y1], &[]),
+        wall(&format!("{prefix}n"), [x1, y1], [x0, y1], &[]),
+        wall(&format!("{prefix}w"), [x0, y1], [x0, y0], &[]),
+    ]
+}
+
+pub fn object(id: &str, c: Category, center: [f32; 3], size: [f32; 3], yaw: f32) -> Object {
+    Object { id: id.into(), category: c, center, size, yaw, shape: None, source_type: None }
+}
+
+pub fn scene(id: &str, floors: Vec<Floor>, stairs: Vec<Stair>) -> Scene {
+    Scene { format_version: 1, id: id.into(), source: SceneSource::Native, floors, stairs }
+}
+
+pub fn floor(elevation: f32, rooms: Vec<Room>, walls: Vec<Wall>, objects: Vec<Object>) -> Floor {
+    Floor { elevation, ceiling_height: 2.5, rooms, walls, objects }
+}
+
+/// One empty w x h room with a small plant at `goal`.
+pub fn open_room(w: f32, h: f32, goal: [f32; 2]) -> Scene {
+    let f = floor(
+        0.0,
+        vec![room("r", RoomType::LivingRoom, 0.0, 0.0, w, h)],
+        box_walls("w", 0.0, 0.0, w, h),
+        vec![object("plant", Category::Plant, [goal[0], goal[1], 0.5], [0.1, 0.1, 1.0], 0.0)],
+    );
+    scene("open", vec![f], vec![])
+}
+
+/// A 10 x 10 room split by a wall from (5, 0) to (5, 6) (the top 4 m open),
+/// a plant at `goal`.
+pub fn wall_corner(goal: [f32; 2]) -> Scene {
+    let mut walls = box_walls("w", 0.0, 0.0, 10.0, 10.0);
+    walls.push(wall("mid", [5.0, 0.0], [5.0, 6.0], &[]));
+    let f = floor(
+        0.0,
+        vec![room("r", RoomType::LivingRoom, 0.0, 0.0, 10.0, 10.0)],
+        walls,
+        vec![object("plant", Category::Plant, [goal[0], goal[1], 0.5], [0.1, 0.1, 1.0], 0.0)],
+    );
+    scene("corner", vec![f], vec![])
+}
+
+/// Two 5 x 4 rooms side by side, the wall between them at x = 5 with a door
+/// from y = 1.5 to 2.4 when `door`; a toilet in the right room.
+pub fn two_rooms(door: bool) -> Scene {
+    let mut walls = box_walls("w", 0.0, 0.0, 10.0, 4.0);
+    let doors: &[(f32, f32)] = if door { &[(1.5, 2.4)] } else { &[] };
+    walls.push(wall("mid", [5.0, 0.0], [5.0, 4.0], doors));
+    let f = floor(
+        0.0,
+        vec![
+            room("left", RoomType::Bedroom, 0.0, 0.0, 5.0, 4.0),
+            room("right", RoomType::Bathroom, 5.0, 0.0, 10.0, 4.0),
+        ],
+        walls,
+        vec![object("toilet", Category::Toilet, [9.6, 2.0, 0.375], [0.7, 0.4, 0.75], std::f32::consts::PI)],
+    );
+    scene("two-rooms", vec![f], vec![])
+}
+
+/// Two 10 x 6 floors; a stair on floor 0 from (2, 3) climbing +x, 1 m wide,
+/// 3 m run, 2.5 m rise; a bed on floor 1 with its footprint x in [7.5, 9.5].
+pub fn two_floors() -> Scene {
+    let f0 = floor(
+        0.0,
+        vec![room("hall0", RoomType::Hallway, 0.0, 0.0, 10.0, 6.0)],
+        box_walls("a", 0.0, 0.0, 10.0, 6.0),
+        vec![object("chair", Category::Chair, [8.0, 1.0, 0.45], [0.5, 0.5, 0.9], 0.0)],
+    );
+    let f1 = floor(
+        2.5,
+        vec![room("hall1", RoomType::Hallway, 0.0, 0.0, 10.0, 6.0)],
+        box_walls("b", 0.0, 0.0, 10.0, 6.0),
+        vec![object("bed", Category::Bed, [8.5, 3.0, 2.8], [2.0, 1.6, 0.6], 0.0)],
+    );
+    let stair = Stair {
+        id: "stair".into(),
+        lower_floor: 0,
+        upper_floor: 1,
+        bottom: [2.0, 3.0],
+        yaw: 0.0,
+        width: 1.0,
+        run: 3.0,
+        rise: 2.5,
+        steps: 15,
+    };
+    scene("two-floors", vec![f0, f1], vec![stair])
+}
