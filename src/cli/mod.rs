@@ -4,6 +4,8 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+pub mod scene;
+
 /// Training data, verifiable rewards and checkpoint validation for VLM object
 /// navigation by Points of Interest (PIGEON).
 #[derive(Debug, Parser)]
@@ -18,7 +20,11 @@ pub struct Cli {
 }
 
 #[derive(Debug, Subcommand)]
-pub enum Command {}
+pub enum Command {
+    /// Make, import and inspect houses (procedural, ProcTHOR, native JSON).
+    #[command(subcommand)]
+    Scene(scene::SceneCommand),
+}
 
 /// Parse the command line, run the subcommand, and turn errors into a message
 /// and a non-zero exit code.
@@ -35,7 +41,9 @@ pub fn main() -> ExitCode {
 }
 
 fn run(command: Command) -> anyhow::Result<()> {
-    match command {}
+    match command {
+        Command::Scene(c) => scene::run(c),
+    }
 }
 
 fn init_logging(filter: &str) {

@@ -3,13 +3,21 @@
 //! `model` holds the types every other module reads; `category` the one table
 //! of object categories and room types. Sources (procedural generator,
 //! ProcTHOR importer, native JSON) each live in their own file and produce a
-//! [`Scene`].
+//! [`Scene`]; `validate` checks any of them structurally.
 
 pub mod category;
+pub mod error;
+pub mod geometry;
 pub mod model;
+pub mod native;
+pub mod procedural;
+pub mod stats;
+pub mod validate;
 
 pub use category::{Category, RoomType, HM3D_GOALS};
+pub use error::{Issue, SceneError, ValidationError};
 pub use model::{
     Floor, Object, Opening, OpeningKind, Room, Scene, SceneSource, ShapeKind, Stair, Wall,
     SCENE_FORMAT_VERSION,
 };
+pub use validate::validate;

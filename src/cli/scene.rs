@@ -1,0 +1,95 @@
+//! `pigeon scene ...`: make, import and inspect houses.
+//!
+//! Each subcommand is one variant of [`SceneCommand`] with its own args
+//! struct and handler, so other scene tools can be added as further variants.
+
+use std::path::PathBuf;
+
+use anyhow::Context;
+use clap::{Args, Subcommand};
+
+use crate::scene::native;
+use crate::scene::procedural::{try_generate, ProceduralConfig};
+use crate::scene::stats::stats;
+use crate::scene::validate;
+
+/// Scene subcommands.
+#[derive(Debug, Subcommand)]
+pub enum SceneCommand {
+    /// Generate a procedural house and write it as native scene JSON.
+    ///
+    /// The house is deterministic for the seed (and config). It is checked
+    /// before it is written: structure (ids, polygons, openings, stairs,
+    /// objects inside rooms) and reachability; an invalid house is never
+    /// written.
+    Generate(GenerateArgs),
+    /// Print a scene's figures as JSON: floors, rooms by type, objects by
+    /// category, floor and navigable area per floor.
+    Stats(StatsArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct GenerateArgs {
+    /// Seed of the house; the same seed and config give the same house.
+    #[arg(long)]
+    pub seed: u64,
+    /// Number of floors (1..=3); drawn from the seed when omitted.
+    #[arg(long)]
+    pub floors: Option<u32>,
+    /// TOML file with generator settings (rooms, floor_area, wall_thickness,
+    /// ceiling_height, clutter; see docs/scenes.md). `--floors` overrides
+    /// its `floors`.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Where to write the scene JSON.
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+#[derive(Debug, Args)]
+pub struct StatsArgs {
+    /// A native scene JSON file.
+    pub scene: PathBuf,
+}
+
+/// Run one scene subcommand.
+pub fn run(command: SceneCommand) -> anyhow::Result<()> {
+    match command {
+        SceneCommand::Generate(args) => generate(args),
+        SceneCommand::Stats(args) => print_stats(args),
+    }
+}
+
+fn generate(args: GenerateArgs) -> anyhow::Result<()> {
+    let mut cfg = match &args.config {
+        Some(path) => {
+            let text = std::fs::read_to_string(path)
+                .with_context(|| format!("{}: cannot read config", path.display()))?;
+            ProceduralConfig::from_toml(&text).with_context(|| path.display().to_string())?
+        }
+        None => ProceduralConfig::default(),
+    };
+    if args.floors.is_some() {
+        cfg.floors = args.floors;
+    }
+    let scene = try_generate(args.seed, &cfg)?;
+    validate(&scene).map_err(|e| anyhow::anyhow!("generated house {} is invalid: {e}", scene.id))?;
+    native::save(&scene, &args.out)?;
+    let s = stats(&scene);
+    eprintln!(
+        "wrote {} ({} floors, {} rooms, {} objects) to {}",
+        scene.id,
+        s.floors,
+        s.rooms,
+        s.objects,
+        args.out.display()
+    );
+    Ok(())
+}
+
+fn print_stats(args: StatsArgs) -> anyhow::Result<()> {
+    let scene = native::load(&args.scene)?;
+    let s = stats(&scene);
+    println!("{}", serde_json::to_string_pretty(&s)?);
+    Ok(())
+}
