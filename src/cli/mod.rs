@@ -4,7 +4,11 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+pub mod bench;
+pub mod bench_scene;
 pub mod scene;
+pub mod scene_bev;
+pub mod scene_distance;
 
 /// Training data, verifiable rewards and checkpoint validation for VLM object
 /// navigation by Points of Interest (PIGEON).
@@ -24,6 +28,9 @@ pub enum Command {
     /// Make, import and inspect houses (procedural, ProcTHOR, native JSON).
     #[command(subcommand)]
     Scene(scene::SceneCommand),
+    /// Speed benchmarks; each prints its figures (see docs/benchmarks.md).
+    #[command(subcommand)]
+    Bench(bench::BenchCommand),
 }
 
 /// Parse the command line, run the subcommand, and turn errors into a message
@@ -43,6 +50,7 @@ pub fn main() -> ExitCode {
 fn run(command: Command) -> anyhow::Result<()> {
     match command {
         Command::Scene(c) => scene::run(c),
+        Command::Bench(c) => bench::run(c),
     }
 }
 

@@ -26,6 +26,15 @@ pub enum SceneCommand {
     /// Print a scene's figures as JSON: floors, rooms by type, objects by
     /// category, floor and navigable area per floor.
     Stats(StatsArgs),
+    /// Draw a top-down picture of a scene's ground truth: one panel per
+    /// floor, rooms coloured by type, walls, doors, stairs, labelled
+    /// objects, legend and scale bar; with `--category`, that category's
+    /// goal regions and geodesic distance field as a heat map.
+    Bev(super::scene_bev::BevArgs),
+    /// Print, as JSON, the geodesic distance from a point to the nearest
+    /// instance of a category and the floor that instance is on (null when
+    /// none can be reached).
+    Distance(super::scene_distance::DistanceArgs),
 }
 
 #[derive(Debug, Args)]
@@ -57,6 +66,8 @@ pub fn run(command: SceneCommand) -> anyhow::Result<()> {
     match command {
         SceneCommand::Generate(args) => generate(args),
         SceneCommand::Stats(args) => print_stats(args),
+        SceneCommand::Bev(args) => super::scene_bev::run(args),
+        SceneCommand::Distance(args) => super::scene_distance::run(args),
     }
 }
 

@@ -196,8 +196,13 @@ impl GroundTruth {
         Some(DistanceField::from_dial(None, &self.graph, run, Vec::new(), goal_floors))
     }
 
-    /// The navigable cell a point stands on, or the nearest one within
-    /// `snap_radius` with the plan distance to its centre.
+    /// The navigable cell (flat index) a point stands on, or the nearest
+    /// one within `snap_radius`, with the plan distance to its centre (0 when
+    /// the point's own cell is navigable).
+    pub fn nearest_navigable(&self, floor: usize, p: [f32; 2]) -> Option<(usize, f32)> {
+        self.snap(floor, p)
+    }
+
     fn snap(&self, floor: usize, p: [f32; 2]) -> Option<(usize, f32)> {
         let layers = self.floors.get(floor)?;
         let g = &self.geometry;

@@ -7,6 +7,7 @@
 //! cached). `check` turns these into a list of problems with a scene; `bev`
 //! draws them as pictures. This module reads `scene` only.
 
+pub mod bev;
 pub mod check;
 mod config;
 mod field;

@@ -1,0 +1,22 @@
+//! `pigeon bench <area>`: speed benchmarks that print their figures.
+//! Targets and recorded figures live in docs/benchmarks.md.
+
+use clap::Subcommand;
+
+use super::bench_scene::SceneBenchArgs;
+
+/// Which benchmark to run.
+#[derive(Debug, Subcommand)]
+pub enum BenchCommand {
+    /// Scenes and ground truth: one distance field over a 1000 x 1000-cell
+    /// floor, and generating + validating a 10-room two-floor house with its
+    /// BEV layers (single thread).
+    Scene(SceneBenchArgs),
+}
+
+/// Run one benchmark.
+pub fn run(command: BenchCommand) -> anyhow::Result<()> {
+    match command {
+        BenchCommand::Scene(args) => super::bench_scene::run(&args),
+    }
+}

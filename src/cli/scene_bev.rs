@@ -1,0 +1,41 @@
+//! `pigeon scene bev`: draw a scene's ground truth as a top-down PNG.
+
+use std::path::PathBuf;
+
+use anyhow::Context;
+use clap::Args;
+
+use crate::scene::{native, Category};
+use crate::truth::bev::{render, BevOptions};
+use crate::truth::{GroundTruth, TruthConfig};
+
+#[derive(Debug, Args)]
+pub struct BevArgs {
+    /// A native scene JSON file.
+    pub scene: PathBuf,
+    /// Where to write the PNG (all floors side by side, with a legend).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Also draw this category's goal regions (outlined) and its geodesic
+    /// distance field as a heat map in metres (unreachable floor striped).
+    #[arg(long)]
+    pub category: Option<Category>,
+    /// Pixels per metre (default: about 900 pixels for the widest floor).
+    #[arg(long)]
+    pub pixels_per_metre: Option<f32>,
+}
+
+pub fn run(args: BevArgs) -> anyhow::Result<()> {
+    if let Some(p) = args.pixels_per_metre {
+        anyhow::ensure!(p.is_finite() && (2.0..=400.0).contains(&p), "--pixels-per-metre {p}: must be between 2 and 400");
+    }
+    let scene = native::load(&args.scene)?;
+    let gt = GroundTruth::build(&scene, &TruthConfig::default()).with_context(|| args.scene.display().to_string())?;
+    let img = render(&scene, &gt, &BevOptions { category: args.category, pixels_per_metre: args.pixels_per_metre });
+    let tmp = args.out.with_extension("png.tmp");
+    img.save_with_format(&tmp, image::ImageFormat::Png)
+        .with_context(|| format!("{}: cannot write PNG", tmp.display()))?;
+    std::fs::rename(&tmp, &args.out).with_context(|| format!("{}: cannot move into place", args.out.display()))?;
+    eprintln!("wrote {} ({} x {} px, {} floors)", args.out.display(), img.width(), img.height(), gt.floor_count());
+    Ok(())
+}
