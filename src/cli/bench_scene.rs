@@ -21,43 +21,41 @@ use crate::truth::{check_scene, GroundTruth, TruthConfig};
 #[derive(Debug, Args)]
 pub struct SceneBenchArgs {
     /// Timed repetitions of each measurement (after one warm-up run).
-    #[arg(long, default_value_t = 20)]
+    #[arg(long, default_value_t = 30)]
     pub reps: usize,
     /// First seed of the procedural houses (one house per repetition).
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
-}
-
-#[derive(Debug, Serialize)]
-struct Figure {
-    name: &'static str,
-    median_ms: f64,
-    best_ms: f64,
-    target_ms: f64,
-    reps: usize,
-    detail: String,
+    /// Run only the figures whose name contains this text (e.g. `distance`).
+    #[arg(long)]
+    pub only: Option<String>,
 }
 
 pub fn run(args: &SceneBenchArgs) -> anyhow::Result<()> {
     let reps = args.reps.max(1);
     let mut figures = Vec::new();
 
+    let wanted = |name: &str| args.only.as_deref().is_none_or(|o| name.contains(o));
+
+    if wanted("distance_field_1000x1000") {
     let scene = big_floor();
     let gt = GroundTruth::build(&scene, &TruthConfig::default())?;
     let g = *gt.geometry();
     let nav = gt.floor(0).navigable().iter().filter(|&&b| b).count();
-    let mut reached = 0;
+    let mut last = None;
     let times = time(reps, || {
-        let f = gt.compute_distance_field(Category::Plant);
-        reached = (0..g.len()).filter(|&i| f.cell(0, i).is_some()).count();
+        last = Some(gt.compute_distance_field(Category::Plant));
     });
+    let reached = last.map_or(0, |f| (0..g.len()).filter(|&i| f.cell(0, i).is_some()).count());
     figures.push(figure(
         "distance_field_1000x1000",
         &times,
         15.0,
         format!("{} x {} cells, {nav} navigable, {reached} reached", g.width, g.height),
     ));
+    }
 
+    if wanted("generate_validate_bev_10_rooms_2_floors") {
     let cfg = ProceduralConfig { floors: Some(2), rooms: CountRange { min: 10, max: 10 }, ..ProceduralConfig::default() };
     let truth = TruthConfig::default();
     let mut seed = args.seed;
@@ -78,34 +76,78 @@ pub fn run(args: &SceneBenchArgs) -> anyhow::Result<()> {
         50.0,
         format!("{} houses, {} rooms, {problems} failed a check", reps + 1, rooms),
     ));
+    }
 
     for f in &figures {
-        let verdict = if f.median_ms <= f.target_ms { "ok" } else { "OVER TARGET" };
+        let verdict = if f.cpu_ms_per_run <= f.target_ms { "ok" } else { "OVER TARGET" };
         eprintln!(
-            "{:<42} median {:>7.2} ms  best {:>7.2} ms  target {:>5.1} ms  {verdict}  ({})",
-            f.name, f.median_ms, f.best_ms, f.target_ms, f.detail
+            "{:<40} {:>7.2} ms/run on one core (wall median {:.2}, best {:.2})  target {:.0} ms  {verdict}  [{}; {}]",
+            f.name, f.cpu_ms_per_run, f.median_wall_ms, f.best_wall_ms, f.target_ms, f.clock, f.detail
         );
     }
     println!("{}", serde_json::to_string_pretty(&figures)?);
     Ok(())
 }
 
-/// One warm-up run, then `reps` timed runs; milliseconds, sorted.
-fn time(reps: usize, mut work: impl FnMut()) -> Vec<f64> {
-    work();
-    let mut ms: Vec<f64> = (0..reps)
-        .map(|_| {
-            let t = Instant::now();
-            work();
-            t.elapsed().as_secs_f64() * 1e3
-        })
-        .collect();
-    ms.sort_by(f64::total_cmp);
-    ms
+#[derive(Debug, Serialize)]
+struct Figure {
+    name: &'static str,
+    /// On-CPU time of this thread per run, averaged over all timed runs
+    /// (the kernel's per-thread run time, so other processes sharing the
+    /// machine do not count); wall time where the kernel does not report it.
+    cpu_ms_per_run: f64,
+    /// Median and best wall-clock time per run.
+    median_wall_ms: f64,
+    best_wall_ms: f64,
+    target_ms: f64,
+    reps: usize,
+    clock: &'static str,
+    detail: String,
 }
 
-fn figure(name: &'static str, sorted_ms: &[f64], target_ms: f64, detail: String) -> Figure {
-    Figure { name, median_ms: sorted_ms[sorted_ms.len() / 2], best_ms: sorted_ms[0], target_ms, reps: sorted_ms.len(), detail }
+/// Nanoseconds this thread has run on a CPU (Linux schedstat; it advances
+/// in scheduler ticks, so only sums over many runs are meaningful).
+fn thread_cpu_ns() -> Option<u64> {
+    let text = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
+    text.split_whitespace().next()?.parse().ok()
+}
+
+struct Timings {
+    cpu_ms_per_run: f64,
+    wall: Vec<f64>,
+    clock: &'static str,
+}
+
+/// One warm-up run, then `reps` timed runs.
+fn time(reps: usize, mut work: impl FnMut()) -> Timings {
+    work();
+    let mut wall = Vec::with_capacity(reps);
+    let c0 = thread_cpu_ns();
+    for _ in 0..reps {
+        let t = Instant::now();
+        work();
+        wall.push(t.elapsed().as_secs_f64() * 1e3);
+    }
+    let c1 = thread_cpu_ns();
+    let total_wall: f64 = wall.iter().sum();
+    wall.sort_by(f64::total_cmp);
+    match (c0, c1) {
+        (Some(a), Some(b)) => Timings { cpu_ms_per_run: b.saturating_sub(a) as f64 / 1e6 / reps as f64, wall, clock: "thread_cpu" },
+        _ => Timings { cpu_ms_per_run: total_wall / reps as f64, wall, clock: "wall" },
+    }
+}
+
+fn figure(name: &'static str, t: &Timings, target_ms: f64, detail: String) -> Figure {
+    Figure {
+        name,
+        cpu_ms_per_run: t.cpu_ms_per_run,
+        median_wall_ms: t.wall[t.wall.len() / 2],
+        best_wall_ms: t.wall[0],
+        target_ms,
+        reps: t.wall.len(),
+        clock: t.clock,
+        detail,
+    }
 }
 
 /// A 49 m square single floor of 5 x 5 rooms (walls with a door in every

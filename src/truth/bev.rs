@@ -111,12 +111,7 @@ pub fn render(scene: &Scene, gt: &GroundTruth, options: &BevOptions) -> RgbImage
     };
     let floors = gt.floor_count() as u32;
     let field = options.category.map(|c| gt.distance_field(c));
-    let max_d = field.as_ref().map(|f| {
-        (0..gt.floor_count())
-            .flat_map(|fl| (0..g.len()).filter_map(move |i| f.cell(fl, i)))
-            .fold(0.0f32, f32::max)
-            .max(1.0)
-    });
+    let max_d = field.as_ref().map(|f| f.max_distance().max(1.0));
     let legend_h = 560;
     let width = lay.gap + floors * (lay.panel_w + lay.gap) + lay.legend_w;
     let height = (lay.top + lay.panel_h + 48).max(legend_h);
@@ -171,7 +166,7 @@ fn draw_floor(
         }
     }
     let nav = layers.navigable();
-    let metres = field.map(|f| f.floor_metres(fi));
+    let heat = field.is_some();
     let stair_frames: Vec<StairFrame> = scene.stairs.iter().map(StairFrame::of).collect();
     let cell_at = |px: u32, py: u32| -> Option<usize> {
         let x = g.origin[0] + (px as f32 + 0.5) / ppm;
@@ -189,12 +184,11 @@ fn draw_floor(
                 }
                 None => OUTSIDE,
             };
-            if let (Some(m), Some(maxd)) = (metres, max_d) {
-                let v = m[i];
-                if v.is_finite() {
-                    c = heat_colour(v / maxd);
-                } else if v == f32::INFINITY {
-                    c = if ((px + py) / 4) % 2 == 0 { UNREACHABLE_A } else { UNREACHABLE_B };
+            if let (Some(f), Some(maxd)) = (field, max_d) {
+                match f.cell(fi, i) {
+                    Some(v) => c = heat_colour(v / maxd),
+                    None if nav[i] => c = if ((px + py) / 4) % 2 == 0 { UNREACHABLE_A } else { UNREACHABLE_B },
+                    None => {}
                 }
             }
             let st = layers.stairs()[i];
@@ -204,14 +198,14 @@ fn draw_floor(
                 let (t, _) = fr.local([x, y]);
                 let tread = fr.run / s.steps.max(1) as f32;
                 let phase = (t / tread).fract();
-                let base = if metres.is_some() && nav[i] { c } else { STAIR };
+                let base = if heat && nav[i] { c } else { STAIR };
                 c = if phase < 0.12 { TREAD } else { base };
             }
             if layers.stairwell()[i] > 0 {
                 c = if ((px + py) % 10) < 2 || ((px + 1000 - py) % 10) < 2 { WELL } else { mix(WELL, Rgb([255, 255, 255]), 0.6) };
             }
             if layers.doors()[i] && !layers.walls()[i] {
-                c = if nav[i] || metres.is_none() { DOOR } else { mix(DOOR, c, 0.5) };
+                c = if nav[i] || !heat { DOOR } else { mix(DOOR, c, 0.5) };
             }
             if layers.walls()[i] {
                 c = WALL;

@@ -3,60 +3,74 @@
 
 use crate::scene::Category;
 
-use super::graph::{DialResult, NavGraph};
+use std::sync::Arc;
+
+use super::graph::{is_reached, packed_dist, DialResult, NavGraph, Packed};
 use super::grid::GridGeometry;
 
 /// Metres to the nearest goal for every cell of every floor, plus which
 /// object instance that nearest goal belongs to. Built once per (scene,
 /// category) by [`GroundTruth::distance_field`](super::GroundTruth::distance_field)
 /// and shared behind an `Arc`.
-#[derive(Debug, Clone)]
+#[derive(Clone)]
 pub struct DistanceField {
     category: Option<Category>,
     geometry: GridGeometry,
     floors: usize,
-    /// Metres; `NAN` off the navigable area, `INFINITY` navigable but cut off
-    /// from every goal. Never leaves this type: queries answer `None`.
-    metres: Vec<f32>,
-    /// Object index (into `Scene::objects()`) + 1 of the nearest goal; 0 none.
-    nearest: Vec<u32>,
+    /// Dial state per node (distance in cost units and the last move of its
+    /// shortest path); 0 off the navigable area, `UNREACHED` where no goal
+    /// can be reached. Never leaves this type: queries answer `None`.
+    state: Vec<Packed>,
+    /// Source nodes, sorted, with their labels (object index + 1).
+    sources: Vec<(u32, u32)>,
+    graph: Arc<NavGraph>,
+    metres_per_unit: f32,
     object_floors: Vec<usize>,
     goal_floors: Vec<bool>,
 }
 
+impl std::fmt::Debug for DistanceField {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("DistanceField")
+            .field("category", &self.category)
+            .field("geometry", &self.geometry)
+            .field("floors", &self.floors)
+            .field("goal_floors", &self.goal_floors)
+            .finish()
+    }
+}
+
 impl DistanceField {
-    /// Turn a Dial run into metres. `labels` are object index + 1.
+    /// Wrap a Dial run. Its labels are object index + 1.
     pub(crate) fn from_dial(
         category: Option<Category>,
-        graph: &NavGraph,
+        graph: &Arc<NavGraph>,
         run: DialResult,
         object_floors: Vec<usize>,
         goal_floors: Vec<bool>,
     ) -> DistanceField {
-        let unit = graph.metres_per_unit();
-        let metres = run
-            .dist
-            .iter()
-            .enumerate()
-            .map(|(i, &d)| {
-                if !graph.is_navigable(i) {
-                    f32::NAN
-                } else if d == u32::MAX {
-                    f32::INFINITY
-                } else {
-                    d as f32 * unit
-                }
-            })
-            .collect();
         DistanceField {
             category,
             geometry: *graph.geometry(),
             floors: graph.floors(),
-            metres,
-            nearest: run.label,
+            state: run.state,
+            sources: run.sources,
+            graph: graph.clone(),
+            metres_per_unit: graph.metres_per_unit(),
             object_floors,
             goal_floors,
         }
+    }
+
+    fn state(&self, floor: usize, index: usize) -> Option<Packed> {
+        if floor >= self.floors || index >= self.geometry.len() {
+            return None;
+        }
+        Some(self.state[floor * self.geometry.len() + index])
+    }
+
+    fn reached(&self, floor: usize, index: usize) -> Option<Packed> {
+        self.state(floor, index).filter(|&p| is_reached(p))
     }
 
     /// The category whose goals this field measures to (`None` for a
@@ -78,18 +92,12 @@ impl DistanceField {
     /// Metres from cell `index` of `floor` to the nearest goal; `None` off the
     /// navigable area or where no goal can be reached.
     pub fn cell(&self, floor: usize, index: usize) -> Option<f32> {
-        if floor >= self.floors || index >= self.geometry.len() {
-            return None;
-        }
-        let v = self.metres[floor * self.geometry.len() + index];
-        v.is_finite().then_some(v)
+        self.reached(floor, index).map(|p| packed_dist(p) as f32 * self.metres_per_unit)
     }
 
     /// Is cell `index` of `floor` navigable (whether or not a goal is reachable)?
     pub fn cell_navigable(&self, floor: usize, index: usize) -> bool {
-        floor < self.floors
-            && index < self.geometry.len()
-            && !self.metres[floor * self.geometry.len() + index].is_nan()
+        self.state(floor, index).is_some_and(|p| p != 0)
     }
 
     /// Metres from the cell holding plan point `p` on `floor`; no snapping.
@@ -100,8 +108,11 @@ impl DistanceField {
     /// Object index (position in `Scene::objects()`) of the goal nearest to
     /// cell `index` of `floor`.
     pub fn nearest_object(&self, floor: usize, index: usize) -> Option<usize> {
-        self.cell(floor, index)?;
-        match self.nearest[floor * self.geometry.len() + index] {
+        self.reached(floor, index)?;
+        let node = floor * self.geometry.len() + index;
+        let source = self.graph.source_of(&self.state, node)?;
+        let k = self.sources.binary_search_by_key(&source, |&(s, _)| s).ok()?;
+        match self.sources[k].1 {
             0 => None,
             l => Some(l as usize - 1),
         }
@@ -122,10 +133,15 @@ impl DistanceField {
         self.goal_floors.iter().any(|&b| b)
     }
 
-    /// Raw metres of one floor (`NAN` off navigable, `INFINITY` unreachable),
-    /// for drawing heat maps inside this module.
-    pub(crate) fn floor_metres(&self, floor: usize) -> &[f32] {
-        let n = self.geometry.len();
-        &self.metres[floor * n..(floor + 1) * n]
+    /// Largest finite distance over all floors (0 without any).
+    pub fn max_distance(&self) -> f32 {
+        let max_units = self
+            .state
+            .iter()
+            .filter(|&&p| is_reached(p))
+            .map(|&p| packed_dist(p))
+            .max()
+            .unwrap_or(0);
+        max_units as f32 * self.metres_per_unit
     }
 }

@@ -29,6 +29,15 @@ const COST: [u32; 3] = [21, 30, 47];
 const CELLS_PER_UNIT: f32 = 0.046_962_652;
 /// Flag bit: the node has extra edges (a stair's top joins the upper floor).
 const HAS_LINKS: u8 = 0x80;
+/// Flag bit: a blocked cell lies within two cells, so paths may bend here
+/// and the node relaxes all 16 moves.
+const NEAR_BLOCKED: u8 = 0x40;
+/// Low flag bits: stair index + 1 (costs include the rise).
+const STAIR_BITS: u8 = 0x3f;
+/// Most stairs a scene may have (the flag bits hold the index).
+pub(crate) const MAX_STAIRS: usize = STAIR_BITS as usize;
+/// Largest source label (object index + 1) a distance field may carry.
+pub(crate) const MAX_LABEL: u32 = u32::MAX - 1;
 
 /// The 16 moves as `(dx, dy, cost class)`.
 const MOVES: [(i32, i32, usize); 16] = [
@@ -38,11 +47,52 @@ const MOVES: [(i32, i32, usize); 16] = [
     (1, 2, 2), (1, -2, 2), (-1, 2, 2), (-1, -2, 2),
 ];
 
-/// Distances from [`NavGraph::dial`], in cost units; `u32::MAX` unreached.
+/// One node's Dial state packed in a 32-bit word: the distance (cost units)
+/// in the high 27 bits, in the low 5 bits the move that last improved it
+/// (`FROM_SOURCE` for a source, `FROM_LINK` over a stair link). A blocked
+/// node is 0 (no distance is smaller), an unreached one `UNREACHED`. The
+/// moves let the nearest source be found by walking back, so the hot loop
+/// stores one word per improvement.
+pub(crate) type Packed = u32;
+
+pub(crate) const UNREACHED: Packed = u32::MAX;
+const PARENT_BITS: u32 = 5;
+const PARENT_MASK: u32 = (1 << PARENT_BITS) - 1;
+const FROM_SOURCE: u32 = 16;
+const FROM_LINK: u32 = 17;
+/// Largest distance in cost units the packed state can carry.
+const MAX_DIST: u32 = (u32::MAX >> PARENT_BITS) - 1;
+
+#[inline(always)]
+fn pack(dist: u32, parent: u32) -> Packed {
+    (dist << PARENT_BITS) | parent
+}
+
+/// Distance (cost units) of a packed state.
+#[inline(always)]
+pub(crate) fn packed_dist(p: Packed) -> u32 {
+    p >> PARENT_BITS
+}
+
+/// Does a packed state hold a reached node?
+#[inline(always)]
+pub(crate) fn is_reached(p: Packed) -> bool {
+    p != 0 && p != UNREACHED
+}
+
+/// The result of [`NavGraph::dial`]: a packed state per node, and the
+/// sources (sorted by node) with their labels.
 pub(crate) struct DialResult {
-    pub dist: Vec<u32>,
-    /// Label of the source each node was reached from.
-    pub label: Vec<u32>,
+    pub state: Vec<Packed>,
+    pub sources: Vec<(u32, u32)>,
+}
+
+impl DialResult {
+    /// Distance in cost units of a reached node.
+    pub fn dist(&self, node: usize) -> Option<u32> {
+        let p = *self.state.get(node)?;
+        is_reached(p).then(|| packed_dist(p))
+    }
 }
 
 pub(crate) struct NavGraph {
@@ -54,6 +104,13 @@ pub(crate) struct NavGraph {
     flags: Vec<u8>,
     offsets: [isize; 16],
     plain_costs: [u32; 16],
+    /// For a node reached by move `k`, the moves worth trying in open
+    /// space: `k` and its two angular neighbours among the 16. In free space
+    /// every chamfer-shortest path uses only the two moves bounding its
+    /// direction (they form a unimodular basis and the weights are convex),
+    /// so it never turns by more than one step of the angular order; where
+    /// an obstacle makes it bend (`NEAR_BLOCKED`) all 16 moves are tried.
+    windows: [[usize; 3]; 16],
     stair_costs: Vec<[u32; 16]>,
     links: HashMap<u32, Vec<(u32, u32)>>,
     /// Number of top-edge links of each stair.
@@ -74,6 +131,13 @@ impl NavGraph {
         let mut flags = vec![0u8; navigable.len()];
         let offsets = MOVES.map(|(dx, dy, _)| dy as isize * w + dx as isize);
         let plain_costs = MOVES.map(|(_, _, k)| COST[k]);
+        let mut by_angle: Vec<usize> = (0..16).collect();
+        let angle = |k: usize| (MOVES[k].1 as f32).atan2(MOVES[k].0 as f32);
+        by_angle.sort_by(|&a, &b| angle(a).total_cmp(&angle(b)));
+        let mut windows = [[0usize; 3]; 16];
+        for (pos, &k) in by_angle.iter().enumerate() {
+            windows[k] = [by_angle[(pos + 15) % 16], k, by_angle[(pos + 1) % 16]];
+        }
         let metres_per_unit = CELLS_PER_UNIT * geometry.cell;
         let mut stair_costs = Vec::new();
         let mut links: HashMap<u32, Vec<(u32, u32)>> = HashMap::new();
@@ -94,7 +158,7 @@ impl NavGraph {
             let base_u = s.upper_floor * n;
             for (i, &st) in lower.stairs().iter().enumerate() {
                 if st as usize == si + 1 && lower.navigable()[i] {
-                    flags[base_l + i] = (si + 1) as u8;
+                    flags[base_l + i] = (si + 1) as u8 & STAIR_BITS;
                 }
             }
             // join the top row of steps to the landing past the top edge
@@ -138,6 +202,23 @@ impl NavGraph {
                 }
             }
         }
+        // nodes with a blocked cell in their 5 x 5 neighbourhood
+        let near: Vec<bool> = (0..navigable.len())
+            .map(|i| {
+                navigable[i] && {
+                    let (c, r) = geometry.col_row(i % n);
+                    let base = i - i % n;
+                    (r.saturating_sub(2)..=(r + 2).min(geometry.height - 1)).any(|rr| {
+                        (c.saturating_sub(2)..=(c + 2).min(geometry.width - 1)).any(|cc| !navigable[base + rr * geometry.width + cc])
+                    })
+                }
+            })
+            .collect();
+        for (f, &b) in flags.iter_mut().zip(&near) {
+            if b {
+                *f |= NEAR_BLOCKED;
+            }
+        }
         debug_assert!(BORDER_CELLS >= 2);
         NavGraph {
             geometry,
@@ -146,6 +227,7 @@ impl NavGraph {
             flags,
             offsets,
             plain_costs,
+            windows,
             stair_costs,
             links,
             stair_links,
@@ -187,79 +269,88 @@ impl NavGraph {
         floor * self.geometry.len() + index
     }
 
-    /// Shortest distances (cost units) from `sources` (`(node, label)`; non
-    /// navigable ones are ignored) to every node. With `stop_at`, stops as
-    /// soon as that node's distance is final.
+    /// Shortest distances (cost units) from `sources` (`(node, label)`,
+    /// labels below `MAX_LABEL`; non-navigable sources are ignored) to every
+    /// node. With `stop_at`, stops as soon as that node's distance is final.
     pub fn dial(&self, sources: &[(u32, u32)], stop_at: Option<u32>) -> DialResult {
-        let mut dist: Vec<u32> = self.navigable.iter().map(|&b| if b { u32::MAX } else { 0 }).collect();
-        let mut label = vec![0u32; dist.len()];
+        self.dial_with(sources, stop_at, true)
+    }
+
+    /// [`NavGraph::dial`], optionally without the open-space pruning (the
+    /// plain 16-move relaxation, kept as the reference in tests).
+    pub fn dial_with(&self, sources: &[(u32, u32)], stop_at: Option<u32>, prune: bool) -> DialResult {
+        let mut state: Vec<Packed> = self.navigable.iter().map(|&b| if b { UNREACHED } else { 0 }).collect();
         let nb = self.buckets;
         let mask = nb - 1;
-        let mut buckets: Vec<Vec<u32>> = (0..nb).map(|_| Vec::new()).collect();
+        let mut buckets: Vec<Vec<u32>> = (0..nb).map(|_| Vec::with_capacity(1024)).collect();
         let mut pending = 0usize;
+        let mut kept: Vec<(u32, u32)> = Vec::with_capacity(sources.len());
         for &(s, l) in sources {
-            let s = s as usize;
-            if self.is_navigable(s) && dist[s] != 0 {
-                dist[s] = 0;
-                label[s] = l;
-                buckets[0].push(s as u32);
+            let i = s as usize;
+            if self.is_navigable(i) && state[i] == UNREACHED {
+                state[i] = pack(0, FROM_SOURCE);
+                kept.push((s, l));
+                buckets[0].push(s);
                 pending += 1;
             }
         }
+        kept.sort_unstable();
         let offsets = self.offsets;
         let costs = self.plain_costs;
+        let windows = self.windows;
+        let flags = &self.flags[..];
         let mut level: u32 = 0;
-        while pending > 0 {
+        while pending > 0 && level < MAX_DIST - 1024 {
             let b = level as usize & mask;
             let mut items = std::mem::take(&mut buckets[b]);
             pending -= items.len();
             for &node in &items {
                 let n = node as usize;
-                if dist[n] != level {
+                let here = state[n];
+                if packed_dist(here) != level {
                     continue; // stale: improved after being queued
                 }
                 if stop_at == Some(node) {
-                    return DialResult { dist, label };
+                    return DialResult { state, sources: kept };
                 }
-                let lab = label[n];
-                let flag = self.flags[n];
-                if flag == 0 {
-                    for k in 0..16 {
+                let parent = here & PARENT_MASK;
+                let flag = flags[n];
+                // `n` is navigable, so it lies at least BORDER_CELLS inside
+                // its floor's grid: every move lands on the same floor. A
+                // candidate `(nd << 5) | 31` beats a state only when its
+                // distance is strictly smaller.
+                if prune && flag == 0 && parent < FROM_SOURCE {
+                    for &k in &windows[parent as usize] {
                         let m = n.wrapping_add_signed(offsets[k]);
                         let nd = level + costs[k];
-                        // `n` is navigable, so it lies at least BORDER_CELLS
-                        // inside its floor's grid and `m` is on the same floor.
-                        let dm = &mut dist[m];
-                        if nd < *dm {
-                            *dm = nd;
-                            label[m] = lab;
+                        if pack(nd, PARENT_MASK) < state[m] {
+                            state[m] = pack(nd, k as u32);
                             buckets[nd as usize & mask].push(m as u32);
                             pending += 1;
                         }
                     }
-                } else {
-                    let stair = (flag & !HAS_LINKS) as usize;
-                    let cs = if stair > 0 { &self.stair_costs[stair - 1] } else { &costs };
-                    for k in 0..16 {
-                        let m = n.wrapping_add_signed(offsets[k]);
-                        let nd = level + cs[k];
-                        if nd < dist[m] {
-                            dist[m] = nd;
-                            label[m] = lab;
+                    continue;
+                }
+                let stair = (flag & STAIR_BITS) as usize;
+                let cs = if stair > 0 { &self.stair_costs[stair - 1] } else { &costs };
+                for k in 0..16 {
+                    let m = n.wrapping_add_signed(offsets[k]);
+                    let nd = level + cs[k];
+                    if pack(nd, PARENT_MASK) < state[m] {
+                        state[m] = pack(nd, k as u32);
+                        buckets[nd as usize & mask].push(m as u32);
+                        pending += 1;
+                    }
+                }
+                if flag & HAS_LINKS != 0 {
+                    for &(m, c) in self.links.get(&node).map(Vec::as_slice).unwrap_or(&[]) {
+                        let m = m as usize;
+                        let nd = level + c;
+                        if pack(nd, PARENT_MASK) < state[m] {
+                            // arriving over a link: try every move next
+                            state[m] = pack(nd, FROM_LINK);
                             buckets[nd as usize & mask].push(m as u32);
                             pending += 1;
-                        }
-                    }
-                    if flag & HAS_LINKS != 0 {
-                        for &(m, c) in self.links.get(&node).map(Vec::as_slice).unwrap_or(&[]) {
-                            let m = m as usize;
-                            let nd = level + c;
-                            if nd < dist[m] {
-                                dist[m] = nd;
-                                label[m] = lab;
-                                buckets[nd as usize & mask].push(m as u32);
-                                pending += 1;
-                            }
                         }
                     }
                 }
@@ -268,7 +359,36 @@ impl NavGraph {
             buckets[b] = items;
             level += 1;
         }
-        DialResult { dist, label }
+        DialResult { state, sources: kept }
+    }
+
+    /// The source a reached node's shortest path starts from, found by
+    /// walking the recorded moves back.
+    pub fn source_of(&self, state: &[Packed], node: usize) -> Option<u32> {
+        let mut n = node;
+        // a path never revisits a node, so this bounds the walk
+        for _ in 0..state.len() {
+            let p = *state.get(n)?;
+            if !is_reached(p) {
+                return None;
+            }
+            let parent = p & PARENT_MASK;
+            match parent {
+                FROM_SOURCE => return Some(n as u32),
+                FROM_LINK => {
+                    let d = packed_dist(p);
+                    let links = self.links.get(&(n as u32))?;
+                    let &(m, _) = links.iter().find(|&&(m, c)| {
+                        let q = state[m as usize];
+                        is_reached(q) && packed_dist(q) + c == d
+                    })?;
+                    n = m as usize;
+                }
+                k if (k as usize) < 16 => n = n.wrapping_add_signed(-self.offsets[k as usize]),
+                _ => return None,
+            }
+        }
+        None
     }
 
     /// Connected components of the walking graph: a component id per node

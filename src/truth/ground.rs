@@ -23,7 +23,7 @@ pub struct GroundTruth {
     geometry: GridGeometry,
     floors: Vec<FloorLayers>,
     goals: Vec<GoalRegion>,
-    graph: NavGraph,
+    graph: Arc<NavGraph>,
     fields: Mutex<HashMap<Category, FieldSlot>>,
 }
 
@@ -47,7 +47,7 @@ impl GroundTruth {
             .objects()
             .map(|(f, o)| goal_region(f, o, &floors[f], config.goal_radius))
             .collect();
-        let graph = NavGraph::build(scene, &floors);
+        let graph = Arc::new(NavGraph::build(scene, &floors));
         Ok(GroundTruth {
             scene_id: scene.id.clone(),
             config: config.clone(),
@@ -181,8 +181,7 @@ impl GroundTruth {
         let a = self.graph.node(from.0, fi) as u32;
         let b = self.graph.node(to.0, ti) as u32;
         let run = self.graph.dial(&[(a, 1)], Some(b));
-        let d = run.dist[b as usize];
-        (d != u32::MAX).then(|| d as f32 * self.graph.metres_per_unit() + fe + te)
+        run.dist(b as usize).map(|d| d as f32 * self.graph.metres_per_unit() + fe + te)
     }
 
     /// Single-source distance field from one point (for the oracle and
@@ -229,5 +228,40 @@ impl GroundTruth {
             }
         }
         best
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::procedural::{generate, ProceduralConfig};
+
+    /// The open-space pruning of the Dial changes no distance: compare it
+    /// with the plain 16-move relaxation on procedural houses (one, two and
+    /// three floors), from every category's goals.
+    #[test]
+    fn pruned_dial_equals_the_plain_one() {
+        let mut compared = 0usize;
+        for (seed, floors) in [(1u64, 1u32), (2, 2), (3, 3), (4, 2), (5, 1)] {
+            let cfg = ProceduralConfig { floors: Some(floors), ..ProceduralConfig::default() };
+            let scene = generate(seed, &cfg);
+            let gt = GroundTruth::build(&scene, &TruthConfig::default()).unwrap();
+            let n = gt.geometry.len();
+            for cat in [Category::Bed, Category::Chair, Category::Toilet, Category::Plant] {
+                let mut sources = Vec::new();
+                for (k, g) in gt.goals.iter().enumerate() {
+                    if g.category == cat {
+                        sources.extend(g.cells.iter().map(|&c| ((g.floor * n + c as usize) as u32, k as u32 + 1)));
+                    }
+                }
+                let fast = gt.graph.dial_with(&sources, None, true);
+                let full = gt.graph.dial_with(&sources, None, false);
+                for i in 0..fast.state.len() {
+                    assert_eq!(fast.dist(i), full.dist(i), "seed {seed} {cat} node {i}");
+                }
+                compared += fast.state.len();
+            }
+        }
+        assert!(compared > 100_000);
     }
 }

@@ -3,6 +3,7 @@
 use crate::scene::{OpeningKind, RoomType, Scene};
 
 use super::config::{TruthConfig, TruthError};
+use super::graph::{MAX_LABEL, MAX_STAIRS};
 use super::grid::GridGeometry;
 use super::raster::{paint_polygon, segment_rect, squared_distance_to};
 use super::stairs::StairFrame;
@@ -128,8 +129,15 @@ fn validate_scene(scene: &Scene) -> Result<(), TruthError> {
     if scene.floors.is_empty() {
         return Err(scene_error(scene, "scene".into(), "floors", "has no floors"));
     }
-    if scene.floors.len() > u8::MAX as usize || scene.stairs.len() > 127 {
-        return Err(scene_error(scene, "scene".into(), "floors", "more than 255 floors or 127 stairs"));
+    if scene.floors.len() > u8::MAX as usize {
+        return Err(scene_error(scene, "scene".into(), "floors", "more than 255 floors"));
+    }
+    if scene.stairs.len() > MAX_STAIRS {
+        return Err(scene_error(scene, "scene".into(), "stairs", format!("more than {MAX_STAIRS} stairs")));
+    }
+    let objects: usize = scene.floors.iter().map(|f| f.objects.len()).sum();
+    if objects >= MAX_LABEL as usize {
+        return Err(scene_error(scene, "scene".into(), "objects", format!("more than {} objects", MAX_LABEL - 1)));
     }
     for (fi, floor) in scene.floors.iter().enumerate() {
         if !floor.elevation.is_finite() {
