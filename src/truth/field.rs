@@ -18,7 +18,7 @@ pub struct DistanceField {
     geometry: GridGeometry,
     floors: usize,
     /// Dial state per node (distance in cost units and the last move of its
-    /// shortest path); 0 off the navigable area, `UNREACHED` where no goal
+    /// shortest path); 0 off the navigable area, an unreached mark where no goal
     /// can be reached. Never leaves this type: queries answer `None`.
     state: Vec<Packed>,
     /// Source nodes, sorted, with their labels (object index + 1).
@@ -66,7 +66,7 @@ impl DistanceField {
         if floor >= self.floors || index >= self.geometry.len() {
             return None;
         }
-        Some(self.state[floor * self.geometry.len() + index])
+        Some(self.state[self.graph.node(floor, index)])
     }
 
     fn reached(&self, floor: usize, index: usize) -> Option<Packed> {
@@ -109,7 +109,7 @@ impl DistanceField {
     /// cell `index` of `floor`.
     pub fn nearest_object(&self, floor: usize, index: usize) -> Option<usize> {
         self.reached(floor, index)?;
-        let node = floor * self.geometry.len() + index;
+        let node = self.graph.node(floor, index);
         let source = self.graph.source_of(&self.state, node)?;
         let k = self.sources.binary_search_by_key(&source, |&(s, _)| s).ok()?;
         match self.sources[k].1 {

@@ -48,36 +48,46 @@ const MOVES: [(i32, i32, usize); 16] = [
 ];
 
 /// One node's Dial state packed in a 32-bit word: the distance (cost units)
-/// in the high 27 bits, in the low 5 bits the move that last improved it
-/// (`FROM_SOURCE` for a source, `FROM_LINK` over a stair link). A blocked
-/// node is 0 (no distance is smaller), an unreached one `UNREACHED`. The
-/// moves let the nearest source be found by walking back, so the hot loop
-/// stores one word per improvement.
+/// in the high 26 bits; a `SPECIAL` bit for nodes that must try all moves
+/// (near a blocked cell, on a stair, with stair links); in the low 5 bits
+/// the move that last improved it (`FROM_SOURCE` for a source, `FROM_LINK`
+/// over a stair link). A blocked node is 0 (no distance is smaller); an
+/// unreached one holds `UNREACHED_DIST`. The moves let the nearest source be
+/// found by walking back, so the hot loop touches one word per neighbour.
 pub(crate) type Packed = u32;
 
-pub(crate) const UNREACHED: Packed = u32::MAX;
 const PARENT_BITS: u32 = 5;
 const PARENT_MASK: u32 = (1 << PARENT_BITS) - 1;
+const SPECIAL: u32 = 1 << PARENT_BITS;
+const DIST_SHIFT: u32 = PARENT_BITS + 1;
+const LOW_MASK: u32 = (1 << DIST_SHIFT) - 1;
+const UNREACHED_DIST: u32 = u32::MAX >> DIST_SHIFT;
 const FROM_SOURCE: u32 = 16;
 const FROM_LINK: u32 = 17;
-/// Largest distance in cost units the packed state can carry.
-const MAX_DIST: u32 = (u32::MAX >> PARENT_BITS) - 1;
 
+/// `dist` with `parent`, keeping the `SPECIAL` bit of the node's old state.
 #[inline(always)]
-fn pack(dist: u32, parent: u32) -> Packed {
-    (dist << PARENT_BITS) | parent
+fn pack(dist: u32, old: Packed, parent: u32) -> Packed {
+    (dist << DIST_SHIFT) | (old & SPECIAL) | parent
+}
+
+/// The smallest state a candidate distance must beat: equal distances do
+/// not count as an improvement.
+#[inline(always)]
+fn beats(dist: u32, old: Packed) -> bool {
+    ((dist << DIST_SHIFT) | LOW_MASK) < old
 }
 
 /// Distance (cost units) of a packed state.
 #[inline(always)]
 pub(crate) fn packed_dist(p: Packed) -> u32 {
-    p >> PARENT_BITS
+    p >> DIST_SHIFT
 }
 
 /// Does a packed state hold a reached node?
 #[inline(always)]
 pub(crate) fn is_reached(p: Packed) -> bool {
-    p != 0 && p != UNREACHED
+    p != 0 && packed_dist(p) != UNREACHED_DIST
 }
 
 /// The result of [`NavGraph::dial`]: a packed state per node, and the
@@ -95,14 +105,64 @@ impl DialResult {
     }
 }
 
+/// Cells per tile edge: nodes are stored in 8 x 8 tiles (row-major inside a
+/// tile, tiles row-major), so the cells a move reaches share cache lines and
+/// pages far more often than in a row-major grid.
+const TILE: usize = 8;
+const TILE_NODES: usize = TILE * TILE;
+
+/// Where a floor cell lives among the graph's nodes.
+#[derive(Debug, Clone, Copy)]
+struct Tiling {
+    width: usize,
+    tiles_x: usize,
+    /// Nodes per floor (whole tiles; cells past the grid's edge are blocked).
+    floor_nodes: usize,
+}
+
+impl Tiling {
+    fn new(width: usize, height: usize) -> Tiling {
+        let tiles_x = width.div_ceil(TILE);
+        let tiles_y = height.div_ceil(TILE);
+        Tiling { width, tiles_x, floor_nodes: tiles_x * tiles_y * TILE_NODES }
+    }
+
+    fn node(&self, floor: usize, index: usize) -> usize {
+        let (c, r) = (index % self.width, index / self.width);
+        floor * self.floor_nodes + ((r / TILE) * self.tiles_x + c / TILE) * TILE_NODES + (r % TILE) * TILE + c % TILE
+    }
+
+    /// For each position in a tile, the node offset of each move.
+    fn move_table(&self) -> Vec<[isize; 16]> {
+        (0..TILE_NODES)
+            .map(|pos| {
+                let (lx, ly) = ((pos % TILE) as isize, (pos / TILE) as isize);
+                MOVES.map(|(dx, dy, _)| {
+                    let (x, y) = (lx + dx as isize, ly + dy as isize);
+                    let (tx, ty) = (x.div_euclid(TILE as isize), y.div_euclid(TILE as isize));
+                    let (nx, ny) = (x.rem_euclid(TILE as isize), y.rem_euclid(TILE as isize));
+                    (ty * self.tiles_x as isize + tx) * TILE_NODES as isize + ny * TILE as isize + nx - (ly * TILE as isize + lx)
+                })
+            })
+            .collect()
+    }
+}
+
 pub(crate) struct NavGraph {
     geometry: GridGeometry,
     floors: usize,
     navigable: Vec<bool>,
+    /// The Dial's starting state: 0 for blocked nodes, unreached (with the
+    /// `SPECIAL` bit where `flags` is not 0) for navigable ones.
+    initial: Vec<Packed>,
     /// 0: plain cell. Low 7 bits: stair index + 1 (costs include the rise).
     /// `HAS_LINKS`: look up `links`.
     flags: Vec<u8>,
-    offsets: [isize; 16],
+    tiling: Tiling,
+    /// Node offset of each move, by the node's position in its tile.
+    moves: Vec<[isize; 16]>,
+    /// The move going back along each move.
+    reverse: [usize; 16],
     plain_costs: [u32; 16],
     /// For a node reached by move `k`, the moves worth trying in open
     /// space: `k` and its two angular neighbours among the 16. In free space
@@ -123,13 +183,11 @@ impl NavGraph {
     pub fn build(scene: &Scene, floors: &[FloorLayers]) -> NavGraph {
         let geometry = *floors[0].geometry();
         let n = geometry.len();
-        let w = geometry.width as isize;
         let mut navigable = Vec::with_capacity(n * floors.len());
         for f in floors {
             navigable.extend_from_slice(f.navigable());
         }
         let mut flags = vec![0u8; navigable.len()];
-        let offsets = MOVES.map(|(dx, dy, _)| dy as isize * w + dx as isize);
         let plain_costs = MOVES.map(|(_, _, k)| COST[k]);
         let mut by_angle: Vec<usize> = (0..16).collect();
         let angle = |k: usize| (MOVES[k].1 as f32).atan2(MOVES[k].0 as f32);
@@ -219,13 +277,46 @@ impl NavGraph {
                 *f |= NEAR_BLOCKED;
             }
         }
+        // from row-major cells to tiled nodes
+        let tiling = Tiling::new(geometry.width, geometry.height);
+        let total = tiling.floor_nodes * floors.len();
+        let mut t_nav = vec![false; total];
+        let mut t_flags = vec![0u8; total];
+        for g in 0..navigable.len() {
+            let node = tiling.node(g / n, g % n);
+            t_nav[node] = navigable[g];
+            t_flags[node] = flags[g];
+        }
+        let links: HashMap<u32, Vec<(u32, u32)>> = links
+            .into_iter()
+            .map(|(a, to)| {
+                let a = tiling.node(a as usize / n, a as usize % n) as u32;
+                let to = to.into_iter().map(|(b, c)| (tiling.node(b as usize / n, b as usize % n) as u32, c)).collect();
+                (a, to)
+            })
+            .collect();
+        let (navigable, flags) = (t_nav, t_flags);
+        let moves = tiling.move_table();
+        let reverse = MOVES.map(|(dx, dy, _)| MOVES.iter().position(|&(ex, ey, _)| ex == -dx && ey == -dy).unwrap_or(0));
+        let initial = navigable
+            .iter()
+            .zip(&flags)
+            .map(|(&nav, &f)| match (nav, f) {
+                (false, _) => 0,
+                (true, 0) => (UNREACHED_DIST << DIST_SHIFT) | PARENT_MASK,
+                (true, _) => (UNREACHED_DIST << DIST_SHIFT) | SPECIAL | PARENT_MASK,
+            })
+            .collect();
         debug_assert!(BORDER_CELLS >= 2);
         NavGraph {
             geometry,
             floors: floors.len(),
             navigable,
+            initial,
             flags,
-            offsets,
+            tiling,
+            moves,
+            reverse,
             plain_costs,
             windows,
             stair_costs,
@@ -264,9 +355,9 @@ impl NavGraph {
         self.navigable.get(node).copied().unwrap_or(false)
     }
 
-    /// Global node of a floor's cell.
+    /// Global node of a floor's cell (flat row-major `index`).
     pub fn node(&self, floor: usize, index: usize) -> usize {
-        floor * self.geometry.len() + index
+        self.tiling.node(floor, index)
     }
 
     /// Shortest distances (cost units) from `sources` (`(node, label)`,
@@ -279,7 +370,7 @@ impl NavGraph {
     /// [`NavGraph::dial`], optionally without the open-space pruning (the
     /// plain 16-move relaxation, kept as the reference in tests).
     pub fn dial_with(&self, sources: &[(u32, u32)], stop_at: Option<u32>, prune: bool) -> DialResult {
-        let mut state: Vec<Packed> = self.navigable.iter().map(|&b| if b { UNREACHED } else { 0 }).collect();
+        let mut state: Vec<Packed> = self.initial.clone();
         let nb = self.buckets;
         let mask = nb - 1;
         let mut buckets: Vec<Vec<u32>> = (0..nb).map(|_| Vec::with_capacity(1024)).collect();
@@ -287,20 +378,20 @@ impl NavGraph {
         let mut kept: Vec<(u32, u32)> = Vec::with_capacity(sources.len());
         for &(s, l) in sources {
             let i = s as usize;
-            if self.is_navigable(i) && state[i] == UNREACHED {
-                state[i] = pack(0, FROM_SOURCE);
+            if self.is_navigable(i) && !is_reached(state[i]) {
+                state[i] = pack(0, state[i], FROM_SOURCE);
                 kept.push((s, l));
                 buckets[0].push(s);
                 pending += 1;
             }
         }
         kept.sort_unstable();
-        let offsets = self.offsets;
+        let moves = &self.moves[..];
         let costs = self.plain_costs;
         let windows = self.windows;
-        let flags = &self.flags[..];
+        let len = state.len();
         let mut level: u32 = 0;
-        while pending > 0 && level < MAX_DIST - 1024 {
+        while pending > 0 && level < UNREACHED_DIST - 1024 {
             let b = level as usize & mask;
             let mut items = std::mem::take(&mut buckets[b]);
             pending -= items.len();
@@ -314,30 +405,36 @@ impl NavGraph {
                     return DialResult { state, sources: kept };
                 }
                 let parent = here & PARENT_MASK;
-                let flag = flags[n];
-                // `n` is navigable, so it lies at least BORDER_CELLS inside
-                // its floor's grid: every move lands on the same floor. A
-                // candidate `(nd << 5) | 31` beats a state only when its
-                // distance is strictly smaller.
-                if prune && flag == 0 && parent < FROM_SOURCE {
+                let offsets = &moves[n & (TILE_NODES - 1)];
+                if prune && here & SPECIAL == 0 && parent < FROM_SOURCE {
                     for &k in &windows[parent as usize] {
                         let m = n.wrapping_add_signed(offsets[k]);
+                        debug_assert!(m < len);
+                        // SAFETY: `n` is navigable, and navigable cells lie
+                        // at least BORDER_CELLS (2) cells inside their floor's
+                        // grid (layers::build_floor clears the border), while
+                        // a move spans at most 2 cells: `m` is a node of a
+                        // cell of the same floor, inside `state`.
+                        let old = unsafe { *state.get_unchecked(m) };
                         let nd = level + costs[k];
-                        if pack(nd, PARENT_MASK) < state[m] {
-                            state[m] = pack(nd, k as u32);
+                        if beats(nd, old) {
+                            // SAFETY: as above.
+                            unsafe { *state.get_unchecked_mut(m) = pack(nd, old, k as u32) };
                             buckets[nd as usize & mask].push(m as u32);
                             pending += 1;
                         }
                     }
                     continue;
                 }
+                let flag = self.flags[n];
                 let stair = (flag & STAIR_BITS) as usize;
                 let cs = if stair > 0 { &self.stair_costs[stair - 1] } else { &costs };
                 for k in 0..16 {
                     let m = n.wrapping_add_signed(offsets[k]);
+                    let old = state[m];
                     let nd = level + cs[k];
-                    if pack(nd, PARENT_MASK) < state[m] {
-                        state[m] = pack(nd, k as u32);
+                    if beats(nd, old) {
+                        state[m] = pack(nd, old, k as u32);
                         buckets[nd as usize & mask].push(m as u32);
                         pending += 1;
                     }
@@ -345,10 +442,11 @@ impl NavGraph {
                 if flag & HAS_LINKS != 0 {
                     for &(m, c) in self.links.get(&node).map(Vec::as_slice).unwrap_or(&[]) {
                         let m = m as usize;
+                        let old = state[m];
                         let nd = level + c;
-                        if pack(nd, PARENT_MASK) < state[m] {
+                        if beats(nd, old) {
                             // arriving over a link: try every move next
-                            state[m] = pack(nd, FROM_LINK);
+                            state[m] = pack(nd, old, FROM_LINK);
                             buckets[nd as usize & mask].push(m as u32);
                             pending += 1;
                         }
@@ -384,7 +482,10 @@ impl NavGraph {
                     })?;
                     n = m as usize;
                 }
-                k if (k as usize) < 16 => n = n.wrapping_add_signed(-self.offsets[k as usize]),
+                k if (k as usize) < 16 => {
+                    let back = self.reverse[k as usize];
+                    n = n.wrapping_add_signed(self.moves[n & (TILE_NODES - 1)][back]);
+                }
                 _ => return None,
             }
         }
@@ -407,7 +508,7 @@ impl NavGraph {
             stack.push(start);
             while let Some(n) = stack.pop() {
                 size += 1;
-                for &off in &self.offsets {
+                for &off in &self.moves[n & (TILE_NODES - 1)] {
                     let m = n.wrapping_add_signed(off);
                     if self.navigable[m] && comp[m] == u32::MAX {
                         comp[m] = id;

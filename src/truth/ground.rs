@@ -134,7 +134,6 @@ impl GroundTruth {
     /// The distance field of `category` computed afresh, bypassing the cache
     /// (benchmarks; everyone else calls [`GroundTruth::distance_field`]).
     pub fn compute_distance_field(&self, category: Category) -> DistanceField {
-        let n = self.geometry.len();
         let mut sources = Vec::new();
         let mut goal_floors = vec![false; self.floors.len()];
         for (k, g) in self.goals.iter().enumerate() {
@@ -142,8 +141,7 @@ impl GroundTruth {
                 continue;
             }
             goal_floors[g.floor] = true;
-            let base = g.floor * n;
-            sources.extend(g.cells.iter().map(|&c| ((base + c as usize) as u32, k as u32 + 1)));
+            sources.extend(g.cells.iter().map(|&c| (self.graph.node(g.floor, c as usize) as u32, k as u32 + 1)));
         }
         let run = self.graph.dial(&sources, None);
         let object_floors = self.goals.iter().map(|g| g.floor).collect();
@@ -251,7 +249,7 @@ mod tests {
                 let mut sources = Vec::new();
                 for (k, g) in gt.goals.iter().enumerate() {
                     if g.category == cat {
-                        sources.extend(g.cells.iter().map(|&c| ((g.floor * n + c as usize) as u32, k as u32 + 1)));
+                        sources.extend(g.cells.iter().map(|&c| (gt.graph.node(g.floor, c as usize) as u32, k as u32 + 1)));
                     }
                 }
                 let fast = gt.graph.dial_with(&sources, None, true);
