@@ -19,7 +19,7 @@ pub struct DistanceArgs {
     pub category: Category,
     /// Start point `X,Y` in plan metres, optionally `,FLOOR` (floor index,
     /// default 0).
-    #[arg(long, value_name = "X,Y[,FLOOR]")]
+    #[arg(long, value_name = "X,Y[,FLOOR]", allow_hyphen_values = true)]
     pub from: String,
 }
 
