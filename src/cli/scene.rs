@@ -90,6 +90,16 @@ fn generate(args: GenerateArgs) -> anyhow::Result<()> {
 fn print_stats(args: StatsArgs) -> anyhow::Result<()> {
     let scene = native::load(&args.scene)?;
     let s = stats(&scene);
-    println!("{}", serde_json::to_string_pretty(&s)?);
-    Ok(())
+    print_json(&s)
+}
+
+/// Print a value as pretty JSON on stdout; a closed pipe (`| head`) is not an error.
+fn print_json<T: serde::Serialize>(value: &T) -> anyhow::Result<()> {
+    use std::io::Write;
+    let mut text = serde_json::to_string_pretty(value)?;
+    text.push('\n');
+    match std::io::stdout().lock().write_all(text.as_bytes()) {
+        Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => Err(e.into()),
+        _ => Ok(()),
+    }
 }

@@ -69,11 +69,7 @@ pub enum SceneError {
     UnsupportedVersion { origin: String, found: u64, known: u32 },
     /// The scene parsed but is not structurally sound.
     #[error("{origin}: invalid scene: {error}")]
-    Invalid {
-        origin: String,
-        #[source]
-        error: ValidationError,
-    },
+    Invalid { origin: String, error: ValidationError },
     /// The scene holds a number JSON cannot carry (NaN or infinity).
     #[error("{origin}: field `{field}`: {value} cannot be written as JSON")]
     NonFinite { origin: String, field: String, value: f32 },

@@ -64,6 +64,7 @@ pub fn lay_out(
     let (dlo, dhi) = if hallway { (3.2, 4.6) } else { (3.0, 5.0) };
     let mut depths = [snap(rng.random_range(dlo..dhi)), snap(rng.random_range(dlo..dhi))];
 
+    let mut total_rooms: usize = program.iter().map(|f| f.room_count()).sum();
     // End room: needs at least two other rooms on every floor for the bands.
     let end_side_west = rng.random_bool(0.5);
     let use_end = hallway && program.iter().all(|f| f.rooms.len() >= 3) && rng.random_bool(0.5);
@@ -104,7 +105,6 @@ pub fn lay_out(
     }
     let band_len = |band: &[RoomSpec], d: f32| band.iter().map(|r| width_of(r, d)).sum::<f32>();
     let stair_len = stair.map(|s| s.run + 2.0 * LANDING + thickness + 0.3).unwrap_or(0.0);
-    let mut total_rooms: usize = program.iter().map(|f| f.room_count()).sum();
 
     // Fill bands that would be stretched a lot with one more room, while the
     // configured room count allows.
