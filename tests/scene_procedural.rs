@@ -139,3 +139,29 @@ fn config_parses_from_toml_and_rejects_bad_values() {
     let err = ProceduralConfig::from_toml("colour = 3\n").unwrap_err();
     assert!(err.message.contains("colour"), "{}", err.message);
 }
+
+/// The property test of the issue: every house over many seeds passes
+/// structural validation and ground truth's reachability checks (all rooms
+/// reachable on foot, every object's goal region reachable, floors joined).
+#[test]
+fn generated_houses_pass_ground_truth_checks() {
+    use pigeon::truth::{check_scene, GroundTruth, TruthConfig};
+    let cfg = ProceduralConfig::default();
+    let truth = TruthConfig::default();
+    let failures: Vec<String> = (0..SEEDS)
+        .into_par_iter()
+        .filter_map(|seed| {
+            let scene = generate(seed, &cfg);
+            if let Err(e) = validate(&scene) {
+                return Some(format!("seed {seed}: {e}"));
+            }
+            let gt = match GroundTruth::build(&scene, &truth) {
+                Ok(gt) => gt,
+                Err(e) => return Some(format!("seed {seed}: ground truth: {e}")),
+            };
+            let report = check_scene(&scene, &gt);
+            (!report.is_ok()).then(|| format!("seed {seed}: {report}"))
+        })
+        .collect();
+    assert!(failures.is_empty(), "{} of {SEEDS} houses fail:\n{}", failures.len(), failures.join("\n"));
+}

@@ -12,6 +12,7 @@ use crate::scene::native;
 use crate::scene::procedural::{try_generate, ProceduralConfig};
 use crate::scene::stats::stats;
 use crate::scene::validate;
+use crate::truth::{check_scene, GroundTruth, TruthConfig};
 
 /// Scene subcommands.
 #[derive(Debug, Subcommand)]
@@ -85,6 +86,10 @@ fn generate(args: GenerateArgs) -> anyhow::Result<()> {
     }
     let scene = try_generate(args.seed, &cfg)?;
     validate(&scene).map_err(|e| anyhow::anyhow!("generated house {} is invalid: {e}", scene.id))?;
+    let gt = GroundTruth::build(&scene, &TruthConfig::default())
+        .with_context(|| format!("generated house {}: ground truth", scene.id))?;
+    let report = check_scene(&scene, &gt);
+    anyhow::ensure!(report.is_ok(), "generated house {} fails the ground-truth checks: {report}", scene.id);
     native::save(&scene, &args.out)?;
     let s = stats(&scene);
     eprintln!(
@@ -100,7 +105,12 @@ fn generate(args: GenerateArgs) -> anyhow::Result<()> {
 
 fn print_stats(args: StatsArgs) -> anyhow::Result<()> {
     let scene = native::load(&args.scene)?;
-    let s = stats(&scene);
+    let mut s = stats(&scene);
+    let gt = GroundTruth::build(&scene, &TruthConfig::default())
+        .with_context(|| format!("{}: ground truth", args.scene.display()))?;
+    for (floor, layers) in s.per_floor.iter_mut().zip(gt.floors()) {
+        floor.navigable_area_m2 = Some((f64::from(layers.navigable_area()) * 100.0).round() / 100.0);
+    }
     print_json(&s)
 }
 
