@@ -13,7 +13,7 @@ fn fixture(name: &str) -> Scene {
 }
 
 #[test]
-fn generated_scenes_round_trip_exactly() {
+fn scene_generated_scenes_round_trip_exactly() {
     let cfg = ProceduralConfig::default();
     for seed in 0..200 {
         let scene = generate(seed, &cfg);
@@ -46,7 +46,7 @@ fn arbitrary_floats(values: Vec<f32>) -> Scene {
 
 proptest! {
     #[test]
-    fn any_finite_f32_survives_serde(values in prop::collection::vec(
+    fn scene_any_finite_f32_survives_serde(values in prop::collection::vec(
         any::<f32>().prop_filter("finite", |v| v.is_finite()), 1..64)) {
         let scene = arbitrary_floats(values);
         let text = serde_json::to_string(&scene).unwrap();
@@ -59,7 +59,7 @@ proptest! {
 }
 
 #[test]
-fn fixtures_load_and_round_trip() {
+fn scene_fixtures_load_and_round_trip() {
     for name in ["two-room-house.json", "two-floor-house.json"] {
         let scene = fixture(name);
         assert_eq!(from_str(&to_string(&scene).unwrap()).unwrap(), scene, "{name}");
@@ -70,7 +70,7 @@ fn fixtures_load_and_round_trip() {
 }
 
 #[test]
-fn save_writes_atomically_and_loads_back() {
+fn scene_save_writes_atomically_and_loads_back() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("house.json");
     let scene = generate(3, &ProceduralConfig::default());
@@ -92,7 +92,7 @@ fn parse_error(text: &str) -> SceneError {
 }
 
 #[test]
-fn errors_name_the_file_and_field() {
+fn scene_errors_name_the_file_and_field() {
     let good = to_string(&fixture("two-room-house.json")).unwrap();
 
     let missing = good.replacen("\"room_type\": \"bedroom\",", "", 1);
@@ -126,7 +126,7 @@ fn errors_name_the_file_and_field() {
 }
 
 #[test]
-fn validation_names_item_and_field() {
+fn scene_validation_names_item_and_field() {
     let base = fixture("two-floor-house.json");
     let problem = |f: &dyn Fn(&mut Scene)| {
         let mut s = base.clone();
@@ -164,7 +164,7 @@ fn validation_names_item_and_field() {
 }
 
 #[test]
-fn schema_enums_match_the_category_table() {
+fn scene_schema_enums_match_the_category_table() {
     let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("schemas/scene.schema.json")).unwrap();
     let schema: serde_json::Value = serde_json::from_str(&text).unwrap();
     let names = |def: &str| -> Vec<String> {

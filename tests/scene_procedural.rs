@@ -67,7 +67,7 @@ fn check_house(scene: &Scene) -> Result<(), String> {
 }
 
 #[test]
-fn generated_houses_are_valid_over_many_seeds() {
+fn scene_generated_houses_are_valid_over_many_seeds() {
     let cfg = ProceduralConfig::default();
     let failures: Vec<String> = (0..SEEDS)
         .into_par_iter()
@@ -77,7 +77,7 @@ fn generated_houses_are_valid_over_many_seeds() {
 }
 
 #[test]
-fn hm3d_goals_are_in_every_house_with_four_rooms() {
+fn scene_hm3d_goals_are_in_every_house_with_four_rooms() {
     let cfg = ProceduralConfig::default();
     let results: Vec<(usize, bool, usize)> = (0..SEEDS)
         .into_par_iter()
@@ -100,7 +100,7 @@ fn hm3d_goals_are_in_every_house_with_four_rooms() {
 }
 
 #[test]
-fn generation_is_deterministic_and_varied() {
+fn scene_generation_is_deterministic_and_varied() {
     let cfg = ProceduralConfig::default();
     for seed in [0u64, 7, 123_456_789] {
         assert_eq!(generate(seed, &cfg), generate(seed, &cfg));
@@ -111,7 +111,7 @@ fn generation_is_deterministic_and_varied() {
 }
 
 #[test]
-fn floors_option_is_obeyed() {
+fn scene_floors_option_is_obeyed() {
     for floors in 1..=3u32 {
         let cfg = ProceduralConfig { floors: Some(floors), ..ProceduralConfig::default() };
         for seed in 0..40 {
@@ -123,7 +123,7 @@ fn floors_option_is_obeyed() {
 }
 
 #[test]
-fn config_parses_from_toml_and_rejects_bad_values() {
+fn scene_config_parses_from_toml_and_rejects_bad_values() {
     let cfg = ProceduralConfig::from_toml("floors = 2\nrooms = { min = 6, max = 9 }\nclutter = 0.2\n").unwrap();
     assert_eq!(cfg.floors, Some(2));
     assert_eq!((cfg.rooms.min, cfg.rooms.max), (6, 9));
@@ -144,7 +144,7 @@ fn config_parses_from_toml_and_rejects_bad_values() {
 /// structural validation and ground truth's reachability checks (all rooms
 /// reachable on foot, every object's goal region reachable, floors joined).
 #[test]
-fn generated_houses_pass_ground_truth_checks() {
+fn scene_generated_houses_pass_ground_truth_checks() {
     use pigeon::truth::{check_scene, GroundTruth, TruthConfig};
     let cfg = ProceduralConfig::default();
     let truth = TruthConfig::default();

@@ -49,7 +49,7 @@ pub fn attempt(seed: u64, attempt: u64, cfg: &ProceduralConfig) -> Option<Scene>
 
     let mut scene_floors = Vec::with_capacity(floors);
     for (k, rooms) in plan.floors.iter().enumerate() {
-        let segs = segments(rooms, plan.width, plan.depth);
+        let segs = segments(rooms, plan.widths[k], plan.depth);
         let blocked = |seg: &Segment| door_blocks(seg, k, rooms, plan.hall, &stairs);
         let doors = place_doors(&mut rng, rooms, &segs, t, k == 0, &blocked)?;
         let windows = place_windows(&mut rng, rooms, &segs, t, &doors, ceiling);

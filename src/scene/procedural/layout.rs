@@ -31,11 +31,12 @@ pub struct PlanRoom {
     pub rect: Rect,
 }
 
-/// The whole house in plan: footprint `[0, width] x [0, depth]`, rooms per
-/// floor, and the hallway rectangle shared by all floors (if any).
+/// The whole house in plan: floor `k` covers `[0, widths[k]] x [0, depth]`
+/// (upper floors may be shorter than the ground floor), rooms per floor, and
+/// the stretch of hallway that every floor has (where the stairs go).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Plan {
-    pub width: f32,
+    pub widths: Vec<f32>,
     pub depth: f32,
     pub hall: Option<Rect>,
     pub floors: Vec<Vec<PlanRoom>>,
@@ -106,24 +107,35 @@ pub fn lay_out(
     let band_len = |band: &[RoomSpec], d: f32| band.iter().map(|r| width_of(r, d)).sum::<f32>();
     let stair_len = stair.map(|s| s.run + 2.0 * LANDING + thickness + 0.3).unwrap_or(0.0);
 
+    let depth = depths[0] + hw + depths[1];
+    // Upper floors may be shorter than the ground floor (the rest of the
+    // ground floor has a roof over it), as long as they hold the stairs;
+    // a house with an end room keeps all floors full length.
+    let shrink = floors > 1 && ends.iter().all(Option::is_none);
+    let floor_lens = |bands: &[[Vec<RoomSpec>; 2]], depths: &[f32; 2]| -> Vec<f32> {
+        let need: Vec<f32> = bands
+            .iter()
+            .map(|band| band_len(&band[0], depths[0]).max(band_len(&band[1], depths[1])).max(stair_len))
+            .collect();
+        let longest = need.iter().copied().fold(0.0, f32::max);
+        need.iter()
+            .enumerate()
+            .map(|(k, &n)| if k == 0 || !shrink { longest } else { n.max(cfg.floor_area.min / depth + 0.1) })
+            .collect()
+    };
+
     // Fill bands that would be stretched a lot with one more room, while the
     // configured room count allows.
-    let mut hall_len;
     loop {
-        hall_len = stair_len;
-        for band in &bands {
-            for b in 0..2 {
-                hall_len = hall_len.max(band_len(&band[b], depths[b]));
-            }
-        }
+        let lens = floor_lens(&bands, &depths);
         let mut grew = false;
         'fill: for (k, band) in bands.iter_mut().enumerate() {
             for b in 0..2 {
                 let len = band_len(&band[b], depths[b]);
-                if hall_len / len > 1.45 && total_rooms < cfg.rooms.max as usize {
+                if lens[k] / len > 1.45 && total_rooms < cfg.rooms.max as usize {
                     let fp = FloorProgram { hallway: true, rooms: band.iter().flatten().copied().collect() };
                     let ty = extra_type(rng, &fp, k == 0, floors == 1);
-                    let area = ((hall_len - len) * depths[b]).clamp(4.0, target_area(rng, ty, false).max(6.0));
+                    let area = ((lens[k] - len) * depths[b]).clamp(4.0, target_area(rng, ty, false).max(6.0));
                     band[b].push(RoomSpec { ty, area });
                     total_rooms += 1;
                     grew = true;
@@ -136,45 +148,75 @@ pub fn lay_out(
         }
     }
 
-    let mut depth = depths[0] + hw + depths[1];
-    let mut end_w = ends[0].map(|r| snap((r.area / depth).clamp(3.2, 6.5))).unwrap_or(0.0);
+    let mut lens = floor_lens(&bands, &depths);
+    // A small room alone in a long band would become a 20 m^2 bathroom or
+    // closet: make it a bedroom (or office) instead, keeping one bathroom.
+    let mut baths = bands.iter().flatten().flatten().filter(|r| r.ty == RoomType::Bathroom).count();
+    for (k, band) in bands.iter_mut().enumerate() {
+        for b in 0..2 {
+            let stretch = lens[k] / band_len(&band[b], depths[b]);
+            if band[b].len() != 1 || stretch < 1.6 {
+                continue;
+            }
+            let room = &mut band[b][0];
+            match room.ty {
+                RoomType::Bathroom if baths > 1 => {
+                    room.ty = RoomType::Bedroom;
+                    baths -= 1;
+                }
+                RoomType::Laundry | RoomType::Storage => {
+                    room.ty = if k == 0 { RoomType::Office } else { RoomType::Bedroom };
+                }
+                _ => {}
+            }
+        }
+    }
+    lens = floor_lens(&bands, &depths);
+    let mut depth = depth;
+    let mut end_w = ends[0].map(|r| snap((r.area / depth).max(0.45 * depth).clamp(3.6, 6.5))).unwrap_or(0.0);
     if ends.iter().any(Option::is_some) && end_w == 0.0 {
         end_w = snap(3.6);
     }
-    let area = (hall_len + end_w) * depth;
+    let area = (lens[0] + end_w) * depth;
     let (amin, amax) = (cfg.floor_area.min, cfg.floor_area.max);
     if area < amin || area > amax {
         let target = if area < amin { amin * 1.02 } else { amax * 0.98 };
         let s = (target / area).sqrt();
         depths = [snap(depths[0] * s), snap(depths[1] * s)];
-        hall_len *= s;
-        end_w = snap(end_w * s);
         depth = depths[0] + hw + depths[1];
-        hall_len = hall_len.max(stair_len);
+        end_w = snap(end_w * s);
+        for l in lens.iter_mut() {
+            *l = (*l * s).max(stair_len).max(amin / depth + 0.1);
+        }
     }
-    let hall_len = snap(hall_len);
-    let width = hall_len + end_w;
-    let area = width * depth;
-    if area < amin - 0.5 || area > amax + 0.5 || depths.iter().any(|&d| d < MIN_ROOM_WIDTH) {
+    let lens: Vec<f32> = lens.iter().map(|&l| snap(l + 0.024)).collect();
+    let width = lens[0] + end_w;
+    for (k, &l) in lens.iter().enumerate() {
+        let area = (l + if k == 0 || ends[k].is_some() { end_w } else { 0.0 }) * depth;
+        if area < amin - 0.5 || area > amax + 0.5 {
+            return None;
+        }
+    }
+    if depths.iter().any(|&d| d < MIN_ROOM_WIDTH) {
         return None;
     }
-    let (hx0, hx1) = match (end_w > 0.0, end_side_west) {
-        (false, _) => (0.0, width),
-        (true, true) => (end_w, width),
-        (true, false) => (0.0, hall_len),
-    };
     let band_y = [(0.0, depths[0]), (depths[0] + hw, depth)];
-    let hall = hallway.then(|| Rect::new(hx0, depths[0], hx1, depths[0] + hw));
+    let hall_x0 = if end_w > 0.0 && end_side_west { end_w } else { 0.0 };
+    let shortest = lens.iter().copied().fold(f32::INFINITY, f32::min);
+    // the stretch of hallway every floor has: where the stairs go
+    let hall = hallway.then(|| Rect::new(hall_x0, depths[0], hall_x0 + shortest, depths[0] + hw));
 
     let mut plan_floors = Vec::with_capacity(floors);
+    let mut widths = Vec::with_capacity(floors);
     for (k, band) in bands.iter_mut().enumerate() {
+        let (hx0, hx1) = (hall_x0, hall_x0 + lens[k]);
         let mut rooms = Vec::new();
         if let Some(end) = ends[k] {
-            let (x0, x1) = if end_side_west { (0.0, end_w) } else { (hall_len, width) };
+            let (x0, x1) = if end_side_west { (0.0, end_w) } else { (lens[k], lens[k] + end_w) };
             rooms.push(PlanRoom { ty: end.ty, rect: Rect::new(x0, 0.0, x1, depth) });
         }
-        if let Some(h) = hall {
-            rooms.push(PlanRoom { ty: RoomType::Hallway, rect: h });
+        if hallway {
+            rooms.push(PlanRoom { ty: RoomType::Hallway, rect: Rect::new(hx0, depths[0], hx1, depths[0] + hw) });
         }
         for b in 0..2 {
             band[b].shuffle(rng);
@@ -192,7 +234,9 @@ pub fn lay_out(
                 x = next;
             }
         }
+        widths.push(lens[k] + if ends[k].is_some() { end_w } else { 0.0 });
         plan_floors.push(rooms);
     }
-    Some(Plan { width, depth, hall, floors: plan_floors })
+    debug_assert!((widths[0] - width).abs() < 1e-3);
+    Some(Plan { widths, depth, hall, floors: plan_floors })
 }

@@ -10,6 +10,7 @@ use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
 use super::space::{Facing, Frame, Piece, Space};
+use super::super::rect::Rect;
 use super::{jitter, wall_spots};
 use crate::scene::category::{Category, RoomType};
 
@@ -142,6 +143,11 @@ fn tv_and_sofa(job: &mut RoomJob<'_>) -> bool {
                     let table = Piece::from_back(Category::Table, "coffee_table", ct, frame.facing.opposite(), ct_back);
                     job.space.try_place(vec![table]);
                 }
+                // nothing else goes between the TV and the sofa
+                let half = sofa[0].max(tv[0]) * 0.5;
+                let p = frame.point(-half, tv[1]);
+                let q = frame.point(half, tv[1] + gap);
+                job.space.pieces[n].reserve.push(Rect::new(p[0], p[1], q[0], q[1]));
                 return true;
             }
         }
