@@ -96,6 +96,165 @@ impl Category {
     }
 }
 
+/// HM3D ObjectNav goal labels as the Habitat datasets spell them.
+const HM3D_LABELS: &[(&str, Category)] = &[
+    ("chair", Category::Chair),
+    ("bed", Category::Bed),
+    ("plant", Category::Plant),
+    ("toilet", Category::Toilet),
+    ("tv_monitor", Category::TvMonitor),
+    ("sofa", Category::Sofa),
+];
+
+/// The 21 MP3D ObjectNav goal labels (Habitat's `mpcat40` subset).
+const MP3D_LABELS: &[(&str, Category)] = &[
+    ("chair", Category::Chair),
+    ("table", Category::Table),
+    ("picture", Category::Picture),
+    ("cabinet", Category::Cabinet),
+    ("cushion", Category::Cushion),
+    ("sofa", Category::Sofa),
+    ("bed", Category::Bed),
+    ("chest_of_drawers", Category::ChestOfDrawers),
+    ("plant", Category::Plant),
+    ("sink", Category::Sink),
+    ("toilet", Category::Toilet),
+    ("stool", Category::Stool),
+    ("towel", Category::Towel),
+    ("tv_monitor", Category::TvMonitor),
+    ("shower", Category::Shower),
+    ("bathtub", Category::Bathtub),
+    ("counter", Category::Counter),
+    ("fireplace", Category::Fireplace),
+    ("gym_equipment", Category::GymEquipment),
+    ("seating", Category::Seating),
+    ("clothes", Category::Clothes),
+];
+
+/// The 16 ProcTHOR ObjectNav targets (procthor-rl `robothor_habitat2022`).
+pub const PROCTHOR_TARGETS: [&str; 16] = [
+    "AlarmClock",
+    "Apple",
+    "BaseballBat",
+    "BasketBall",
+    "Bed",
+    "Bowl",
+    "Chair",
+    "GarbageCan",
+    "HousePlant",
+    "Laptop",
+    "Mug",
+    "Sofa",
+    "SprayBottle",
+    "Television",
+    "Toilet",
+    "Vase",
+];
+
+/// AI2-THOR `objectType` names mapped onto our categories. The 16 ObjectNav
+/// targets map one-to-one and no other type maps onto a target's category, so
+/// an imported house has exactly the goal instances ProcTHOR's own ObjectNav
+/// would count. Types not listed here become [`Category::Other`].
+const PROCTHOR_TYPES: &[(&str, Category)] = &[
+    // the 16 targets
+    ("AlarmClock", Category::AlarmClock),
+    ("Apple", Category::Apple),
+    ("BaseballBat", Category::BaseballBat),
+    ("BasketBall", Category::Basketball),
+    ("Bed", Category::Bed),
+    ("Bowl", Category::Bowl),
+    ("Chair", Category::Chair),
+    ("GarbageCan", Category::GarbageCan),
+    ("HousePlant", Category::Plant),
+    ("Laptop", Category::Laptop),
+    ("Mug", Category::Mug),
+    ("Sofa", Category::Sofa),
+    ("SprayBottle", Category::SprayBottle),
+    ("Television", Category::TvMonitor),
+    ("Toilet", Category::Toilet),
+    ("Vase", Category::Vase),
+    // furniture and fixtures with a close MP3D-style category
+    ("ArmChair", Category::Seating),
+    ("Ottoman", Category::Seating),
+    ("Stool", Category::Stool),
+    ("Footstool", Category::Stool),
+    ("DiningTable", Category::DiningTable),
+    ("CoffeeTable", Category::Table),
+    ("SideTable", Category::Table),
+    ("Desk", Category::Desk),
+    ("Dresser", Category::ChestOfDrawers),
+    ("TVStand", Category::Cabinet),
+    ("Cabinet", Category::Cabinet),
+    ("Safe", Category::Cabinet),
+    ("Shelf", Category::Shelf),
+    ("ShelvingUnit", Category::Shelf),
+    ("CounterTop", Category::Counter),
+    ("Sink", Category::Sink),
+    ("SinkBasin", Category::Sink),
+    ("Fridge", Category::Refrigerator),
+    ("StoveBurner", Category::Stove),
+    ("Bathtub", Category::Bathtub),
+    ("BathtubBasin", Category::Bathtub),
+    ("ShowerHead", Category::Shower),
+    ("ShowerDoor", Category::Shower),
+    ("ShowerGlass", Category::Shower),
+    ("ShowerCurtain", Category::Shower),
+    ("FloorLamp", Category::Lamp),
+    ("DeskLamp", Category::Lamp),
+    ("Painting", Category::Picture),
+    ("Poster", Category::Picture),
+    ("Towel", Category::Towel),
+    ("HandTowel", Category::Towel),
+    ("Pillow", Category::Cushion),
+    ("Boots", Category::Clothes),
+    ("Dumbbell", Category::GymEquipment),
+];
+
+/// Labels from Habitat-style datasets are compared case-insensitively with
+/// spaces and hyphens read as underscores (`"TV monitor"` is `tv_monitor`).
+fn label_matches(table_label: &str, label: &str) -> bool {
+    let label = label.trim();
+    table_label.len() == label.len()
+        && table_label.bytes().zip(label.bytes()).all(|(t, l)| {
+            let l = match l {
+                b' ' | b'-' => b'_',
+                other => other.to_ascii_lowercase(),
+            };
+            t == l
+        })
+}
+
+impl Category {
+    /// The category of an HM3D ObjectNav goal label; `None` for labels outside
+    /// the six HM3D goals.
+    pub fn from_hm3d(label: &str) -> Option<Category> {
+        HM3D_LABELS
+            .iter()
+            .find(|(name, _)| label_matches(name, label))
+            .map(|&(_, c)| c)
+    }
+
+    /// The category of an MP3D ObjectNav goal label (the 21 categories);
+    /// `None` for other labels.
+    pub fn from_mp3d(label: &str) -> Option<Category> {
+        MP3D_LABELS
+            .iter()
+            .find(|(name, _)| label_matches(name, label))
+            .map(|&(_, c)| c)
+    }
+
+    /// The category of an AI2-THOR/ProcTHOR `objectType`, compared
+    /// case-insensitively. Every type has one: those without a close category
+    /// (kitchenware, small props, appliances) become [`Category::Other`].
+    pub fn from_procthor(object_type: &str) -> Category {
+        let object_type = object_type.trim();
+        PROCTHOR_TYPES
+            .iter()
+            .find(|(name, _)| name.eq_ignore_ascii_case(object_type))
+            .map_or(Category::Other, |&(_, c)| c)
+    }
+}
+
 impl std::fmt::Display for Category {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.write_str(self.name())
@@ -160,6 +319,33 @@ impl RoomType {
     }
 }
 
+impl RoomType {
+    /// The room type of a ProcTHOR `roomType` (ProcTHOR uses Kitchen,
+    /// LivingRoom, Bedroom and Bathroom; a few other spellings are accepted).
+    /// Unknown types become [`RoomType::Other`] rather than an error, because a
+    /// room's type only colours it and guides placement.
+    pub fn from_procthor(room_type: &str) -> RoomType {
+        const TABLE: &[(&str, RoomType)] = &[
+            ("LivingRoom", RoomType::LivingRoom),
+            ("Kitchen", RoomType::Kitchen),
+            ("DiningRoom", RoomType::DiningRoom),
+            ("Bedroom", RoomType::Bedroom),
+            ("Bathroom", RoomType::Bathroom),
+            ("Hallway", RoomType::Hallway),
+            ("Office", RoomType::Office),
+            ("LaundryRoom", RoomType::Laundry),
+            ("Laundry", RoomType::Laundry),
+            ("Storage", RoomType::Storage),
+            ("Closet", RoomType::Storage),
+        ];
+        let room_type = room_type.trim();
+        TABLE
+            .iter()
+            .find(|(name, _)| name.eq_ignore_ascii_case(room_type))
+            .map_or(RoomType::Other, |&(_, r)| r)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -175,5 +361,48 @@ mod tests {
             let json = serde_json::to_string(&r).unwrap();
             assert_eq!(json, format!("\"{}\"", r.name()));
         }
+    }
+    #[test]
+    fn procthor_targets_map_one_to_one_onto_distinct_categories() {
+        let mapped: Vec<Category> = PROCTHOR_TARGETS.iter().map(|t| Category::from_procthor(t)).collect();
+        assert!(mapped.iter().all(|&c| c != Category::Other), "{mapped:?}");
+        let mut distinct = mapped.clone();
+        distinct.sort();
+        distinct.dedup();
+        assert_eq!(distinct.len(), 16);
+        // no non-target type lands on a target's category
+        for (name, c) in PROCTHOR_TYPES {
+            if !PROCTHOR_TARGETS.contains(name) {
+                assert!(!mapped.contains(c), "{name} maps onto target category {c}");
+            }
+        }
+        assert_eq!(Category::from_procthor("Television"), Category::TvMonitor);
+        assert_eq!(Category::from_procthor("housePlant"), Category::Plant);
+        assert_eq!(Category::from_procthor("Spatula"), Category::Other);
+    }
+
+    #[test]
+    fn hm3d_and_mp3d_labels_map() {
+        for c in HM3D_GOALS {
+            assert_eq!(Category::from_hm3d(c.name()), Some(c));
+        }
+        assert_eq!(Category::from_hm3d("TV monitor"), Some(Category::TvMonitor));
+        assert_eq!(Category::from_hm3d("table"), None);
+        assert_eq!(MP3D_LABELS.len(), 21);
+        for (label, c) in MP3D_LABELS {
+            assert_eq!(Category::from_mp3d(label), Some(*c));
+            assert_eq!(c.name(), *label);
+        }
+        assert_eq!(Category::from_mp3d("Chest of drawers"), Some(Category::ChestOfDrawers));
+        assert_eq!(Category::from_mp3d("apple"), None);
+    }
+
+    #[test]
+    fn procthor_room_types_map() {
+        assert_eq!(RoomType::from_procthor("LivingRoom"), RoomType::LivingRoom);
+        assert_eq!(RoomType::from_procthor("Kitchen"), RoomType::Kitchen);
+        assert_eq!(RoomType::from_procthor("Bedroom"), RoomType::Bedroom);
+        assert_eq!(RoomType::from_procthor("Bathroom"), RoomType::Bathroom);
+        assert_eq!(RoomType::from_procthor("Garage"), RoomType::Other);
     }
 }

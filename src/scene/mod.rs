@@ -7,6 +7,7 @@
 
 pub mod category;
 pub mod model;
+pub mod procthor;
 
 pub use category::{Category, RoomType, HM3D_GOALS};
 pub use model::{
