@@ -4,6 +4,9 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+pub mod scene;
+pub mod scene_import;
+
 /// Training data, verifiable rewards and checkpoint validation for VLM object
 /// navigation by Points of Interest (PIGEON).
 #[derive(Debug, Parser)]
@@ -18,7 +21,11 @@ pub struct Cli {
 }
 
 #[derive(Debug, Subcommand)]
-pub enum Command {}
+pub enum Command {
+    /// Make, import and inspect scenes (houses).
+    #[command(subcommand)]
+    Scene(scene::SceneCommand),
+}
 
 /// Parse the command line, run the subcommand, and turn errors into a message
 /// and a non-zero exit code.
@@ -35,7 +42,9 @@ pub fn main() -> ExitCode {
 }
 
 fn run(command: Command) -> anyhow::Result<()> {
-    match command {}
+    match command {
+        Command::Scene(command) => scene::run(command),
+    }
 }
 
 fn init_logging(filter: &str) {
