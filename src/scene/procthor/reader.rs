@@ -108,6 +108,9 @@ impl Iterator for HouseReader {
                     if bytes.iter().all(u8::is_ascii_whitespace) {
                         continue;
                     }
+                    while bytes.last().is_some_and(|b| matches!(b, b'\n' | b'\r')) {
+                        bytes.pop();
+                    }
                     return Some(utf8(&self.file, index, bytes));
                 }
             }
