@@ -101,9 +101,9 @@ fn procthor_points_land_at_x_z_y_and_the_plan_is_not_mirrored() {
 #[test]
 fn a_long_object_turned_90_degrees_runs_along_y() {
     let s = import_one("rect_room.json");
-    // fixture sofa: 2.0 m wide (Unity x), 0.9 deep, rotation.y = 90
+    // fixture sofa: 2.0 m wide (Unity x), 0.82 high (y), 0.9 deep (z), rotation.y = 90
     let sofa = object(&s, "1|0|0");
-    assert_eq!(sofa.size, [2.0, 0.9, 0.9]);
+    assert_eq!(sofa.size, [2.0, 0.9, 0.82]);
     let (dx, dy) = plan_extent(sofa);
     assert!(close(dx, 0.9) && close(dy, 2.0), "footprint {dx} x {dy}");
     // Unity yaw 90 (clockwise from above) is our -90 (counter-clockwise positive)

@@ -169,27 +169,27 @@ def l_room():
     baseball bat lying on the floor (rotation z = 90), one object with an
     explicit objectType, an exterior door with its exterior face present."""
     h = HouseBuilder("bedroom", 2.7)
-    corners = [(0, 0), (5, 0), (5, 2), (2, 2), (2, 4), (0, 4)]
+    corners = [(0, 0), (6, 0), (6, 2.5), (2.5, 2.5), (2.5, 5), (0, 5)]
     faces = h.room(2, "Bedroom", corners)
-    # faces run clockwise: (0,4)->(2,4), (2,4)->(2,2), (2,2)->(5,2), (5,2)->(5,0), (5,0)->(0,0), (0,0)->(0,4)
+    # faces run clockwise: (0,5)->(2.5,5), (2.5,5)->(2.5,2.5), (2.5,2.5)->(6,2.5), (6,2.5)->(6,0), (6,0)->(0,0), (0,0)->(0,5)
     w_notch, w_east = faces[2], faces[3]
     ext_east = h.exterior_of(w_east)
     h.door("door|2|0", "Doorframe_2", "room|2", "room|2", w_east, ext_east, 0.5, 1.5, 2.07)
-    h.window("window|2|0", "Window_Fixed_36x48", "room|2", w_notch, "wall|exterior|2.00|2.00|5.00|2.00",
+    h.window("window|2|0", "Window_Fixed_36x48", "room|2", w_notch, "wall|exterior|2.50|2.50|6.00|2.50",
              1.04, 1.96, 0.9, 2.12)
     h.objects = [
         obj("Bed|2|0", "Bed_1", (1.2, 0.455, 1.0), (0, 90, 0)),
         obj("SideTable|2|1", "RoboTHOR_side_table_hol", (2.6, 0.25, 0.4), children=[
             obj("AlarmClock|surface|2|2", "Alarm_Clock_1", (2.6, 0.61, 0.4), (0, 180, 0), kinematic=False),
         ]),
-        obj("Chair|2|3", "Chair_002_1", (1.0, 0.48, 3.0), (0, 37, 0), kinematic=False),
+        obj("Chair|2|3", "Chair_002_1", (1.0, 0.48, 3.6), (0, 37, 0), kinematic=False),
         obj("BaseballBat|2|4", "BaseballBat_1", (3.7, 0.04, 0.6), (0, 30, 90), kinematic=False),
         obj("BasketBall|2|5", "Basketball_1", (3.0, 0.12, 1.7), kinematic=False),
-        obj("Desk|2|6", "Desk_229_1", (1.0, 0.375, 3.7), (0, 180, 0), children=[
-            obj("Laptop|surface|2|7", "Laptop_1", (1.0, 0.89, 3.7), (0, 180, 0), kinematic=False),
+        obj("Desk|2|6", "Desk_229_1", (1.0, 0.375, 4.6), (0, 180, 0), children=[
+            obj("Laptop|surface|2|7", "Laptop_1", (1.0, 0.89, 4.6), (0, 180, 0), kinematic=False),
         ]),
         # Objaverse-era houses name the type explicitly; it wins over the asset's
-        obj("2|8|0", "Chair_002_2", (0.5, 0.61, 2.4), (0, 90, 0), kinematic=False, objectType="ArmChair"),
+        obj("2|8|0", "Chair_002_2", (1.9, 0.61, 4.0), (0, 270, 0), kinematic=False, objectType="ArmChair"),
     ]
     return h.house()
 
@@ -299,10 +299,32 @@ ASSET_TYPES = {
 }
 
 
-def test_asset_db():
+def lowest_centres(houses):
+    """assetId -> the lowest centre height (position.y) it is placed at."""
+    low = {}
+
+    def visit(o):
+        tilted = o["rotation"]["x"] != 0 or o["rotation"]["z"] != 0
+        if not tilted:  # a tilted asset's height is not its y extent
+            low[o["assetId"]] = min(low.get(o["assetId"], 1e9), o["position"]["y"])
+        for c in o.get("children", []):
+            visit(c)
+
+    for h in houses:
+        for o in h["objects"]:
+            visit(o)
+    return low
+
+
+def test_asset_db(houses):
+    """Our sizes by type; an asset's height is capped at twice the lowest
+    centre it is placed at, so every fixture object stands on or above the floor."""
+    low = lowest_centres(houses)
     db = {}
     for asset_id, t in sorted(ASSET_TYPES.items()):
         x, y, z = TEST_SIZES[t]
+        if asset_id in low:
+            y = min(y, round(2 * low[asset_id], 3))
         db.setdefault(t, []).append({
             "assetId": asset_id,
             "boundingBox": {"x": x, "y": y, "z": z},
@@ -343,7 +365,7 @@ def main():
     write_json("l_room.json", l_shape)
     write_json("four_rooms.json", four)
     write_jsonl_gz("houses.jsonl.gz", [rect, l_shape, four])
-    write_json("test-asset-database.json", test_asset_db())
+    write_json("test-asset-database.json", test_asset_db([rect, l_shape, four]))
 
     def no_child_position(h):
         del h["objects"][1]["children"][0]["position"]

@@ -22,7 +22,7 @@ pub struct Cli {
 
 #[derive(Debug, Subcommand)]
 pub enum Command {
-    /// Make, import and inspect scenes (houses).
+    /// Make, import and inspect houses (procedural, ProcTHOR, native JSON).
     #[command(subcommand)]
     Scene(scene::SceneCommand),
 }
@@ -43,7 +43,7 @@ pub fn main() -> ExitCode {
 
 fn run(command: Command) -> anyhow::Result<()> {
     match command {
-        Command::Scene(command) => scene::run(command),
+        Command::Scene(c) => scene::run(c),
     }
 }
 

@@ -11,7 +11,9 @@ use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::scene::model::{OpeningKind, Scene};
-use crate::scene::procthor::{self, AssetDb, HouseReader, ImportError};
+use crate::scene::procthor::{self, AssetDb, HouseReader, HouseRef, HouseText, ImportError};
+use crate::scene::{native, validate};
+use crate::truth::{check_scene, GroundTruth, TruthConfig};
 
 /// Houses converted in parallel before their files are written in order.
 const BATCH: usize = 64;
@@ -68,6 +70,9 @@ struct SceneLine {
     doors: usize,
     windows: usize,
     objects: usize,
+    /// What `truth::check_scene` found (unreachable rooms or objects, ...);
+    /// the scene is written anyway, these are for the user to judge.
+    problems: Vec<String>,
 }
 
 #[derive(Debug, Serialize)]
@@ -121,6 +126,7 @@ pub fn run(args: &ImportProcthorArgs) -> anyhow::Result<()> {
     let progress = ProgressBar::new_spinner().with_style(
         ProgressStyle::with_template("{spinner} {pos} houses ({per_sec}) {msg}").expect("static template"),
     );
+    let truth = TruthConfig::default();
     let mut written: HashMap<String, usize> = HashMap::new();
     let mut houses = reader.take(args.limit.unwrap_or(usize::MAX)).peekable();
     let mut stop: Option<anyhow::Error> = None;
@@ -128,20 +134,17 @@ pub fn run(args: &ImportProcthorArgs) -> anyhow::Result<()> {
         let batch: Vec<_> = houses.by_ref().take(BATCH).collect();
         let results: Vec<_> = batch
             .into_par_iter()
-            .map(|text| {
-                let text = text?;
-                let index = text.index;
-                procthor::import_house_text(&file, single, &text, &assets).map(|scene| (index, scene))
-            })
+            .map(|text| import_and_check(&file, single, text?, &assets, &truth))
             .collect();
         for result in results {
             summary.houses_read += 1;
             progress.inc(1);
-            let outcome = result.and_then(|(index, scene)| {
-                write_one(&args.out, &file, index, &scene, &mut written).map(|line| (line, scene))
-            });
+            let outcome = result.and_then(|checked| write_one(&args.out, &file, checked, &mut written));
             match outcome {
-                Ok((line, _scene)) => {
+                Ok(line) => {
+                    for problem in &line.problems {
+                        tracing::warn!("{}: {problem}", line.id);
+                    }
                     summary.imported += 1;
                     summary.scenes.push(line);
                 }
@@ -177,15 +180,54 @@ pub fn run(args: &ImportProcthorArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// Write `scene` as `<out>/<id>.json` and describe it.
+/// A converted house that passed `scene::validate`, with what
+/// `truth::check_scene` found.
+struct Checked {
+    index: usize,
+    scene: Scene,
+    problems: Vec<String>,
+}
+
+/// Convert one house, validate it (an invalid scene is a bad house and is not
+/// written) and check it against its ground truth.
+fn import_and_check(
+    file: &str,
+    single: bool,
+    text: HouseText,
+    assets: &AssetDb,
+    truth: &TruthConfig,
+) -> Result<Checked, ImportError> {
+    let index = text.index;
+    let scene = procthor::import_house_text(file, single, &text, assets)?;
+    let bad = |field: String, message: String| ImportError::House {
+        file: file.to_string(),
+        house: HouseRef { index, id: Some(scene.id.clone()) },
+        field,
+        message,
+    };
+    if let Err(invalid) = validate(&scene) {
+        let first = &invalid.issues[0];
+        return Err(bad(
+            format!("(converted scene) {}.{}", first.item, first.field),
+            format!("the imported scene is not valid: {invalid}"),
+        ));
+    }
+    let gt = GroundTruth::build(&scene, truth)
+        .map_err(|e| bad("(ground truth)".into(), e.to_string()))?;
+    let problems = check_scene(&scene, &gt).problems.iter().map(|p| p.to_string()).collect();
+    Ok(Checked { index, scene, problems })
+}
+
+/// Write the scene as `<out>/<id>.json` (temporary name, then rename) and
+/// describe it.
 fn write_one(
     out: &Path,
     file: &str,
-    index: usize,
-    scene: &Scene,
+    checked: Checked,
     written: &mut HashMap<String, usize>,
 ) -> Result<SceneLine, ImportError> {
-    let house = || procthor::HouseRef {
+    let Checked { index, scene, problems } = checked;
+    let house = || HouseRef {
         index,
         id: Some(scene.id.clone()),
     };
@@ -198,41 +240,24 @@ fn write_one(
         });
     }
     let path = out.join(format!("{}.json", scene.id));
-    save_scene(scene, &path).map_err(|e| ImportError::House {
+    native::save(&scene, &path).map_err(|e| ImportError::House {
         file: file.to_string(),
         house: house(),
         field: "(output)".into(),
-        message: format!("{}: {e:#}", path.display()),
+        message: e.to_string(),
     })?;
     written.insert(scene.id.clone(), index);
-    let openings = |kind| {
-        scene.floors[0]
-            .walls
-            .iter()
-            .flat_map(|w| &w.openings)
-            .filter(|o| o.kind == kind)
-            .count()
-    };
+    let floor = &scene.floors[0];
+    let openings = |kind| floor.walls.iter().flat_map(|w| &w.openings).filter(|o| o.kind == kind).count();
     Ok(SceneLine {
         house_index: index,
         id: scene.id.clone(),
         file: path.display().to_string(),
-        rooms: scene.floors[0].rooms.len(),
-        walls: scene.floors[0].walls.len(),
+        rooms: floor.rooms.len(),
+        walls: floor.walls.len(),
         doors: openings(OpeningKind::Door),
         windows: openings(OpeningKind::Window),
-        objects: scene.floors[0].objects.len(),
+        objects: floor.objects.len(),
+        problems,
     })
-}
-
-/// Native JSON written to a temporary name in the same directory, then renamed.
-fn save_scene(scene: &Scene, path: &Path) -> anyhow::Result<()> {
-    let tmp = path.with_extension("json.tmp");
-    let mut bytes = serde_json::to_vec_pretty(scene)?;
-    bytes.push(b'\n');
-    std::fs::write(&tmp, &bytes)?;
-    std::fs::rename(&tmp, path).inspect_err(|_| {
-        let _ = std::fs::remove_file(&tmp);
-    })?;
-    Ok(())
 }
