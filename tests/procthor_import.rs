@@ -99,7 +99,7 @@ fn procthor_points_land_at_x_z_y_and_the_plan_is_not_mirrored() {
 }
 
 #[test]
-fn a_long_object_turned_90_degrees_runs_along_y() {
+fn procthor_a_long_object_turned_90_degrees_runs_along_y() {
     let s = import_one("rect_room.json");
     // fixture sofa: 2.0 m wide (Unity x), 0.82 high (y), 0.9 deep (z), rotation.y = 90
     let sofa = object(&s, "1|0|0");
@@ -121,7 +121,7 @@ fn a_long_object_turned_90_degrees_runs_along_y() {
 }
 
 #[test]
-fn sizes_types_and_children_come_from_the_asset_database() {
+fn procthor_sizes_types_and_children_come_from_the_asset_database() {
     let s = import_one("four_rooms.json");
     let tv = object(&s, "Television|surface|3|2");
     // fixture DB: Television 1.1 wide, 0.7 high, 0.2 deep -> [1.1, 0.2, 0.7]
@@ -150,7 +150,7 @@ fn sizes_types_and_children_come_from_the_asset_database() {
 }
 
 #[test]
-fn doors_and_windows_sit_at_the_right_place_on_the_right_wall() {
+fn procthor_doors_and_windows_sit_at_the_right_place_on_the_right_wall() {
     let s = import_one("four_rooms.json");
     let doors = opening_centres(&s, OpeningKind::Door);
     let windows = opening_centres(&s, OpeningKind::Window);
@@ -183,7 +183,7 @@ fn doors_and_windows_sit_at_the_right_place_on_the_right_wall() {
 }
 
 #[test]
-fn both_faces_of_a_wall_become_one_wall() {
+fn procthor_both_faces_of_a_wall_become_one_wall() {
     let s = import_one("four_rooms.json");
     let walls = &s.floors[0].walls;
     // 16 room faces + 8 exterior faces: 4 interior and 8 exterior walls
@@ -208,7 +208,7 @@ fn both_faces_of_a_wall_become_one_wall() {
 }
 
 #[test]
-fn a_jsonl_gz_gives_the_same_houses_as_the_json_files() {
+fn procthor_a_jsonl_gz_gives_the_same_houses_as_the_json_files() {
     let scenes = procthor::import_file(&fixtures().join("houses.jsonl.gz"), &assets()).unwrap();
     let ids: Vec<_> = scenes.iter().map(|s| s.id.as_str()).collect();
     assert_eq!(ids, ["houses-0", "houses-1", "houses-2"]);
@@ -235,7 +235,7 @@ fn import_error(name: &str) -> String {
 }
 
 #[test]
-fn a_bad_house_names_the_file_the_house_and_the_field() {
+fn procthor_a_bad_house_names_the_file_the_house_and_the_field() {
     let cases = [
         ("broken/missing_position.json", "objects[1].children[0]", "missing field `position`"),
         ("broken/unknown_asset.json", "objects[2].assetId", "unknown assetId 'Houseplant_999'"),
@@ -256,7 +256,7 @@ fn a_bad_house_names_the_file_the_house_and_the_field() {
 }
 
 #[test]
-fn the_good_houses_of_a_mixed_file_still_load_one_by_one() {
+fn procthor_the_good_houses_of_a_mixed_file_still_load_one_by_one() {
     let path = fixtures().join("broken/mixed.jsonl.gz");
     let reader = procthor::HouseReader::open(&path).unwrap();
     let db = assets();
@@ -275,4 +275,15 @@ fn the_good_houses_of_a_mixed_file_still_load_one_by_one() {
     assert_eq!(bad[0], (1, "objects[2].assetId".to_string()));
     assert_eq!(bad[1], (3, "doors[0].wall0".to_string()));
     assert_eq!(bad[2].0, 5);
+}
+
+#[test]
+fn procthor_fixture_houses_are_valid_and_fully_reachable() {
+    use pigeon::truth::{check_scene, GroundTruth, TruthConfig};
+    for scene in procthor::import_file(&fixtures().join("houses.jsonl.gz"), &assets()).unwrap() {
+        pigeon::scene::validate(&scene).unwrap_or_else(|e| panic!("{}: {e}", scene.id));
+        let gt = GroundTruth::build(&scene, &TruthConfig::default()).unwrap();
+        let report = check_scene(&scene, &gt);
+        assert!(report.is_ok(), "{}: {report}", scene.id);
+    }
 }
