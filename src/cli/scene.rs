@@ -31,6 +31,15 @@ pub enum SceneCommand {
     /// Import ProcTHOR houses (one `.json`, or a ProcTHOR-10K `.jsonl.gz`) as
     /// native scene files, one per house, and check each.
     ImportProcthor(ImportProcthorArgs),
+    /// Draw a top-down picture of a scene's ground truth: one panel per
+    /// floor, rooms coloured by type, walls, doors, stairs, labelled
+    /// objects, legend and scale bar; with `--category`, that category's
+    /// goal regions and geodesic distance field as a heat map.
+    Bev(super::scene_bev::BevArgs),
+    /// Print, as JSON, the geodesic distance from a point to the nearest
+    /// instance of a category and the floor that instance is on (null when
+    /// none can be reached).
+    Distance(super::scene_distance::DistanceArgs),
 }
 
 #[derive(Debug, Args)]
@@ -63,6 +72,8 @@ pub fn run(command: SceneCommand) -> anyhow::Result<()> {
         SceneCommand::Generate(args) => generate(args),
         SceneCommand::Stats(args) => print_stats(args),
         SceneCommand::ImportProcthor(args) => scene_import::run(&args),
+        SceneCommand::Bev(args) => super::scene_bev::run(args),
+        SceneCommand::Distance(args) => super::scene_distance::run(args),
     }
 }
 
