@@ -3,6 +3,7 @@
 
 use clap::Subcommand;
 
+use super::bench_procthor::ProcthorBenchArgs;
 use super::bench_scene::SceneBenchArgs;
 
 /// Which benchmark to run.
@@ -12,11 +13,15 @@ pub enum BenchCommand {
     /// floor, and generating + validating a 10-room two-floor house with its
     /// BEV layers (single thread).
     Scene(SceneBenchArgs),
+    /// ProcTHOR import: loading the asset database, and one house from JSON
+    /// to a validated scene with its BEV layers and checks (single thread).
+    Procthor(ProcthorBenchArgs),
 }
 
 /// Run one benchmark.
 pub fn run(command: BenchCommand) -> anyhow::Result<()> {
     match command {
         BenchCommand::Scene(args) => super::bench_scene::run(&args),
+        BenchCommand::Procthor(args) => super::bench_procthor::run(&args),
     }
 }
