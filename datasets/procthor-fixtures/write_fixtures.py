@@ -62,16 +62,19 @@ class HouseBuilder:
             faces.append(self._face(f"room|{num}", str(num), a, b))
         return faces
 
-    def _face(self, room_id, tag, a, b):
+    def _face(self, room_id, tag, a, b, top_first=False):
         lo = min(a, b)
         hi = max(a, b)
         wid = f"wall|{tag}|{fmt(lo[0])}|{fmt(lo[1])}|{fmt(hi[0])}|{fmt(hi[1])}"
         h = self.height
+        bottom = [v(a[0], 0, a[1]), v(b[0], 0, b[1])]
+        top = [v(a[0], h, a[1]), v(b[0], h, b[1])]
         self.walls.append({
             "id": wid,
             "roomId": room_id,
-            "polygon": [v(a[0], 0, a[1]), v(b[0], 0, b[1]), v(a[0], h, a[1]), v(b[0], h, b[1])],
-            "material": {"name": "PureWhite"},
+            # ProcTHOR lists room faces bottom edge first, exterior faces top edge first
+            "polygon": top + bottom if top_first else bottom + top,
+            "material": {"name": "BrownDrywall" if top_first else "PureWhite"},
         })
         return wid
 
@@ -79,7 +82,7 @@ class HouseBuilder:
         """The outside face of an exterior wall: the room's face run backwards."""
         p = next(w["polygon"] for w in self.walls if w["id"] == face_id)
         a, b = (p[0]["x"], p[0]["z"]), (p[1]["x"], p[1]["z"])
-        return self._face("exterior", "exterior", b, a)
+        return self._face("exterior", "exterior", b, a, top_first=True)
 
     def door(self, did, asset, room0, room1, wall0, wall1, x0, x1, top):
         self.doors.append({
