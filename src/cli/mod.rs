@@ -5,8 +5,10 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 
 pub mod bench;
+pub mod bench_procthor;
 pub mod bench_scene;
 pub mod scene;
+pub mod scene_import;
 pub mod scene_bev;
 pub mod scene_distance;
 
