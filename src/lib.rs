@@ -8,3 +8,4 @@
 pub mod cli;
 pub mod reward;
 pub mod scene;
+pub mod truth;

@@ -5,6 +5,13 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 
 mod score;
+pub mod bench;
+pub mod bench_procthor;
+pub mod bench_scene;
+pub mod scene;
+pub mod scene_import;
+pub mod scene_bev;
+pub mod scene_distance;
 
 /// Training data, verifiable rewards and checkpoint validation for VLM object
 /// navigation by Points of Interest (PIGEON).
@@ -33,6 +40,12 @@ pub enum Command {
     /// and field; the other lines are still scored and the exit code is 1
     /// (with --fail-fast: stop at the first bad line).
     Score(score::ScoreArgs),
+    /// Make, import and inspect houses (procedural, ProcTHOR, native JSON).
+    #[command(subcommand)]
+    Scene(scene::SceneCommand),
+    /// Speed benchmarks; each prints its figures (see docs/benchmarks.md).
+    #[command(subcommand)]
+    Bench(bench::BenchCommand),
 }
 
 /// Parse the command line, run the subcommand, and turn errors into a message
@@ -52,6 +65,8 @@ pub fn main() -> ExitCode {
 fn run(command: Command) -> anyhow::Result<()> {
     match command {
         Command::Score(args) => score::run(args),
+        Command::Scene(c) => scene::run(c),
+        Command::Bench(c) => bench::run(c),
     }
 }
 
