@@ -137,11 +137,11 @@ pub fn run(args: &ImportProcthorArgs) -> anyhow::Result<()> {
             .map(|text| import_and_check(&file, single, text?, &assets, &truth))
             .collect();
         for result in results {
-            summary.houses_read += 1;
             progress.inc(1);
             let outcome = result.and_then(|checked| write_one(&args.out, &file, checked, &mut written));
             match outcome {
                 Ok(line) => {
+                    summary.houses_read += 1;
                     for problem in &line.problems {
                         tracing::warn!("{}: {problem}", line.id);
                     }
@@ -149,6 +149,8 @@ pub fn run(args: &ImportProcthorArgs) -> anyhow::Result<()> {
                     summary.scenes.push(line);
                 }
                 Err(err) => {
+                    // a file error (unreadable, bad gzip) is not a house
+                    summary.houses_read += usize::from(err.is_house_error());
                     summary.failed += 1;
                     summary.errors.push(ErrorLine::from_error(&err));
                     if !(args.keep_going && err.is_house_error()) {
@@ -170,7 +172,7 @@ pub fn run(args: &ImportProcthorArgs) -> anyhow::Result<()> {
     );
     if let Some(err) = stop {
         return Err(err.context(format!(
-            "import stopped after {} of the houses read (use --keep-going to import the others)",
+            "import stopped after writing {} house(s) (use --keep-going to import the others)",
             summary.imported
         )));
     }
