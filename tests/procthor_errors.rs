@@ -119,3 +119,20 @@ fn procthor_error_a_missing_file_names_it() {
     assert!(!err.is_house_error());
     assert!(err.to_string().contains("no-such-houses.jsonl.gz: cannot open"), "{err}");
 }
+
+#[test]
+fn procthor_error_a_truncated_gzip_is_a_file_error_after_the_whole_houses() {
+    let db = AssetDb::load(&fixtures().join("test-asset-database.json")).unwrap();
+    let bytes = std::fs::read(fixtures().join("houses.jsonl.gz")).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let cut = dir.path().join("cut.jsonl.gz");
+    std::fs::write(&cut, &bytes[..bytes.len() - 40]).unwrap();
+    let reader = procthor::HouseReader::open(&cut).unwrap();
+    let items: Vec<_> = reader.collect();
+    // the first houses decompress whole; then the stream ends early
+    assert!(items.iter().take(2).all(|r| r.is_ok()), "{:?}", items.iter().map(|r| r.is_ok()).collect::<Vec<_>>());
+    let err = items.last().unwrap().as_ref().unwrap_err();
+    assert!(!err.is_house_error(), "{err}");
+    assert!(err.to_string().contains("cut.jsonl.gz: read failed"), "{err}");
+    assert!(procthor::import_file(&cut, &db).is_err());
+}
