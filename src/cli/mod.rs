@@ -1,5 +1,9 @@
 //! The `pigeon` command line: one subcommand per capability, each in its own file.
 
+pub mod bench;
+pub mod bench_render;
+pub mod sim;
+
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
@@ -18,7 +22,14 @@ pub struct Cli {
 }
 
 #[derive(Debug, Subcommand)]
-pub enum Command {}
+pub enum Command {
+    /// Simulator: render first-person frames of a scene.
+    #[command(subcommand)]
+    Sim(sim::SimCommand),
+    /// Run a speed benchmark and print its figures.
+    #[command(subcommand)]
+    Bench(bench::BenchCommand),
+}
 
 /// Parse the command line, run the subcommand, and turn errors into a message
 /// and a non-zero exit code.
@@ -35,7 +46,10 @@ pub fn main() -> ExitCode {
 }
 
 fn run(command: Command) -> anyhow::Result<()> {
-    match command {}
+    match command {
+        Command::Sim(command) => sim::run(command),
+        Command::Bench(command) => bench::run(command),
+    }
 }
 
 fn init_logging(filter: &str) {

@@ -1,0 +1,101 @@
+//! `pigeon bench render`: renderer speed on one core.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use anyhow::{bail, Result};
+use clap::Args;
+
+use super::sim::load_scene;
+use crate::sim::render::{instance_pixel_counts_into, viewpoints, Camera, Layers, Renderer, SceneMesh};
+
+/// Arguments of `pigeon bench render`.
+#[derive(Debug, Args)]
+pub struct BenchRenderArgs {
+    /// Scene in the native JSON format to render.
+    #[arg(long)]
+    pub scene: PathBuf,
+    /// Frames to time at 640x480 with RGB, depth and instance ids.
+    #[arg(long, default_value_t = 2000)]
+    pub frames: usize,
+    /// Frames to time at 160x120, depth only.
+    #[arg(long, default_value_t = 20000)]
+    pub depth_frames: usize,
+    /// Seed of the viewpoints the benchmark cycles through.
+    #[arg(long, default_value_t = 7)]
+    pub seed: u64,
+}
+
+/// One timed configuration.
+struct Figure {
+    label: &'static str,
+    frames: usize,
+    seconds: f64,
+    target_fps: f64,
+}
+
+/// Run the benchmark on the calling thread only (no rayon) and print the
+/// figures; fails if the scene yields no viewpoints.
+pub fn run(args: &BenchRenderArgs) -> Result<()> {
+    let scene = load_scene(&args.scene)?;
+    let rooms: usize = scene.floors.iter().map(|f| f.rooms.len()).sum();
+    let poses = viewpoints(&scene, 64, args.seed);
+    if poses.is_empty() {
+        bail!("{} has no clear floor to stand on", args.scene.display());
+    }
+    let t = Instant::now();
+    let mesh = SceneMesh::build(&scene);
+    let build_ms = t.elapsed().as_secs_f64() * 1e3;
+    println!(
+        "scene {} ({} floors, {} rooms, {} objects): {} triangles, {} vertices, mesh built in {:.1} ms",
+        scene.id,
+        scene.floors.len(),
+        rooms,
+        scene.objects().count(),
+        mesh.triangle_count(),
+        mesh.vertex_count(),
+        build_ms
+    );
+
+    let full = Camera::default();
+    let small = Camera { width: 160, height: 120, ..Camera::default() };
+    let mut figures = Vec::new();
+    let mut counts = Vec::new();
+    for (label, camera, layers, frames, target) in [
+        ("640x480 rgb+depth+instance", &full, Layers::ALL, args.frames, 250.0),
+        ("160x120 depth only", &small, Layers::DEPTH, args.depth_frames, 2000.0),
+    ] {
+        let mut renderer = Renderer::new(camera);
+        for pose in &poses {
+            renderer.render(&mesh, pose, layers);
+        }
+        let mut checksum = 0u64;
+        let t = Instant::now();
+        for i in 0..frames {
+            let frame = renderer.render(&mesh, &poses[i % poses.len()], layers);
+            if layers.instance {
+                instance_pixel_counts_into(frame.instance, &mut counts);
+                checksum += counts.iter().map(|&c| c as u64).sum::<u64>();
+            } else {
+                checksum += frame.depth[frame.depth.len() / 2].to_bits() as u64 & 1;
+            }
+        }
+        let seconds = t.elapsed().as_secs_f64();
+        std::hint::black_box(checksum);
+        figures.push(Figure { label, frames, seconds, target_fps: target });
+    }
+    for f in &figures {
+        let fps = f.frames as f64 / f.seconds;
+        println!(
+            "{:<28} {:>8.0} frames/s  {:>7.3} ms/frame  ({} frames, target >= {:.0}: {})",
+            f.label,
+            fps,
+            f.seconds * 1e3 / f.frames as f64,
+            f.frames,
+            f.target_fps,
+            if fps >= f.target_fps { "met" } else { "MISSED" }
+        );
+    }
+    println!("one thread; allocations per warmed frame are counted by tests/render_alloc.rs");
+    Ok(())
+}

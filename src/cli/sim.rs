@@ -1,0 +1,112 @@
+//! `pigeon sim ...`: look through the simulator's camera.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{bail, Context, Result};
+use clap::{Args, Subcommand};
+
+use crate::scene::Scene;
+use crate::sim::render::{picture, Camera, Layers, Pose, Renderer, SceneMesh};
+
+/// Simulator commands.
+#[derive(Debug, Subcommand)]
+pub enum SimCommand {
+    /// Render one first-person frame (RGB, and optionally depth and instance
+    /// pictures) of a scene from a pose.
+    Render(RenderArgs),
+}
+
+/// Arguments of `pigeon sim render`.
+#[derive(Debug, Args)]
+pub struct RenderArgs {
+    /// Scene in the native JSON format.
+    pub scene: PathBuf,
+    /// Agent pose `X,Y,YAW`: plan metres and yaw in degrees, counter-clockwise
+    /// from +x (e.g. `2.5,1.0,90`).
+    #[arg(long, allow_hyphen_values = true)]
+    pub pose: String,
+    /// Floor index the agent stands on; the camera height is taken from the
+    /// floor's elevation (or the stair height when standing on a stair).
+    #[arg(long, default_value_t = 0)]
+    pub floor: usize,
+    /// Look up (positive) or down, degrees.
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    pub pitch: f32,
+    /// Camera settings as TOML (fields of `Camera`: width, height, hfov_deg,
+    /// height_m, pitch_deg, near, far); unset fields keep the SPEC defaults.
+    #[arg(long)]
+    pub camera: Option<PathBuf>,
+    /// Where to write the RGB PNG.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Also write depth as a turbo-coloured PNG (0 m blue to 5 m red, no
+    /// surface black).
+    #[arg(long)]
+    pub depth: Option<PathBuf>,
+    /// Also write instance ids as a PNG, one hashed colour per object, black
+    /// for structure.
+    #[arg(long)]
+    pub instances: Option<PathBuf>,
+}
+
+/// Run a simulator command.
+pub fn run(command: SimCommand) -> Result<()> {
+    match command {
+        SimCommand::Render(args) => render(&args),
+    }
+}
+
+/// Read a scene from native JSON.
+pub fn load_scene(path: &Path) -> Result<Scene> {
+    let text = std::fs::read_to_string(path).with_context(|| format!("reading scene {}", path.display()))?;
+    serde_json::from_str(&text).with_context(|| format!("parsing scene {}", path.display()))
+}
+
+/// Read camera settings from TOML, defaults for what the file leaves out.
+pub fn load_camera(path: Option<&Path>) -> Result<Camera> {
+    let camera = match path {
+        None => Camera::default(),
+        Some(p) => {
+            let text = std::fs::read_to_string(p).with_context(|| format!("reading camera {}", p.display()))?;
+            toml::from_str(&text).with_context(|| format!("parsing camera {}", p.display()))?
+        }
+    };
+    camera.validate().map_err(|e| anyhow::anyhow!("{e}"))?;
+    Ok(camera)
+}
+
+fn parse_pose(text: &str) -> Result<(f32, f32, f32)> {
+    let parts: Vec<&str> = text.split(',').map(str::trim).collect();
+    if parts.len() != 3 {
+        bail!("--pose wants X,Y,YAW (metres, metres, degrees), got '{text}'");
+    }
+    let num = |i: usize, what: &str| -> Result<f32> {
+        let v: f32 = parts[i].parse().with_context(|| format!("--pose {what} '{}' is not a number", parts[i]))?;
+        if !v.is_finite() {
+            bail!("--pose {what} must be finite");
+        }
+        Ok(v)
+    };
+    Ok((num(0, "X")?, num(1, "Y")?, num(2, "YAW")?))
+}
+
+fn render(args: &RenderArgs) -> Result<()> {
+    let scene = load_scene(&args.scene)?;
+    let camera = load_camera(args.camera.as_deref())?;
+    let (x, y, yaw_deg) = parse_pose(&args.pose)?;
+    let mut pose = Pose::standing(&scene, args.floor, x, y, yaw_deg.to_radians()).with_context(|| {
+        format!("--floor {} does not exist in {} ({} floors)", args.floor, args.scene.display(), scene.floors.len())
+    })?;
+    pose.pitch = args.pitch.to_radians();
+    let mesh = SceneMesh::build(&scene);
+    let mut renderer = Renderer::new(&camera);
+    let frame = renderer.render(&mesh, &pose, Layers::ALL);
+    picture::save_png(&picture::rgb_image(&frame)?, &args.out)?;
+    if let Some(path) = &args.depth {
+        picture::save_png(&picture::depth_image(frame.width, frame.height, frame.depth, 5.0)?, path)?;
+    }
+    if let Some(path) = &args.instances {
+        picture::save_png(&picture::instance_image(frame.width, frame.height, frame.instance)?, path)?;
+    }
+    Ok(())
+}

@@ -1,0 +1,207 @@
+//! The pinhole camera and the agent pose it is mounted on.
+//!
+//! Camera space is right-handed with x to the right, y down and z forward
+//! along the optical axis; depth is the planar z (not the ray length), the
+//! convention of Habitat's depth sensor.
+
+use glam::Vec3;
+use serde::{Deserialize, Serialize};
+
+use crate::scene::Scene;
+
+/// Intrinsics and mounting of the agent's camera. `Default` is the HM3D
+/// ObjectNav setting of SPEC §5; every field can be set from TOML.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Camera {
+    /// Image width in pixels.
+    pub width: u32,
+    /// Image height in pixels.
+    pub height: u32,
+    /// Horizontal field of view, degrees; pixels are square.
+    pub hfov_deg: f32,
+    /// Height of the optical centre above the floor under the agent, metres.
+    pub height_m: f32,
+    /// Fixed mounting pitch added to the pose's pitch, degrees (positive looks up).
+    pub pitch_deg: f32,
+    /// Near clipping distance (planar), metres: closer surfaces are not drawn.
+    pub near: f32,
+    /// Far distance (planar), metres: triangles wholly beyond it are skipped.
+    pub far: f32,
+}
+
+impl Default for Camera {
+    fn default() -> Self {
+        Camera {
+            width: 640,
+            height: 480,
+            hfov_deg: 79.0,
+            height_m: 0.88,
+            pitch_deg: 0.0,
+            near: 0.05,
+            far: 100.0,
+        }
+    }
+}
+
+impl Camera {
+    /// Check the fields so a bad TOML file fails with a message instead of a
+    /// degenerate picture.
+    pub fn validate(&self) -> Result<(), String> {
+        if self.width == 0 || self.height == 0 || self.width > 8192 || self.height > 8192 {
+            return Err(format!(
+                "camera width/height must be 1..=8192, got {}x{}",
+                self.width, self.height
+            ));
+        }
+        if !(self.hfov_deg > 1.0 && self.hfov_deg < 179.0) {
+            return Err(format!("camera hfov_deg must be in (1, 179), got {}", self.hfov_deg));
+        }
+        if !(self.near > 0.0 && self.far > self.near) {
+            return Err(format!(
+                "camera needs 0 < near < far, got near {} far {}",
+                self.near, self.far
+            ));
+        }
+        if !self.height_m.is_finite() || !self.pitch_deg.is_finite() {
+            return Err("camera height_m and pitch_deg must be finite".into());
+        }
+        Ok(())
+    }
+
+    /// Focal length in pixels (the same for both axes).
+    pub fn focal_px(&self) -> f32 {
+        self.width as f32 * 0.5 / (self.hfov_deg.to_radians() * 0.5).tan()
+    }
+
+    /// Vertical field of view implied by the aspect ratio, degrees.
+    pub fn vfov_deg(&self) -> f32 {
+        (2.0 * (self.height as f32 * 0.5 / self.focal_px()).atan()).to_degrees()
+    }
+
+    /// The camera's position and axes in the world for a pose.
+    pub fn frame(&self, pose: &Pose) -> CameraFrame {
+        let pitch = pose.pitch + self.pitch_deg.to_radians();
+        let (sy, cy) = pose.yaw.sin_cos();
+        let (sp, cp) = pitch.sin_cos();
+        CameraFrame {
+            eye: Vec3::new(pose.x, pose.y, pose.z + self.height_m),
+            right: Vec3::new(sy, -cy, 0.0),
+            down: Vec3::new(cy * sp, sy * sp, -cp),
+            forward: Vec3::new(cy * cp, sy * cp, sp),
+        }
+    }
+
+    /// The ray through the centre of pixel `(col, row)`: origin and a direction
+    /// scaled so that its forward component is 1, so a hit at parameter `t`
+    /// has planar depth `t`.
+    pub fn pixel_ray(&self, pose: &Pose, col: u32, row: u32) -> (Vec3, Vec3) {
+        let fr = self.frame(pose);
+        let f = self.focal_px();
+        let u = (col as f32 + 0.5 - self.width as f32 * 0.5) / f;
+        let v = (row as f32 + 0.5 - self.height as f32 * 0.5) / f;
+        (fr.eye, fr.forward + fr.right * u + fr.down * v)
+    }
+
+    /// Project a world point into the image: `(col, row, planar depth)` in
+    /// continuous pixel coordinates (pixel centres at `.5`), or `None` when it
+    /// is behind the near plane. The point may fall outside the image.
+    pub fn project(&self, pose: &Pose, world: Vec3) -> Option<(f32, f32, f32)> {
+        let c = self.frame(pose).to_camera(world);
+        if c.z < self.near {
+            return None;
+        }
+        let f = self.focal_px();
+        Some((
+            self.width as f32 * 0.5 + f * c.x / c.z,
+            self.height as f32 * 0.5 + f * c.y / c.z,
+            c.z,
+        ))
+    }
+}
+
+/// The camera's optical centre and unit axes in world coordinates.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CameraFrame {
+    pub eye: Vec3,
+    pub right: Vec3,
+    pub down: Vec3,
+    pub forward: Vec3,
+}
+
+impl CameraFrame {
+    /// World point to camera space (x right, y down, z forward).
+    #[inline]
+    pub fn to_camera(&self, p: Vec3) -> Vec3 {
+        let d = p - self.eye;
+        Vec3::new(d.dot(self.right), d.dot(self.down), d.dot(self.forward))
+    }
+
+    /// World direction to camera space.
+    #[inline]
+    pub fn dir_to_camera(&self, d: Vec3) -> Vec3 {
+        Vec3::new(d.dot(self.right), d.dot(self.down), d.dot(self.forward))
+    }
+}
+
+/// Where the agent stands and looks. `z` is the world z of the surface under
+/// the agent (its floor's elevation, or the stair height when on a stair), so
+/// the camera sits at `z + Camera::height_m`; `yaw` is radians CCW from +x and
+/// `pitch` radians, positive looking up (added to the camera's mounting pitch).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Pose {
+    pub x: f32,
+    pub y: f32,
+    /// Floor index the agent is on (the lower floor while on a stair).
+    pub floor: usize,
+    pub z: f32,
+    pub yaw: f32,
+    pub pitch: f32,
+}
+
+impl Pose {
+    /// A level pose standing on `floor` at plan point `(x, y)`: `z` is the
+    /// floor's elevation, or the stair's height there when `(x, y)` lies on a
+    /// stair that starts on this floor (z rising linearly along its run).
+    /// `None` if the floor index does not exist.
+    pub fn standing(scene: &Scene, floor: usize, x: f32, y: f32, yaw: f32) -> Option<Pose> {
+        let elevation = scene.floors.get(floor)?.elevation;
+        let mut z = elevation;
+        for stair in scene.stairs.iter().filter(|s| s.lower_floor == floor) {
+            let d = stair.direction();
+            let (px, py) = (x - stair.bottom[0], y - stair.bottom[1]);
+            let along = px * d[0] + py * d[1];
+            let across = -px * d[1] + py * d[0];
+            if along >= 0.0 && along <= stair.run && across.abs() <= stair.width * 0.5 {
+                z = elevation + stair.rise * along / stair.run.max(1e-6);
+            }
+        }
+        Some(Pose { x, y, floor, z, yaw, pitch: 0.0 })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn axes_are_orthonormal_and_right_handed() {
+        let cam = Camera { pitch_deg: 20.0, ..Camera::default() };
+        let pose = Pose { x: 1.0, y: 2.0, floor: 0, z: 0.0, yaw: 0.7, pitch: 0.3 };
+        let f = cam.frame(&pose);
+        for (a, b) in [(f.right, f.down), (f.down, f.forward), (f.right, f.forward)] {
+            assert!(a.dot(b).abs() < 1e-6);
+        }
+        // x right, y down, z forward is right-handed: right x down = forward
+        assert!((f.right.cross(f.down) - f.forward).length() < 1e-5);
+    }
+
+    #[test]
+    fn projecting_a_pixel_ray_lands_on_its_pixel() {
+        let cam = Camera::default();
+        let pose = Pose { x: 0.0, y: 0.0, floor: 0, z: 0.0, yaw: 1.0, pitch: -0.2 };
+        let (o, d) = cam.pixel_ray(&pose, 100, 400);
+        let (c, r, z) = cam.project(&pose, o + d * 3.0).unwrap();
+        assert!((c - 100.5).abs() < 1e-3 && (r - 400.5).abs() < 1e-3 && (z - 3.0).abs() < 1e-4);
+    }
+}
