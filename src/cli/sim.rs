@@ -14,6 +14,34 @@ pub enum SimCommand {
     /// Render one first-person frame (RGB, and optionally depth and instance
     /// pictures) of a scene from a pose.
     Render(RenderArgs),
+    /// Render a spread of viewpoints over a scene into one captioned contact
+    /// sheet, to see at a glance how its rooms and objects read.
+    Sheet(SheetArgs),
+}
+
+/// Arguments of `pigeon sim sheet`.
+#[derive(Debug, Args)]
+pub struct SheetArgs {
+    /// Scene in the native JSON format.
+    pub scene: PathBuf,
+    /// Where to write the sheet PNG.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Number of frames.
+    #[arg(long, default_value_t = 12)]
+    pub count: usize,
+    /// Frames per row.
+    #[arg(long, default_value_t = 4)]
+    pub columns: usize,
+    /// Seed of the viewpoints.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Show the depth picture instead of RGB.
+    #[arg(long)]
+    pub depth: bool,
+    /// Camera settings as TOML (see `sim render --camera`).
+    #[arg(long)]
+    pub camera: Option<PathBuf>,
 }
 
 /// Arguments of `pigeon sim render`.
@@ -53,6 +81,7 @@ pub struct RenderArgs {
 pub fn run(command: SimCommand) -> Result<()> {
     match command {
         SimCommand::Render(args) => render(&args),
+        SimCommand::Sheet(args) => sheet(&args),
     }
 }
 
@@ -109,4 +138,41 @@ fn render(args: &RenderArgs) -> Result<()> {
         picture::save_png(&picture::instance_image(frame.width, frame.height, frame.instance)?, path)?;
     }
     Ok(())
+}
+
+fn sheet(args: &SheetArgs) -> Result<()> {
+    let scene = load_scene(&args.scene)?;
+    let camera = load_camera(args.camera.as_deref())?;
+    let poses = crate::sim::render::viewpoints(&scene, args.count, args.seed);
+    if poses.is_empty() {
+        bail!("{} has no clear floor to stand on", args.scene.display());
+    }
+    let mesh = SceneMesh::build(&scene);
+    let mut renderer = Renderer::new(&camera);
+    let mut tiles = Vec::with_capacity(poses.len());
+    for pose in &poses {
+        let frame = renderer.render(&mesh, pose, Layers::RGB_DEPTH);
+        let img = if args.depth {
+            picture::depth_image(frame.width, frame.height, frame.depth, 5.0)?
+        } else {
+            picture::rgb_image(&frame)?
+        };
+        let room = scene.floors[pose.floor]
+            .rooms
+            .iter()
+            .find(|r| crate::sim::render::room_contains(&r.polygon, [pose.x, pose.y]))
+            .map(|r| r.room_type.name())
+            .unwrap_or("outside");
+        let caption = format!(
+            "f{} {} ({:.1}, {:.1}) {:.0}\u{b0}",
+            pose.floor,
+            room,
+            pose.x,
+            pose.y,
+            pose.yaw.to_degrees()
+        );
+        tiles.push((img, caption));
+    }
+    let sheet = picture::contact_sheet(&tiles, args.columns, 320)?;
+    picture::save_png(&sheet, &args.out)
 }

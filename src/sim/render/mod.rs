@@ -21,4 +21,5 @@ pub use camera::{Camera, CameraFrame, Pose};
 pub use frame::{instance_pixel_counts, instance_pixel_counts_into, FrameRef, Layers};
 pub use mesh::SceneMesh;
 pub use raster::Renderer;
+pub use polygon::contains as room_contains;
 pub use viewpoints::{is_clear, viewpoints};

@@ -11,13 +11,17 @@ pub const BACKGROUND: [u8; 3] = [176, 206, 232];
 
 /// Lambert shading with two fixed lights and an ambient term. The key light
 /// comes from above and one side, the fill from the other, so the four wall
-/// directions, floors and ceilings all get different brightness.
+/// directions (0.73, 0.67, 0.79, 0.76 of the base colour for walls facing +x,
+/// -x, +y, -y), floors (0.92) and ceilings (0.8) all differ.
 pub fn shade(base: [u8; 3], n: Vec3) -> [u8; 3] {
     let key = Vec3::new(0.35, 0.55, 0.76).normalize();
-    let fill = Vec3::new(-0.6, -0.25, 0.3).normalize();
-    let k = 0.52 + 0.38 * n.dot(key).max(0.0) + 0.16 * n.dot(fill).max(0.0);
-    // faces pointing down (ceilings, undersides) get a little less light
-    let k = if n.z < -0.5 { k * 0.96 + 0.06 } else { k };
+    let fill = Vec3::new(-0.3, -0.9, 0.3).normalize();
+    let k = if n.z < -0.5 {
+        // ceilings and undersides: evenly lit, a little darker than floors
+        0.8
+    } else {
+        0.62 + 0.32 * n.dot(key).max(0.0) + 0.16 * n.dot(fill).max(0.0)
+    };
     base.map(|c| (c as f32 * k).round().clamp(0.0, 255.0) as u8)
 }
 

@@ -72,3 +72,39 @@ pub fn save_png(img: &RgbImage, path: &Path) -> Result<()> {
     std::fs::rename(&tmp, path).with_context(|| format!("renaming {} to {}", tmp.display(), path.display()))?;
     Ok(())
 }
+
+/// Tile pictures into a grid of `columns`, each scaled to `tile_width` and
+/// captioned underneath, for looking at many frames at once.
+pub fn contact_sheet(tiles: &[(RgbImage, String)], columns: usize, tile_width: u32) -> Result<RgbImage> {
+    use ab_glyph::{FontRef, PxScale};
+    use imageproc::drawing::draw_text_mut;
+
+    anyhow::ensure!(!tiles.is_empty() && columns > 0, "a contact sheet needs at least one picture");
+    let font = FontRef::try_from_slice(include_bytes!("../../../assets/fonts/DejaVuSans-Bold.ttf"))
+        .context("loading the vendored font")?;
+    let (w0, h0) = tiles[0].0.dimensions();
+    let tile_h = (tile_width as f32 * h0 as f32 / w0 as f32).round() as u32;
+    let caption_h = 22;
+    let pad = 6;
+    let rows = tiles.len().div_ceil(columns);
+    let sheet_w = columns as u32 * (tile_width + pad) + pad;
+    let sheet_h = rows as u32 * (tile_h + caption_h + pad) + pad;
+    let mut sheet = RgbImage::from_pixel(sheet_w, sheet_h, image::Rgb([24, 24, 28]));
+    for (k, (img, caption)) in tiles.iter().enumerate() {
+        let (c, r) = ((k % columns) as u32, (k / columns) as u32);
+        let x = pad + c * (tile_width + pad);
+        let y = pad + r * (tile_h + caption_h + pad);
+        let small = image::imageops::resize(img, tile_width, tile_h, image::imageops::FilterType::Triangle);
+        image::imageops::overlay(&mut sheet, &small, x as i64, y as i64);
+        draw_text_mut(
+            &mut sheet,
+            image::Rgb([235, 235, 235]),
+            x as i32 + 2,
+            (y + tile_h + 3) as i32,
+            PxScale::from(15.0),
+            &font,
+            caption,
+        );
+    }
+    Ok(sheet)
+}

@@ -46,8 +46,14 @@ pub fn is_clear(scene: &Scene, floor: usize, p: [f32; 2]) -> bool {
     })
 }
 
+fn centroid(poly: &[[f32; 2]]) -> [f32; 2] {
+    let n = poly.len() as f32;
+    [poly.iter().map(|p| p[0]).sum::<f32>() / n, poly.iter().map(|p| p[1]).sum::<f32>() / n]
+}
+
 /// `count` standing poses spread over every floor's rooms (rooms drawn in
-/// proportion to area), deterministic for `seed`. Fewer are returned if the
+/// proportion to area), looking roughly across their room, deterministic
+/// for `seed`. Fewer are returned if the
 /// scene has almost no clear floor.
 pub fn viewpoints(scene: &Scene, count: usize, seed: u64) -> Vec<Pose> {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
@@ -80,7 +86,11 @@ pub fn viewpoints(scene: &Scene, count: usize, seed: u64) -> Vec<Pose> {
         if !polygon::contains(chosen.1, p) || !is_clear(scene, chosen.0, p) {
             continue;
         }
-        let yaw = rng.random_range(-std::f32::consts::PI..std::f32::consts::PI);
+        // look roughly across the room (towards its centre, +-70 degrees),
+        // as an agent exploring it would
+        let c = centroid(chosen.1);
+        let to_centre = (c[1] - p[1]).atan2(c[0] - p[0]);
+        let yaw = to_centre + rng.random_range(-1.2f32..1.2);
         if let Some(pose) = Pose::standing(scene, chosen.0, p[0], p[1], yaw) {
             out.push(pose);
         }
