@@ -30,7 +30,7 @@ unsafe impl GlobalAlloc for Counting {
 static GLOBAL: Counting = Counting;
 
 #[test]
-fn warmed_renderer_allocates_nothing_per_frame() {
+fn render_warmed_renderer_allocates_nothing_per_frame() {
     let scene = render_common::hand_house();
     let mesh = SceneMesh::build(&scene);
     let poses = viewpoints(&scene, 16, 2);

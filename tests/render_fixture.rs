@@ -5,7 +5,7 @@
 mod render_common;
 
 #[test]
-fn hand_house_round_trips_through_json() {
+fn render_hand_house_round_trips_through_json() {
     let scene = render_common::hand_house();
     let json = serde_json::to_string_pretty(&scene).unwrap();
     let back: pigeon::scene::Scene = serde_json::from_str(&json).unwrap();

@@ -72,7 +72,7 @@ fn check_poses(scene: &Scene, camera: &Camera, poses: &[Pose], min_per_pose: f64
 }
 
 #[test]
-fn hand_house_matches_ray_casts_over_50_poses() {
+fn render_hand_house_matches_ray_casts_over_50_poses() {
     let scene = render_common::hand_house();
     let poses = viewpoints(&scene, 50, 11);
     assert_eq!(poses.len(), 50);
@@ -82,7 +82,7 @@ fn hand_house_matches_ray_casts_over_50_poses() {
 }
 
 #[test]
-fn full_size_pitched_and_stair_views_match_ray_casts() {
+fn render_full_size_pitched_and_stair_views_match_ray_casts() {
     let scene = render_common::hand_house();
     let camera = Camera::default();
     let mut poses = viewpoints(&scene, 4, 5);
@@ -110,7 +110,7 @@ fn box_scene(object: Object) -> Scene {
 }
 
 #[test]
-fn a_box_fills_exactly_its_analytic_image_region() {
+fn render_a_box_fills_exactly_its_analytic_image_region() {
     // camera at the origin 0.88 m up looking along +x; a box whose near face
     // is the plane x = 2.9, spanning y in [-0.61, 0.53] and z in [0.3, 1.7]
     let object = Object {
@@ -159,7 +159,7 @@ fn a_box_fills_exactly_its_analytic_image_region() {
 }
 
 #[test]
-fn instance_counts_equal_counting_the_id_buffer() {
+fn render_instance_counts_equal_counting_the_id_buffer() {
     let scene = render_common::hand_house();
     let mesh = SceneMesh::build(&scene);
     let camera = Camera::default();
@@ -181,7 +181,7 @@ fn instance_counts_equal_counting_the_id_buffer() {
 }
 
 #[test]
-fn depth_only_frames_equal_the_depth_of_full_frames() {
+fn render_depth_only_frames_equal_the_depth_of_full_frames() {
     let scene = render_common::hand_house();
     let mesh = SceneMesh::build(&scene);
     let camera = Camera { width: 160, height: 120, ..Camera::default() };

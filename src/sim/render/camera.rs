@@ -185,7 +185,7 @@ mod tests {
     use super::*;
 
     #[test]
-    fn axes_are_orthonormal_and_right_handed() {
+    fn render_axes_are_orthonormal_and_right_handed() {
         let cam = Camera { pitch_deg: 20.0, ..Camera::default() };
         let pose = Pose { x: 1.0, y: 2.0, floor: 0, z: 0.0, yaw: 0.7, pitch: 0.3 };
         let f = cam.frame(&pose);
@@ -197,7 +197,7 @@ mod tests {
     }
 
     #[test]
-    fn projecting_a_pixel_ray_lands_on_its_pixel() {
+    fn render_projecting_a_pixel_ray_lands_on_its_pixel() {
         let cam = Camera::default();
         let pose = Pose { x: 0.0, y: 0.0, floor: 0, z: 0.0, yaw: 1.0, pitch: -0.2 };
         let (o, d) = cam.pixel_ray(&pose, 100, 400);

@@ -71,7 +71,7 @@ mod tests {
     use super::*;
 
     #[test]
-    fn counts_agree_between_sparse_and_dense() {
+    fn render_counts_agree_between_sparse_and_dense() {
         let ids = [0, 3, 3, 1, 0, 3, 7];
         let sparse = instance_pixel_counts(&ids);
         let mut dense = Vec::new();

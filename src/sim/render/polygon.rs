@@ -164,7 +164,7 @@ mod tests {
     }
 
     #[test]
-    fn l_shape_triangulates_to_its_area() {
+    fn render_l_shape_triangulates_to_its_area() {
         let l = [[0.0, 0.0], [4.0, 0.0], [4.0, 1.0], [1.0, 1.0], [1.0, 3.0], [0.0, 3.0]];
         let tris = triangulate(&l);
         assert_eq!(tris.len(), 4);
@@ -175,7 +175,7 @@ mod tests {
     }
 
     #[test]
-    fn subtracting_a_hole_removes_its_area() {
+    fn render_subtracting_a_hole_removes_its_area() {
         let sq = [[0.0, 0.0], [4.0, 0.0], [4.0, 4.0], [0.0, 4.0]];
         let hole = [[1.0, 1.0], [2.0, 1.0], [2.0, 3.0], [1.0, 3.0]];
         let pieces = subtract_convex(&sq, &hole);

@@ -27,6 +27,11 @@ pub struct Renderer {
     depth: Vec<f32>,
     rgb: Vec<u8>,
     instance: Vec<u32>,
+    /// Index of the triangle seen at each pixel (valid where `inv_z > 0`);
+    /// colour and id are resolved from it after the pass.
+    visible: Vec<u32>,
+    /// Pixel-centre x coordinates `i + 0.5` of one row, for vectorised spans.
+    xs: Vec<f32>,
     cam: Vec<Vec3>,
 }
 
@@ -51,6 +56,8 @@ impl Renderer {
             depth: vec![0.0; w * h],
             rgb: vec![0; w * h * 3],
             instance: vec![0; w * h],
+            visible: vec![0; w * h],
+            xs: (0..w).map(|i| i as f32 + 0.5).collect(),
             cam: Vec::new(),
         }
     }
@@ -62,29 +69,33 @@ impl Renderer {
 
     /// Draw `mesh` from `pose`, producing the requested layers.
     pub fn render(&mut self, mesh: &SceneMesh, pose: &Pose, layers: Layers) -> FrameRef<'_> {
-        match (layers.rgb, layers.instance) {
-            (true, true) => self.draw::<true, true>(mesh, pose),
-            (true, false) => self.draw::<true, false>(mesh, pose),
-            (false, true) => self.draw::<false, true>(mesh, pose),
-            (false, false) => self.draw::<false, false>(mesh, pose),
+        if layers.rgb || layers.instance {
+            self.draw::<true>(mesh, pose);
+        } else {
+            self.draw::<false>(mesh, pose);
         }
-        self.finish(layers)
+        self.finish(mesh, layers)
     }
 
-    fn finish(&mut self, layers: Layers) -> FrameRef<'_> {
-        if layers.depth || layers.rgb {
-            let bg = palette::BACKGROUND;
-            if layers.depth {
-                for (d, &iz) in self.depth.iter_mut().zip(&self.inv_z) {
-                    *d = if iz > 0.0 { 1.0 / iz } else { f32::INFINITY };
-                }
+    /// Turn 1/z into depth and resolve colour and id from the triangle seen
+    /// at each pixel.
+    fn finish(&mut self, mesh: &SceneMesh, layers: Layers) -> FrameRef<'_> {
+        if layers.depth {
+            for (d, &iz) in self.depth.iter_mut().zip(&self.inv_z) {
+                *d = if iz > 0.0 { 1.0 / iz } else { f32::INFINITY };
             }
-            if layers.rgb {
-                for (px, &iz) in self.rgb.chunks_exact_mut(3).zip(&self.inv_z) {
-                    if iz <= 0.0 {
-                        px.copy_from_slice(&bg);
-                    }
-                }
+        }
+        let tris = &mesh.triangles[..];
+        if layers.rgb {
+            let bg = palette::BACKGROUND;
+            for ((px, &iz), &t) in self.rgb.chunks_exact_mut(3).zip(&self.inv_z).zip(&self.visible) {
+                let c = if iz > 0.0 { tris[t as usize].colour } else { bg };
+                px.copy_from_slice(&c);
+            }
+        }
+        if layers.instance {
+            for ((id, &iz), &t) in self.instance.iter_mut().zip(&self.inv_z).zip(&self.visible) {
+                *id = if iz > 0.0 { tris[t as usize].instance } else { 0 };
             }
         }
         FrameRef {
@@ -96,11 +107,8 @@ impl Renderer {
         }
     }
 
-    fn draw<const RGB: bool, const INST: bool>(&mut self, mesh: &SceneMesh, pose: &Pose) {
+    fn draw<const VIS: bool>(&mut self, mesh: &SceneMesh, pose: &Pose) {
         self.inv_z.fill(0.0);
-        if INST {
-            self.instance.fill(0);
-        }
         if self.cam.len() < mesh.positions.len() {
             self.cam.resize(mesh.positions.len(), Vec3::ZERO);
         }
@@ -124,14 +132,14 @@ impl Renderer {
                 *c = fr.to_camera(*p);
             }
             let (t0, t1) = (chunk.tris.start as usize, chunk.tris.end as usize);
-            for tri in &mesh.triangles[t0..t1] {
-                self.triangle::<RGB, INST>(&fr, tri, tx, ty);
+            for (t, tri) in mesh.triangles[t0..t1].iter().enumerate() {
+                self.triangle::<VIS>(&fr, tri, (t0 + t) as u32, tx, ty);
             }
         }
     }
 
     #[inline]
-    fn triangle<const RGB: bool, const INST: bool>(&mut self, fr: &CameraFrame, tri: &Triangle, tx: f32, ty: f32) {
+    fn triangle<const VIS: bool>(&mut self, fr: &CameraFrame, tri: &Triangle, index: u32, tx: f32, ty: f32) {
         let d = tri.offset - tri.normal.dot(fr.eye);
         if d > -1e-6 {
             return; // back face or edge-on
@@ -163,7 +171,7 @@ impl Renderer {
         let project = |q: Vec3| [cx + f * q.x / q.z, cy + f * q.y / q.z];
         let inside = [p[0].z >= near, p[1].z >= near, p[2].z >= near];
         if inside[0] && inside[1] && inside[2] {
-            self.fill::<RGB, INST>([project(p[0]), project(p[1]), project(p[2])], plane, tri);
+            self.fill::<VIS>([project(p[0]), project(p[1]), project(p[2])], plane, index);
             return;
         }
         // near-plane clip: walk the edges, always interpolating from the
@@ -186,14 +194,14 @@ impl Renderer {
             }
         }
         for i in 1..k.saturating_sub(1) {
-            self.fill::<RGB, INST>([poly[0], poly[i], poly[i + 1]], plane, tri);
+            self.fill::<VIS>([poly[0], poly[i], poly[i + 1]], plane, index);
         }
     }
 
     /// Fill the pixel centres inside a screen triangle (half-open on the
     /// right and bottom, so shared edges are drawn once and without gaps).
     #[inline]
-    fn fill<const RGB: bool, const INST: bool>(&mut self, v: [[f32; 2]; 3], pl: Plane, tri: &Triangle) {
+    fn fill<const VIS: bool>(&mut self, v: [[f32; 2]; 3], pl: Plane, index: u32) {
         let mut v = v;
         if v[1][1] < v[0][1] {
             v.swap(0, 1);
@@ -209,8 +217,8 @@ impl Renderer {
             return;
         }
         let (w, h) = (self.w, self.h);
-        let row0 = ((top[1] - 0.5).ceil().max(0.0) as usize).min(h);
-        let row1 = ((bot[1] - 0.5).ceil().max(0.0) as usize).min(h);
+        let row0 = ceil_index(top[1] - 0.5, h);
+        let row1 = ceil_index(bot[1] - 0.5, h);
         if row0 >= row1 {
             return;
         }
@@ -221,50 +229,50 @@ impl Renderer {
         let long = edge(top, bot);
         let upper = edge(top, mid);
         let lower = edge(mid, bot);
-        let colour = tri.colour;
-        let id = tri.instance;
         for j in row0..row1 {
             let y = j as f32 + 0.5;
             let xl = long.0[0] + (y - long.0[1]) * long.1;
             let e = if y < mid[1] { upper } else { lower };
             let xs = e.0[0] + (y - e.0[1]) * e.1;
             let (xa, xb) = if xl < xs { (xl, xs) } else { (xs, xl) };
-            let i0 = ((xa - 0.5).ceil().max(0.0) as usize).min(w);
-            let i1 = ((xb - 0.5).ceil().max(0.0) as usize).min(w);
+            let i0 = ceil_index(xa - 0.5, w);
+            let i1 = ceil_index(xb - 0.5, w);
             if i0 >= i1 {
                 continue;
             }
             let base = j * w;
             let row_c = pl.b * y + pl.c;
             let zrow = &mut self.inv_z[base + i0..base + i1];
-            let mut x = i0 as f32 + 0.5;
-            if !RGB && !INST {
-                for z in zrow.iter_mut() {
+            let xrow = &self.xs[i0..i1];
+            if VIS {
+                let vrow = &mut self.visible[base + i0..base + i1];
+                for ((z, t), &x) in zrow.iter_mut().zip(vrow.iter_mut()).zip(xrow) {
                     let iz = pl.a * x + row_c;
-                    if iz > *z {
-                        *z = iz;
-                    }
-                    x += 1.0;
+                    let nearer = iz > *z;
+                    *z = if nearer { iz } else { *z };
+                    *t = if nearer { index } else { *t };
                 }
-                continue;
-            }
-            let idrow = &mut self.instance[base + i0..base + i1];
-            let rgbrow = &mut self.rgb[(base + i0) * 3..(base + i1) * 3];
-            for ((z, idp), px) in zrow.iter_mut().zip(idrow.iter_mut()).zip(rgbrow.chunks_exact_mut(3)) {
-                let iz = pl.a * x + row_c;
-                if iz > *z {
-                    *z = iz;
-                    if INST {
-                        *idp = id;
-                    }
-                    if RGB {
-                        px.copy_from_slice(&colour);
-                    }
+            } else {
+                for (z, &x) in zrow.iter_mut().zip(xrow) {
+                    let iz = pl.a * x + row_c;
+                    *z = if iz > *z { iz } else { *z };
                 }
-                x += 1.0;
             }
         }
     }
+}
+
+/// `ceil(v)` clamped to `[0, n]` as an index, without calling libm.
+#[inline]
+fn ceil_index(v: f32, n: usize) -> usize {
+    if !(v > 0.0) {
+        return 0;
+    }
+    if v >= n as f32 {
+        return n;
+    }
+    let i = v as usize;
+    if (i as f32) < v { i + 1 } else { i }
 }
 
 /// Is any part of the box `[lo, hi]` possibly in view (conservative)?
