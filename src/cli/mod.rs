@@ -8,6 +8,8 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+pub mod scene;
+
 /// Training data, verifiable rewards and checkpoint validation for VLM object
 /// navigation by Points of Interest (PIGEON).
 #[derive(Debug, Parser)]
@@ -23,6 +25,9 @@ pub struct Cli {
 
 #[derive(Debug, Subcommand)]
 pub enum Command {
+    /// Make, import and inspect houses (procedural, ProcTHOR, native JSON).
+    #[command(subcommand)]
+    Scene(scene::SceneCommand),
     /// Simulator: render first-person frames of a scene.
     #[command(subcommand)]
     Sim(sim::SimCommand),
@@ -47,6 +52,7 @@ pub fn main() -> ExitCode {
 
 fn run(command: Command) -> anyhow::Result<()> {
     match command {
+        Command::Scene(c) => scene::run(c),
         Command::Sim(command) => sim::run(command),
         Command::Bench(command) => bench::run(command),
     }
