@@ -39,6 +39,10 @@ pub struct SheetArgs {
     /// Show the depth picture instead of RGB.
     #[arg(long)]
     pub depth: bool,
+    /// Look at objects instead of across rooms: one view per object category
+    /// present (goal categories first), then further objects.
+    #[arg(long)]
+    pub objects: bool,
     /// Camera settings as TOML (see `sim render --camera`).
     #[arg(long)]
     pub camera: Option<PathBuf>,
@@ -143,10 +147,19 @@ fn render(args: &RenderArgs) -> Result<()> {
 fn sheet(args: &SheetArgs) -> Result<()> {
     let scene = load_scene(&args.scene)?;
     let camera = load_camera(args.camera.as_deref())?;
-    let poses = crate::sim::render::viewpoints(&scene, args.count, args.seed);
+    let poses = if args.objects { object_poses(&scene, args.count) } else { crate::sim::render::viewpoints(&scene, args.count, args.seed) };
     if poses.is_empty() {
         bail!("{} has no clear floor to stand on", args.scene.display());
     }
+    let looked_at: std::collections::HashMap<_, _> = if args.objects {
+        scene
+            .objects()
+            .enumerate()
+            .filter_map(|(i, (_, o))| crate::sim::render::looking_at(&scene, i).map(|p| (pose_key(&p), o.category.name())))
+            .collect()
+    } else {
+        Default::default()
+    };
     let mesh = SceneMesh::build(&scene);
     let mut renderer = Renderer::new(&camera);
     let mut tiles = Vec::with_capacity(poses.len());
@@ -164,9 +177,10 @@ fn sheet(args: &SheetArgs) -> Result<()> {
             .map(|r| r.room_type.name())
             .unwrap_or("outside");
         let caption = format!(
-            "f{} {} ({:.1}, {:.1}) {:.0}\u{b0}",
+            "f{} {}{} ({:.1}, {:.1}) {:.0}\u{b0}",
             pose.floor,
             room,
+            looked_at.get(&pose_key(pose)).map(|c| format!(": {c}")).unwrap_or_default(),
             pose.x,
             pose.y,
             pose.yaw.to_degrees()
@@ -175,4 +189,23 @@ fn sheet(args: &SheetArgs) -> Result<()> {
     }
     let sheet = picture::contact_sheet(&tiles, args.columns, 320)?;
     picture::save_png(&sheet, &args.out)
+}
+
+fn pose_key(p: &Pose) -> [u32; 3] {
+    [p.x.to_bits(), p.y.to_bits(), p.yaw.to_bits()]
+}
+
+/// Views of objects: one per category present (the HM3D goals first), then
+/// the remaining objects in scene order, up to `count`.
+fn object_poses(scene: &Scene, count: usize) -> Vec<Pose> {
+    use crate::scene::HM3D_GOALS;
+    let objects: Vec<_> = scene.objects().map(|(_, o)| o.category).collect();
+    let mut order: Vec<usize> = Vec::new();
+    let mut seen = std::collections::HashSet::new();
+    let goal_rank = |c| HM3D_GOALS.iter().position(|&g| g == c).unwrap_or(HM3D_GOALS.len());
+    let mut firsts: Vec<usize> = (0..objects.len()).filter(|&i| seen.insert(objects[i])).collect();
+    firsts.sort_by_key(|&i| goal_rank(objects[i]));
+    order.extend(&firsts);
+    order.extend((0..objects.len()).filter(|i| !firsts.contains(i)));
+    order.into_iter().filter_map(|i| crate::sim::render::looking_at(scene, i)).take(count).collect()
 }

@@ -12,7 +12,7 @@ pub const BACKGROUND: [u8; 3] = [176, 206, 232];
 /// Lambert shading with two fixed lights and an ambient term. The key light
 /// comes from above and one side, the fill from the other, so the four wall
 /// directions (0.73, 0.67, 0.79, 0.76 of the base colour for walls facing +x,
-/// -x, +y, -y), floors (0.92) and ceilings (0.8) all differ.
+/// -x, +y, -y), floors (0.91) and ceilings (0.8) all differ.
 pub fn shade(base: [u8; 3], n: Vec3) -> [u8; 3] {
     let key = Vec3::new(0.35, 0.55, 0.76).normalize();
     let fill = Vec3::new(-0.3, -0.9, 0.3).normalize();
@@ -56,13 +56,13 @@ pub fn mix32(mut h: u32) -> u32 {
     h
 }
 
-/// Vary a colour by a hash: brightness within +-12 % and a slight tint, so
+/// Vary a colour by a hash: brightness within +-12 % and a tint of +-3 %, so
 /// two chairs of one category still look like two objects.
 pub fn vary(c: [u8; 3], h: u32) -> [u8; 3] {
     let f = |shift: u32| ((h >> shift) & 0xff) as f32 / 255.0 - 0.5;
     let k = 1.0 + 0.24 * f(0);
     [0usize, 1, 2].map(|i| {
-        let tint = 1.0 + 0.10 * f(8 + 8 * i as u32);
+        let tint = 1.0 + 0.06 * f(8 + 8 * i as u32);
         (c[i] as f32 * k * tint).round().clamp(0.0, 255.0) as u8
     })
 }

@@ -97,3 +97,43 @@ pub fn viewpoints(scene: &Scene, count: usize, seed: u64) -> Vec<Pose> {
     }
     out
 }
+
+/// Does a wall segment (ignoring its openings) cross the plan segment p-q?
+fn wall_between(scene: &Scene, floor: usize, p: [f32; 2], q: [f32; 2]) -> bool {
+    let cross = |o: [f32; 2], a: [f32; 2], b: [f32; 2]| (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0]);
+    scene.floors[floor].walls.iter().any(|w| {
+        let (d1, d2) = (cross(w.a, w.b, p), cross(w.a, w.b, q));
+        let (d3, d4) = (cross(p, q, w.a), cross(p, q, w.b));
+        (d1 > 0.0) != (d2 > 0.0) && (d3 > 0.0) != (d4 > 0.0)
+    })
+}
+
+/// A standing pose on the object's floor that looks at object `index` (in
+/// `Scene::objects()` order) from in front of it (its local +y side), 1.4 to
+/// 3 m away in the object's room with no wall between, tilted down a little
+/// for low objects. `None` if no clear spot sees it.
+pub fn looking_at(scene: &Scene, index: usize) -> Option<Pose> {
+    let (floor, object) = scene.objects().nth(index)?;
+    let front = object.yaw + std::f32::consts::FRAC_PI_2;
+    let reach = 0.5 * object.size[0].max(object.size[1]);
+    let centre = [object.center[0], object.center[1]];
+    let room = scene.floors[floor].rooms.iter().find(|r| polygon::contains(&r.polygon, centre))?;
+    for distance in [1.6f32, 2.0, 2.5, 1.3, 3.0] {
+        for turn in [0.0f32, 0.35, -0.35, 0.7, -0.7, 1.05, -1.05] {
+            let a = front + turn;
+            let d = distance + reach;
+            let p = [object.center[0] + d * a.cos(), object.center[1] + d * a.sin()];
+            if !polygon::contains(&room.polygon, p) || !is_clear(scene, floor, p) || wall_between(scene, floor, p, centre) {
+                continue;
+            }
+            let yaw = (object.center[1] - p[1]).atan2(object.center[0] - p[0]);
+            let mut pose = Pose::standing(scene, floor, p[0], p[1], yaw)?;
+            let top = object.center[2] + object.size[2] * 0.5 - pose.z;
+            if top < 1.0 {
+                pose.pitch = -18f32.to_radians();
+            }
+            return Some(pose);
+        }
+    }
+    None
+}
