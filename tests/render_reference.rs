@@ -67,7 +67,12 @@ fn check_poses(scene: &Scene, camera: &Camera, poses: &[Pose], min_per_pose: f64
         agree += a.agree;
     }
     let frac = agree as f64 / pixels as f64;
-    eprintln!("{} poses, {pixels} pixels: {:.3}% agree with the ray-cast reference", poses.len(), frac * 100.0);
+    eprintln!(
+        "{} poses, {pixels} pixels: {} disagree, {:.4}% agree with the ray-cast reference",
+        poses.len(),
+        pixels - agree,
+        frac * 100.0
+    );
     assert!(frac >= 0.995, "only {:.3}% of pixels agree", frac * 100.0);
 }
 
@@ -193,5 +198,18 @@ fn render_depth_only_frames_equal_the_depth_of_full_frames() {
         assert!(depth.rgb.is_empty() && depth.instance.is_empty());
         assert_eq!(full.depth.len(), depth.depth.len());
         assert!(full.depth.iter().zip(depth.depth).all(|(x, y)| x.to_bits() == y.to_bits()));
+    }
+}
+
+#[test]
+fn render_procedural_houses_match_ray_casts_over_50_poses() {
+    use pigeon::scene::procedural::{generate, CountRange, ProceduralConfig};
+    let cfg = ProceduralConfig { floors: Some(2), rooms: CountRange { min: 10, max: 10 }, ..ProceduralConfig::default() };
+    let camera = Camera { width: 320, height: 240, ..Camera::default() };
+    for seed in [1u64, 2] {
+        let scene = generate(seed, &cfg);
+        let poses = viewpoints(&scene, 25, seed + 100);
+        assert_eq!(poses.len(), 25, "seed {seed}");
+        check_poses(&scene, &camera, &poses, 0.98);
     }
 }

@@ -7,14 +7,19 @@ use anyhow::{bail, Result};
 use clap::Args;
 
 use super::sim::load_scene;
+use crate::scene::procedural::{generate, CountRange, ProceduralConfig};
 use crate::sim::render::{instance_pixel_counts_into, viewpoints, Camera, Layers, Renderer, SceneMesh};
 
 /// Arguments of `pigeon bench render`.
 #[derive(Debug, Args)]
 pub struct BenchRenderArgs {
-    /// Scene in the native JSON format to render.
+    /// Scene in the native JSON format to render (default: the procedural
+    /// two-floor 10-room house of `--house-seed`).
     #[arg(long)]
-    pub scene: PathBuf,
+    pub scene: Option<PathBuf>,
+    /// Seed of the procedural house used when no `--scene` is given.
+    #[arg(long, default_value_t = 1)]
+    pub house_seed: u64,
     /// Frames to time at 640x480 with RGB, depth and instance ids.
     #[arg(long, default_value_t = 2000)]
     pub frames: usize,
@@ -47,11 +52,17 @@ fn thread_cpu_seconds() -> Option<f64> {
 /// Run the benchmark on the calling thread only (no rayon) and print the
 /// figures; fails if the scene yields no viewpoints.
 pub fn run(args: &BenchRenderArgs) -> Result<()> {
-    let scene = load_scene(&args.scene)?;
+    let scene = match &args.scene {
+        Some(path) => load_scene(path)?,
+        None => {
+            let cfg = ProceduralConfig { floors: Some(2), rooms: CountRange { min: 10, max: 10 }, ..ProceduralConfig::default() };
+            generate(args.house_seed, &cfg)
+        }
+    };
     let rooms: usize = scene.floors.iter().map(|f| f.rooms.len()).sum();
     let poses = viewpoints(&scene, 64, args.seed);
     if poses.is_empty() {
-        bail!("{} has no clear floor to stand on", args.scene.display());
+        bail!("scene {} has no clear floor to stand on", scene.id);
     }
     let t = Instant::now();
     let mesh = SceneMesh::build(&scene);

@@ -54,12 +54,12 @@ pub fn instance_pixel_counts(instance: &[u32]) -> HashMap<u32, u32> {
 /// its storage: no allocation per frame once it has grown to the largest id.
 pub fn instance_pixel_counts_into(instance: &[u32], counts: &mut Vec<u32>) {
     counts.iter_mut().for_each(|c| *c = 0);
+    let max = instance.iter().copied().max().unwrap_or(0) as usize;
+    if max >= counts.len() {
+        counts.resize(max + 1, 0);
+    }
     for &id in instance {
-        let id = id as usize;
-        if id >= counts.len() {
-            counts.resize(id + 1, 0);
-        }
-        counts[id] += 1;
+        counts[id as usize] += 1;
     }
     if let Some(c) = counts.first_mut() {
         *c = 0;

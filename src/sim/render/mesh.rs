@@ -43,6 +43,10 @@ pub struct SceneMesh {
     pub(crate) positions: Vec<Vec3>,
     pub(crate) triangles: Vec<Triangle>,
     pub(crate) chunks: Vec<Chunk>,
+    /// Per triangle, then one more entry for "nothing hit": colour as
+    /// little-endian RGB0 and instance id, looked up after the raster pass.
+    pub(crate) colour_lut: Vec<u32>,
+    pub(crate) instance_lut: Vec<u32>,
 }
 
 impl SceneMesh {
@@ -57,7 +61,12 @@ impl SceneMesh {
             shapes::add_object(&mut b, object, i as u32 + 1);
             b.end();
         }
-        b.mesh
+        let mut mesh = b.mesh;
+        mesh.colour_lut = mesh.triangles.iter().map(|t| u32::from_le_bytes([t.colour[0], t.colour[1], t.colour[2], 0])).collect();
+        let bg = palette::BACKGROUND;
+        mesh.colour_lut.push(u32::from_le_bytes([bg[0], bg[1], bg[2], 0]));
+        mesh.instance_lut = mesh.triangles.iter().map(|t| t.instance).chain([0]).collect();
+        mesh
     }
 
     /// Number of triangles.

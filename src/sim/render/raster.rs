@@ -13,7 +13,6 @@ use glam::Vec3;
 use super::camera::{Camera, CameraFrame, Pose};
 use super::frame::{FrameRef, Layers};
 use super::mesh::{SceneMesh, Triangle};
-use super::palette;
 
 /// Renders frames of one camera, keeping its buffers between frames so that a
 /// warmed-up renderer allocates nothing.
@@ -27,8 +26,8 @@ pub struct Renderer {
     depth: Vec<f32>,
     rgb: Vec<u8>,
     instance: Vec<u32>,
-    /// Index of the triangle seen at each pixel (valid where `inv_z > 0`);
-    /// colour and id are resolved from it after the pass.
+    /// Index of the triangle seen at each pixel (the triangle count where
+    /// none is); colour and id are resolved from it after the pass.
     visible: Vec<u32>,
     /// Pixel-centre x coordinates `i + 0.5` of one row, for vectorised spans.
     xs: Vec<f32>,
@@ -85,17 +84,24 @@ impl Renderer {
                 *d = if iz > 0.0 { 1.0 / iz } else { f32::INFINITY };
             }
         }
-        let tris = &mesh.triangles[..];
+        // `visible` holds the background entry where nothing was drawn
+        let colours = &mesh.colour_lut[..];
+        let ids = &mesh.instance_lut[..];
+        let last = colours.len() - 1;
         if layers.rgb {
-            let bg = palette::BACKGROUND;
-            for ((px, &iz), &t) in self.rgb.chunks_exact_mut(3).zip(&self.inv_z).zip(&self.visible) {
-                let c = if iz > 0.0 { tris[t as usize].colour } else { bg };
-                px.copy_from_slice(&c);
+            let n = self.visible.len();
+            let rgb = &mut self.rgb[..n * 3];
+            // write 4 bytes per pixel (the 4th is overwritten by the next one)
+            for (k, &t) in self.visible[..n - 1].iter().enumerate() {
+                let c = colours[(t as usize).min(last)].to_le_bytes();
+                rgb[k * 3..k * 3 + 4].copy_from_slice(&c);
             }
+            let c = colours[(self.visible[n - 1] as usize).min(last)].to_le_bytes();
+            rgb[(n - 1) * 3..n * 3].copy_from_slice(&c[..3]);
         }
         if layers.instance {
-            for ((id, &iz), &t) in self.instance.iter_mut().zip(&self.inv_z).zip(&self.visible) {
-                *id = if iz > 0.0 { tris[t as usize].instance } else { 0 };
+            for (id, &t) in self.instance.iter_mut().zip(&self.visible) {
+                *id = ids[(t as usize).min(last)];
             }
         }
         FrameRef {
@@ -109,6 +115,9 @@ impl Renderer {
 
     fn draw<const VIS: bool>(&mut self, mesh: &SceneMesh, pose: &Pose) {
         self.inv_z.fill(0.0);
+        if VIS {
+            self.visible.fill(mesh.triangles.len() as u32);
+        }
         if self.cam.len() < mesh.positions.len() {
             self.cam.resize(mesh.positions.len(), Vec3::ZERO);
         }
@@ -246,12 +255,7 @@ impl Renderer {
             let xrow = &self.xs[i0..i1];
             if VIS {
                 let vrow = &mut self.visible[base + i0..base + i1];
-                for ((z, t), &x) in zrow.iter_mut().zip(vrow.iter_mut()).zip(xrow) {
-                    let iz = pl.a * x + row_c;
-                    let nearer = iz > *z;
-                    *z = if nearer { iz } else { *z };
-                    *t = if nearer { index } else { *t };
-                }
+                span_visible(zrow, vrow, xrow, pl.a, row_c, index);
             } else {
                 for (z, &x) in zrow.iter_mut().zip(xrow) {
                     let iz = pl.a * x + row_c;
@@ -259,6 +263,32 @@ impl Renderer {
                 }
             }
         }
+    }
+}
+
+/// Depth-test one span and record the triangle index where it wins. Written
+/// in blocks of 8 with branch-free selects so the compiler vectorises it.
+#[inline]
+fn span_visible(z: &mut [f32], t: &mut [u32], x: &[f32], a: f32, c: f32, index: u32) {
+    const B: usize = 8;
+    let n = z.len().min(t.len()).min(x.len());
+    let (z, t, x) = (&mut z[..n], &mut t[..n], &x[..n]);
+    let mut zc = z.chunks_exact_mut(B);
+    let mut tc = t.chunks_exact_mut(B);
+    let mut xc = x.chunks_exact(B);
+    for ((zb, tb), xb) in (&mut zc).zip(&mut tc).zip(&mut xc) {
+        for l in 0..B {
+            let iz = a * xb[l] + c;
+            let mask = ((iz > zb[l]) as u32).wrapping_neg();
+            zb[l] = if iz > zb[l] { iz } else { zb[l] };
+            tb[l] = (tb[l] & !mask) | (index & mask);
+        }
+    }
+    for ((zp, tp), &xp) in zc.into_remainder().iter_mut().zip(tc.into_remainder().iter_mut()).zip(xc.remainder()) {
+        let iz = a * xp + c;
+        let mask = ((iz > *zp) as u32).wrapping_neg();
+        *zp = if iz > *zp { iz } else { *zp };
+        *tp = (*tp & !mask) | (index & mask);
     }
 }
 
