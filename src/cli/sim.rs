@@ -79,6 +79,9 @@ pub struct RenderArgs {
     /// for structure.
     #[arg(long)]
     pub instances: Option<PathBuf>,
+    /// Also write the three pictures side by side, captioned, as one PNG.
+    #[arg(long)]
+    pub panel: Option<PathBuf>,
 }
 
 /// Run a simulator command.
@@ -141,6 +144,18 @@ fn render(args: &RenderArgs) -> Result<()> {
     if let Some(path) = &args.instances {
         picture::save_png(&picture::instance_image(frame.width, frame.height, frame.instance)?, path)?;
     }
+    if let Some(path) = &args.panel {
+        let objects = crate::sim::render::instance_pixel_counts(frame.instance).len();
+        let tiles = [
+            (picture::rgb_image(&frame)?, format!("RGB  {}", args.pose)),
+            (picture::depth_image(frame.width, frame.height, frame.depth, 5.0)?, "depth 0-5 m (turbo)".to_string()),
+            (
+                picture::instance_image(frame.width, frame.height, frame.instance)?,
+                format!("instance ids ({objects} objects)"),
+            ),
+        ];
+        picture::save_png(&picture::contact_sheet(&tiles, 3, 400)?, path)?;
+    }
     Ok(())
 }
 
@@ -183,7 +198,7 @@ fn sheet(args: &SheetArgs) -> Result<()> {
             looked_at.get(&pose_key(pose)).map(|c| format!(": {c}")).unwrap_or_default(),
             pose.x,
             pose.y,
-            pose.yaw.to_degrees()
+            (pose.yaw.to_degrees() + 540.0).rem_euclid(360.0) - 180.0
         );
         tiles.push((img, caption));
     }
