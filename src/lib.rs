@@ -8,4 +8,5 @@
 pub mod cli;
 pub mod reward;
 pub mod scene;
+pub mod sim;
 pub mod truth;

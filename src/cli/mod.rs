@@ -1,5 +1,8 @@
 //! The `pigeon` command line: one subcommand per capability, each in its own file.
 
+pub mod bench_render;
+pub mod sim;
+
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
@@ -43,6 +46,9 @@ pub enum Command {
     /// Make, import and inspect houses (procedural, ProcTHOR, native JSON).
     #[command(subcommand)]
     Scene(scene::SceneCommand),
+    /// Simulator: render first-person frames of a scene.
+    #[command(subcommand)]
+    Sim(sim::SimCommand),
     /// Speed benchmarks; each prints its figures (see docs/benchmarks.md).
     #[command(subcommand)]
     Bench(bench::BenchCommand),
@@ -66,6 +72,7 @@ fn run(command: Command) -> anyhow::Result<()> {
     match command {
         Command::Score(args) => score::run(args),
         Command::Scene(c) => scene::run(c),
+        Command::Sim(command) => sim::run(command),
         Command::Bench(c) => bench::run(c),
     }
 }

@@ -1,0 +1,134 @@
+//! `pigeon bench render`: renderer speed on one core.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use anyhow::{bail, Result};
+use clap::Args;
+
+use super::sim::load_scene;
+use crate::scene::procedural::{generate, CountRange, ProceduralConfig};
+use crate::sim::render::{instance_pixel_counts_into, viewpoints, Camera, Layers, Renderer, SceneMesh};
+
+/// Arguments of `pigeon bench render`.
+#[derive(Debug, Args)]
+pub struct BenchRenderArgs {
+    /// Scene in the native JSON format to render (default: the procedural
+    /// two-floor 10-room house of `--house-seed`).
+    #[arg(long)]
+    pub scene: Option<PathBuf>,
+    /// Seed of the procedural house used when no `--scene` is given.
+    #[arg(long, default_value_t = 1)]
+    pub house_seed: u64,
+    /// Frames to time at 640x480 with RGB, depth and instance ids.
+    #[arg(long, default_value_t = 2000)]
+    pub frames: usize,
+    /// Frames to time at 160x120, depth only.
+    #[arg(long, default_value_t = 20000)]
+    pub depth_frames: usize,
+    /// Seed of the viewpoints the benchmark cycles through.
+    #[arg(long, default_value_t = 7)]
+    pub seed: u64,
+}
+
+/// One timed configuration.
+struct Figure {
+    label: &'static str,
+    frames: usize,
+    seconds: f64,
+    /// CPU time of the rendering thread, when the OS reports it.
+    cpu: Option<f64>,
+    target_fps: f64,
+}
+
+/// CPU time consumed by the calling thread (Linux `schedstat`, nanoseconds),
+/// so a benchmark on a busy machine still reports what one core does.
+fn thread_cpu_seconds() -> Option<f64> {
+    let text = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
+    let ns: f64 = text.split_whitespace().next()?.parse().ok()?;
+    Some(ns * 1e-9)
+}
+
+/// Run the benchmark on the calling thread only (no rayon) and print the
+/// figures; fails if the scene yields no viewpoints.
+pub fn run(args: &BenchRenderArgs) -> Result<()> {
+    let scene = match &args.scene {
+        Some(path) => load_scene(path)?,
+        None => {
+            let cfg = ProceduralConfig { floors: Some(2), rooms: CountRange { min: 10, max: 10 }, ..ProceduralConfig::default() };
+            generate(args.house_seed, &cfg)
+        }
+    };
+    let rooms: usize = scene.floors.iter().map(|f| f.rooms.len()).sum();
+    let poses = viewpoints(&scene, 64, args.seed);
+    if poses.is_empty() {
+        bail!("scene {} has no clear floor to stand on", scene.id);
+    }
+    let t = Instant::now();
+    let mesh = SceneMesh::build(&scene);
+    let build_ms = t.elapsed().as_secs_f64() * 1e3;
+    println!(
+        "scene {} ({} floors, {} rooms, {} objects): {} triangles, {} vertices, mesh built in {:.1} ms",
+        scene.id,
+        scene.floors.len(),
+        rooms,
+        scene.objects().count(),
+        mesh.triangle_count(),
+        mesh.vertex_count(),
+        build_ms
+    );
+
+    let full = Camera::default();
+    let small = Camera { width: 160, height: 120, ..Camera::default() };
+    let mut figures = Vec::new();
+    let mut counts = Vec::new();
+    let mut count_ms = 0.0;
+    for (label, camera, layers, frames, target) in [
+        ("640x480 rgb+depth+instance", &full, Layers::ALL, args.frames, 250.0),
+        ("160x120 depth only", &small, Layers::DEPTH, args.depth_frames, 2000.0),
+    ] {
+        let mut renderer = Renderer::new(camera);
+        for pose in &poses {
+            renderer.render(&mesh, pose, layers);
+        }
+        let mut checksum = 0u64;
+        let cpu0 = thread_cpu_seconds();
+        let t = Instant::now();
+        for i in 0..frames {
+            let frame = renderer.render(&mesh, &poses[i % poses.len()], layers);
+            checksum += frame.depth[frame.depth.len() / 2].to_bits() as u64 & 1;
+        }
+        let seconds = t.elapsed().as_secs_f64();
+        let cpu = thread_cpu_seconds().zip(cpu0).map(|(b, a)| b - a);
+        std::hint::black_box(checksum);
+        figures.push(Figure { label, frames, seconds, cpu, target_fps: target });
+        if layers.instance {
+            let frame = renderer.render(&mesh, &poses[0], layers);
+            let ids = frame.instance.to_vec();
+            let t = Instant::now();
+            let n = 200;
+            for _ in 0..n {
+                instance_pixel_counts_into(&ids, &mut counts);
+                std::hint::black_box(&counts);
+            }
+            count_ms = t.elapsed().as_secs_f64() * 1e3 / n as f64;
+        }
+    }
+    for f in &figures {
+        let wall_fps = f.frames as f64 / f.seconds;
+        let fps = f.cpu.map_or(wall_fps, |c| f.frames as f64 / c);
+        println!(
+            "{:<28} {:>8.0} frames/s on one core ({:.3} ms/frame CPU; wall clock {:.0} frames/s; {} frames; target >= {:.0}: {})",
+            f.label,
+            fps,
+            1e3 / fps,
+            wall_fps,
+            f.frames,
+            f.target_fps,
+            if fps >= f.target_fps { "met" } else { "MISSED" }
+        );
+    }
+    println!("exact instance pixel counts of a 640x480 frame: {count_ms:.3} ms");
+    println!("one thread; allocations per warmed frame are counted by tests/render_alloc.rs");
+    Ok(())
+}
