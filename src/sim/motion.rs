@@ -1,0 +1,546 @@
+//! Discrete motion (SPEC §5): the agent's six actions, collision against the
+//! ground-truth navigable map without sliding, stairs climbed by walking onto
+//! them, and the per-episode step limit.
+//!
+//! Geometry of a move: MOVE_FORWARD goes `forward_step` metres along the
+//! heading. The segment is sampled every `collision_step` metres (the BEV cell
+//! size by default) so a move can never jump over a wall thinner than a step;
+//! every sample must be navigable on the floor the agent is on at that point,
+//! and consecutive samples may differ in height by at most `max_climb`. If any
+//! sample fails, the agent stays where it was and the step is a collision.
+//!
+//! Stairs (the scene conventions in BRIEF): a stair footprint belongs to its
+//! lower floor's grid. On the footprint the walking surface rises linearly
+//! with progress along the run from the lower floor's elevation to the upper
+//! floor's. Leaving the footprint across its top edge puts the agent on the
+//! upper floor; walking from the upper floor into the stairwell puts it back
+//! on the stair (and so on the lower floor's grid). Stepping off a stair's
+//! side high up, or onto it from its side or from under it, is a height jump
+//! larger than `max_climb` and is blocked.
+
+use serde::{Deserialize, Serialize};
+
+use crate::scene::{Scene, Stair};
+use crate::sim::world::NavigableMap;
+
+/// The agent's discrete actions. Serialised with Habitat's names.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "SCREAMING_SNAKE_CASE")]
+pub enum Action {
+    MoveForward,
+    TurnLeft,
+    TurnRight,
+    LookUp,
+    LookDown,
+    Stop,
+}
+
+impl Action {
+    /// Every action, in the order of Habitat's action space.
+    pub const ALL: [Action; 6] = [
+        Action::Stop,
+        Action::MoveForward,
+        Action::TurnLeft,
+        Action::TurnRight,
+        Action::LookUp,
+        Action::LookDown,
+    ];
+
+    /// Habitat's name, e.g. `MOVE_FORWARD`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Action::MoveForward => "MOVE_FORWARD",
+            Action::TurnLeft => "TURN_LEFT",
+            Action::TurnRight => "TURN_RIGHT",
+            Action::LookUp => "LOOK_UP",
+            Action::LookDown => "LOOK_DOWN",
+            Action::Stop => "STOP",
+        }
+    }
+
+    /// The one-letter code of the `--actions` syntax: F, L, R, U, D, S.
+    pub fn letter(self) -> char {
+        match self {
+            Action::MoveForward => 'F',
+            Action::TurnLeft => 'L',
+            Action::TurnRight => 'R',
+            Action::LookUp => 'U',
+            Action::LookDown => 'D',
+            Action::Stop => 'S',
+        }
+    }
+
+    /// Parse a letter or a Habitat name, case-insensitively.
+    pub fn from_token(token: &str) -> Option<Action> {
+        let upper = token.trim().to_ascii_uppercase();
+        Action::ALL
+            .into_iter()
+            .find(|a| upper == a.name() || (upper.len() == 1 && upper.starts_with(a.letter())))
+    }
+}
+
+impl std::fmt::Display for Action {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// Parse an action list: tokens separated by commas, whitespace or newlines,
+/// each a letter (`F L R U D S`) or a Habitat name (`MOVE_FORWARD`), with an
+/// optional repeat count in front (`4F` = four forward moves). `#` starts a
+/// comment that runs to the end of the line, so a file can be annotated.
+pub fn parse_actions(text: &str) -> Result<Vec<Action>, String> {
+    let mut actions = Vec::new();
+    for (line_no, line) in text.lines().enumerate() {
+        let line = line.split('#').next().unwrap_or("");
+        for token in line.split(|c: char| c == ',' || c.is_whitespace()) {
+            if token.is_empty() {
+                continue;
+            }
+            let digits = token.chars().take_while(|c| c.is_ascii_digit()).count();
+            let (count, name) = token.split_at(digits);
+            let count: usize = if count.is_empty() {
+                1
+            } else {
+                count
+                    .parse()
+                    .map_err(|_| format!("line {}: bad repeat count in '{token}'", line_no + 1))?
+            };
+            let action = Action::from_token(name).ok_or_else(|| {
+                format!(
+                    "line {}: unknown action '{token}' (use F, L, R, U, D, S or MOVE_FORWARD, \
+                     TURN_LEFT, TURN_RIGHT, LOOK_UP, LOOK_DOWN, STOP, optionally with a count \
+                     like 4F)",
+                    line_no + 1
+                )
+            })?;
+            if count == 0 || count > 100_000 {
+                return Err(format!("line {}: repeat count in '{token}' must be 1..=100000", line_no + 1));
+            }
+            actions.extend(std::iter::repeat_n(action, count));
+        }
+    }
+    Ok(actions)
+}
+
+/// Step sizes and limits of the motion model, loadable from TOML. Angles are
+/// in degrees here because people write config files.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct MotionConfig {
+    /// MOVE_FORWARD distance, metres.
+    pub forward_step: f32,
+    /// TURN_LEFT / TURN_RIGHT angle, degrees.
+    pub turn_angle_deg: f32,
+    /// LOOK_UP / LOOK_DOWN angle, degrees.
+    pub tilt_angle_deg: f32,
+    /// Lowest camera pitch, degrees (negative looks down).
+    pub min_pitch_deg: f32,
+    /// Highest camera pitch, degrees.
+    pub max_pitch_deg: f32,
+    /// Actions per episode, STOP included; the episode ends at this count.
+    pub max_steps: u32,
+    /// Largest height change between two collision samples of a move, metres
+    /// (Habitat's agent `max_climb`, 0.2 m).
+    pub max_climb: f32,
+    /// Spacing of the collision samples along a move, metres (the 5 cm BEV
+    /// cell by default).
+    pub collision_step: f32,
+}
+
+impl Default for MotionConfig {
+    fn default() -> Self {
+        MotionConfig {
+            forward_step: 0.25,
+            turn_angle_deg: 30.0,
+            tilt_angle_deg: 30.0,
+            min_pitch_deg: -60.0,
+            max_pitch_deg: 30.0,
+            max_steps: 500,
+            max_climb: 0.2,
+            collision_step: 0.05,
+        }
+    }
+}
+
+impl MotionConfig {
+    /// Check the values make sense, naming the bad field.
+    pub fn validate(&self) -> Result<(), MotionError> {
+        let bad = |field: &'static str, reason: &str| {
+            Err(MotionError::Config { field, reason: reason.to_string() })
+        };
+        let positive = [
+            ("forward_step", self.forward_step),
+            ("turn_angle_deg", self.turn_angle_deg),
+            ("tilt_angle_deg", self.tilt_angle_deg),
+            ("max_climb", self.max_climb),
+            ("collision_step", self.collision_step),
+        ];
+        for (field, v) in positive {
+            if !(v.is_finite() && v > 0.0) {
+                return bad(field, "must be a positive number");
+            }
+        }
+        if !(self.min_pitch_deg.is_finite() && (-90.0..=0.0).contains(&self.min_pitch_deg)) {
+            return bad("min_pitch_deg", "must be in -90..=0");
+        }
+        if !(self.max_pitch_deg.is_finite() && (0.0..=90.0).contains(&self.max_pitch_deg)) {
+            return bad("max_pitch_deg", "must be in 0..=90");
+        }
+        if self.max_steps == 0 {
+            return bad("max_steps", "must be at least 1");
+        }
+        Ok(())
+    }
+}
+
+/// Problems with a motion model, a start or an action.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum MotionError {
+    #[error("motion config field `{field}`: {reason}")]
+    Config { field: &'static str, reason: String },
+    #[error("stair `{stair}`: floor index {floor} does not exist (the scene has {floors} floors)")]
+    StairFloor { stair: String, floor: usize, floors: usize },
+    #[error("floor {floor} does not exist (the scene has {floors} floors)")]
+    NoSuchFloor { floor: usize, floors: usize },
+    #[error("start ({x:.3}, {y:.3}) on floor {floor} is not on navigable floor")]
+    StartNotNavigable { x: f32, y: f32, floor: usize },
+    #[error("action {index} ({action}) comes after the episode ended ({reason})")]
+    EpisodeOver { index: u32, action: Action, reason: EndReason },
+}
+
+/// The agent's pose: where it stands, on which floor, and where it looks.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AgentState {
+    pub x: f32,
+    pub y: f32,
+    /// Floor index; on a stair, the stair's lower floor (whose grid holds it).
+    pub floor: usize,
+    /// z of the walking surface under the agent (floor elevation, or the
+    /// stair's height there); the camera is `camera_height` above it.
+    pub z: f32,
+    /// Heading, radians, counter-clockwise from +x, in (-pi, pi].
+    pub yaw: f32,
+    /// Camera pitch, radians, positive looks up.
+    pub pitch: f32,
+}
+
+impl AgentState {
+    /// Position `[x, y, z]` of the agent's feet.
+    pub fn position(&self) -> [f32; 3] {
+        [self.x, self.y, self.z]
+    }
+}
+
+/// Why an episode ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum EndReason {
+    /// The agent called STOP.
+    Stopped,
+    /// The agent used all `max_steps` actions without STOP.
+    StepLimit,
+}
+
+impl std::fmt::Display for EndReason {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            EndReason::Stopped => "STOP was called",
+            EndReason::StepLimit => "the step limit was reached",
+        })
+    }
+}
+
+/// A stair reduced to what motion needs, with floor elevations resolved.
+#[derive(Debug, Clone)]
+struct StairRamp {
+    lower: usize,
+    upper: usize,
+    bottom: [f32; 2],
+    dir: [f32; 2],
+    run: f32,
+    half_width: f32,
+    lower_z: f32,
+    upper_z: f32,
+}
+
+impl StairRamp {
+    /// (distance along the run from the bottom edge, signed lateral offset).
+    fn local(&self, p: [f32; 2]) -> (f32, f32) {
+        let d = [p[0] - self.bottom[0], p[1] - self.bottom[1]];
+        let along = d[0] * self.dir[0] + d[1] * self.dir[1];
+        let lateral = -d[0] * self.dir[1] + d[1] * self.dir[0];
+        (along, lateral)
+    }
+
+    fn contains(&self, p: [f32; 2]) -> bool {
+        let (along, lateral) = self.local(p);
+        (0.0..=self.run).contains(&along) && lateral.abs() <= self.half_width
+    }
+
+    fn beyond_top(&self, p: [f32; 2]) -> bool {
+        let (along, lateral) = self.local(p);
+        along > self.run && lateral.abs() <= self.half_width
+    }
+
+    fn z_at(&self, p: [f32; 2]) -> f32 {
+        let (along, _) = self.local(p);
+        let t = if self.run > 0.0 { (along / self.run).clamp(0.0, 1.0) } else { 1.0 };
+        self.lower_z + (self.upper_z - self.lower_z) * t
+    }
+}
+
+/// Where a plan point puts the agent: floor grid, surface height, stair.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Place {
+    floor: usize,
+    z: f32,
+    stair: Option<usize>,
+}
+
+/// The motion model of one scene: config plus the scene's floors and stairs.
+#[derive(Debug, Clone)]
+pub struct MotionModel {
+    config: MotionConfig,
+    elevations: Vec<f32>,
+    stairs: Vec<StairRamp>,
+}
+
+impl MotionModel {
+    /// Build the model for `scene`; fails on a bad config or a stair naming a
+    /// floor the scene does not have.
+    pub fn new(scene: &Scene, config: MotionConfig) -> Result<MotionModel, MotionError> {
+        config.validate()?;
+        let elevations: Vec<f32> = scene.floors.iter().map(|f| f.elevation).collect();
+        let stairs = scene
+            .stairs
+            .iter()
+            .map(|s| ramp(s, &elevations))
+            .collect::<Result<_, _>>()?;
+        Ok(MotionModel { config, elevations, stairs })
+    }
+
+    pub fn config(&self) -> &MotionConfig {
+        &self.config
+    }
+
+    /// The agent standing at `(x, y)` of `floor` (a stair footprint reached
+    /// from either of its floors counts as on the stair), level, facing `yaw`.
+    pub fn start(
+        &self,
+        map: &dyn NavigableMap,
+        floor: usize,
+        x: f32,
+        y: f32,
+        yaw: f32,
+    ) -> Result<AgentState, MotionError> {
+        if floor >= self.elevations.len() {
+            return Err(MotionError::NoSuchFloor { floor, floors: self.elevations.len() });
+        }
+        let from = Place { floor, z: self.elevations[floor], stair: None };
+        let place = self.place_at(from, [x, y]);
+        if !map.is_navigable(place.floor, [x, y]) {
+            return Err(MotionError::StartNotNavigable { x, y, floor });
+        }
+        Ok(AgentState { x, y, floor: place.floor, z: place.z, yaw: wrap_angle(yaw), pitch: 0.0 })
+    }
+
+    /// Apply one action. Returns the new state and whether the action was a
+    /// blocked move (then the state is unchanged). STOP changes nothing; the
+    /// caller ends the episode.
+    pub fn apply(&self, map: &dyn NavigableMap, state: &AgentState, action: Action) -> (AgentState, bool) {
+        let c = &self.config;
+        let mut next = *state;
+        match action {
+            Action::MoveForward => match self.forward(map, state) {
+                Some(moved) => next = moved,
+                None => return (*state, true),
+            },
+            Action::TurnLeft => next.yaw = wrap_angle(state.yaw + c.turn_angle_deg.to_radians()),
+            Action::TurnRight => next.yaw = wrap_angle(state.yaw - c.turn_angle_deg.to_radians()),
+            Action::LookUp => next.pitch = self.clamp_pitch(state.pitch + c.tilt_angle_deg.to_radians()),
+            Action::LookDown => next.pitch = self.clamp_pitch(state.pitch - c.tilt_angle_deg.to_radians()),
+            Action::Stop => {}
+        }
+        (next, false)
+    }
+
+    fn clamp_pitch(&self, pitch: f32) -> f32 {
+        let lo = self.config.min_pitch_deg.to_radians();
+        let hi = self.config.max_pitch_deg.to_radians();
+        pitch.clamp(lo, hi)
+    }
+
+    /// The forward move, or `None` when it is blocked.
+    fn forward(&self, map: &dyn NavigableMap, state: &AgentState) -> Option<AgentState> {
+        let step = self.config.forward_step;
+        let (s, c) = state.yaw.sin_cos();
+        let start = [state.x, state.y];
+        let end = [start[0] + c * step, start[1] + s * step];
+        let samples = (step / self.config.collision_step).ceil().max(1.0) as usize;
+        let mut place = Place {
+            floor: state.floor,
+            z: state.z,
+            stair: self.stair_under(state),
+        };
+        for k in 1..=samples {
+            let t = k as f32 / samples as f32;
+            let q = [start[0] + (end[0] - start[0]) * t, start[1] + (end[1] - start[1]) * t];
+            let next = self.place_at(place, q);
+            if (next.z - place.z).abs() > self.config.max_climb || !map.is_navigable(next.floor, q) {
+                return None;
+            }
+            place = next;
+        }
+        Some(AgentState { x: end[0], y: end[1], floor: place.floor, z: place.z, ..*state })
+    }
+
+    /// Is plan point `p` on a stair reached from `floor` (its lower or upper
+    /// floor)? Episode starts avoid stairs.
+    pub fn on_stair(&self, floor: usize, p: [f32; 2]) -> bool {
+        self.stairs.iter().any(|s| (s.lower == floor || s.upper == floor) && s.contains(p))
+    }
+
+    /// The stair the agent stands on, if any.
+    fn stair_under(&self, state: &AgentState) -> Option<usize> {
+        let p = [state.x, state.y];
+        self.stairs.iter().position(|s| s.lower == state.floor && s.contains(p))
+    }
+
+    /// Where the agent ends up at `q` coming from `from` (one sample step away).
+    fn place_at(&self, from: Place, q: [f32; 2]) -> Place {
+        for (i, s) in self.stairs.iter().enumerate() {
+            if (from.floor == s.lower || from.floor == s.upper) && s.contains(q) {
+                return Place { floor: s.lower, z: s.z_at(q), stair: Some(i) };
+            }
+        }
+        if let Some(s) = from.stair.map(|i| &self.stairs[i]) {
+            if s.beyond_top(q) {
+                return Place { floor: s.upper, z: s.upper_z, stair: None };
+            }
+        }
+        Place { floor: from.floor, z: self.elevations[from.floor], stair: None }
+    }
+}
+
+fn ramp(s: &Stair, elevations: &[f32]) -> Result<StairRamp, MotionError> {
+    for floor in [s.lower_floor, s.upper_floor] {
+        if floor >= elevations.len() {
+            return Err(MotionError::StairFloor {
+                stair: s.id.clone(),
+                floor,
+                floors: elevations.len(),
+            });
+        }
+    }
+    Ok(StairRamp {
+        lower: s.lower_floor,
+        upper: s.upper_floor,
+        bottom: s.bottom,
+        dir: s.direction(),
+        run: s.run,
+        half_width: s.width * 0.5,
+        lower_z: elevations[s.lower_floor],
+        upper_z: elevations[s.upper_floor],
+    })
+}
+
+/// Wrap an angle into (-pi, pi].
+pub fn wrap_angle(a: f32) -> f32 {
+    use std::f32::consts::{PI, TAU};
+    let mut w = a.rem_euclid(TAU);
+    if w > PI {
+        w -= TAU;
+    }
+    w
+}
+
+/// One action taken by a [`Walker`], for logs.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StepRecord {
+    /// 1-based index of the action in the episode.
+    pub step: u32,
+    pub action: Action,
+    /// The state after the action.
+    pub state: AgentState,
+    /// The action was a blocked MOVE_FORWARD.
+    pub collided: bool,
+    /// Set on the action that ended the episode.
+    pub ended: Option<EndReason>,
+}
+
+/// An episode in progress: the state plus the counters the metrics need.
+/// The episode ends at STOP or after `max_steps` actions.
+pub struct Walker<'a> {
+    model: &'a MotionModel,
+    map: &'a dyn NavigableMap,
+    state: AgentState,
+    steps: u32,
+    path_length: f32,
+    collisions: u32,
+    end: Option<EndReason>,
+}
+
+impl<'a> Walker<'a> {
+    pub fn new(model: &'a MotionModel, map: &'a dyn NavigableMap, start: AgentState) -> Walker<'a> {
+        Walker { model, map, state: start, steps: 0, path_length: 0.0, collisions: 0, end: None }
+    }
+
+    /// Take one action; an action after the end is an error.
+    pub fn act(&mut self, action: Action) -> Result<StepRecord, MotionError> {
+        if let Some(reason) = self.end {
+            return Err(MotionError::EpisodeOver { index: self.steps + 1, action, reason });
+        }
+        let (next, collided) = self.model.apply(self.map, &self.state, action);
+        self.path_length += crate::sim::metrics::path_length(&[self.state.position(), next.position()]);
+        self.state = next;
+        self.steps += 1;
+        self.collisions += u32::from(collided);
+        if action == Action::Stop {
+            self.end = Some(EndReason::Stopped);
+        } else if self.steps >= self.model.config.max_steps {
+            self.end = Some(EndReason::StepLimit);
+        }
+        Ok(StepRecord { step: self.steps, action, state: next, collided, ended: self.end })
+    }
+
+    pub fn state(&self) -> &AgentState {
+        &self.state
+    }
+
+    pub fn steps(&self) -> u32 {
+        self.steps
+    }
+
+    /// Metres walked so far (3D, so a stair counts its slope).
+    pub fn path_length(&self) -> f32 {
+        self.path_length
+    }
+
+    pub fn collisions(&self) -> u32 {
+        self.collisions
+    }
+
+    /// `None` while the episode runs.
+    pub fn end(&self) -> Option<EndReason> {
+        self.end
+    }
+
+    /// The trajectory's summary for the metrics, given `d0` and the final
+    /// distance to the goal.
+    pub fn summary(
+        &self,
+        start_goal_distance: Option<f32>,
+        final_distance: Option<f32>,
+    ) -> crate::sim::metrics::TrajectorySummary {
+        crate::sim::metrics::TrajectorySummary {
+            stopped: self.end == Some(EndReason::Stopped),
+            path_length: self.path_length,
+            steps: self.steps,
+            collisions: self.collisions,
+            start_goal_distance,
+            final_distance,
+        }
+    }
+}
