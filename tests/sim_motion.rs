@@ -162,6 +162,27 @@ fn climbing_and_descending_a_stair_by_walking() {
 }
 
 #[test]
+fn the_top_edge_works_whichever_grid_holds_the_edge_cells() {
+    // Grid cells straddle the edge: the lower grid's stair ends (and the
+    // upper grid's landing starts) half a cell before or after x = 4.
+    for boundary in [3.975f32, 4.0, 4.025] {
+        let map = move |floor: usize, p: [f32; 2]| match floor {
+            0 => (0.0..boundary).contains(&p[0]) && p[1].abs() <= 1.0,
+            1 => (boundary..=6.0).contains(&p[0]) && p[1].abs() <= 1.0,
+            _ => false,
+        };
+        let model =
+            MotionModel::new(&scene(vec![floor(0.0), floor(2.0)], vec![stair()]), MotionConfig::default()).unwrap();
+        // Start at x = 1.01 so samples never land exactly on the boundary.
+        let s = model.start(&map, 0, 1.01, 0.0, 0.0).unwrap();
+        let top = run(&model, &map, s, "14F");
+        assert!(close(top.x, 4.51) && top.floor == 1 && close(top.z, 2.0), "boundary {boundary}: {top:?}");
+        let down = run(&model, &map, top, "6L,14F");
+        assert!(close(down.x, 1.01) && down.floor == 0 && close(down.z, 0.0), "boundary {boundary}: {down:?}");
+    }
+}
+
+#[test]
 fn stepping_off_the_side_of_a_stair_high_up_is_blocked() {
     let model = MotionModel::new(&scene(vec![floor(0.0), floor(2.0)], vec![stair()]), MotionConfig::default())
         .unwrap();

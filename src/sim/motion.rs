@@ -17,6 +17,12 @@
 //! on the stair (and so on the lower floor's grid). Stepping off a stair's
 //! side high up, or onto it from its side or from under it, is a height jump
 //! larger than `max_climb` and is blocked.
+//!
+//! Ground truth's cells straddle the top edge (a cell whose centre lies just
+//! below the edge belongs to the stair, one just above to the landing), so
+//! within `collision_step` of the top edge both grids are tried, the side the
+//! point lies on first. Either way the height is continuous: the stair's
+//! height at its top equals the upper floor's elevation.
 
 use serde::{Deserialize, Serialize};
 
@@ -279,9 +285,22 @@ impl StairRamp {
         (0.0..=self.run).contains(&along) && lateral.abs() <= self.half_width
     }
 
-    fn beyond_top(&self, p: [f32; 2]) -> bool {
+    /// On the footprint, or past its top edge by at most `tol`.
+    fn on_ramp(&self, p: [f32; 2], tol: f32) -> bool {
         let (along, lateral) = self.local(p);
-        along > self.run && lateral.abs() <= self.half_width
+        (0.0..=self.run + tol).contains(&along) && lateral.abs() <= self.half_width
+    }
+
+    /// Within `tol` of the top edge, on either side, inside the stair's width.
+    fn in_top_band(&self, p: [f32; 2], tol: f32) -> bool {
+        let (along, lateral) = self.local(p);
+        (along - self.run).abs() <= tol && lateral.abs() <= self.half_width
+    }
+
+    /// Past the top edge by more than `tol`, inside the stair's width.
+    fn beyond_top(&self, p: [f32; 2], tol: f32) -> bool {
+        let (along, lateral) = self.local(p);
+        along > self.run + tol && lateral.abs() <= self.half_width
     }
 
     fn z_at(&self, p: [f32; 2]) -> f32 {
@@ -339,10 +358,12 @@ impl MotionModel {
             return Err(MotionError::NoSuchFloor { floor, floors: self.elevations.len() });
         }
         let from = Place { floor, z: self.elevations[floor], stair: None };
-        let place = self.place_at(from, [x, y]);
-        if !map.is_navigable(place.floor, [x, y]) {
-            return Err(MotionError::StartNotNavigable { x, y, floor });
-        }
+        let place = self
+            .candidates(from, [x, y])
+            .into_iter()
+            .flatten()
+            .find(|p| map.is_navigable(p.floor, [x, y]))
+            .ok_or(MotionError::StartNotNavigable { x, y, floor })?;
         Ok(AgentState { x, y, floor: place.floor, z: place.z, yaw: wrap_angle(yaw), pitch: 0.0 })
     }
 
@@ -379,18 +400,15 @@ impl MotionModel {
         let start = [state.x, state.y];
         let end = [start[0] + c * step, start[1] + s * step];
         let samples = (step / self.config.collision_step).ceil().max(1.0) as usize;
-        let mut place = Place {
-            floor: state.floor,
-            z: state.z,
-            stair: self.stair_under(state),
-        };
+        let mut place = Place { floor: state.floor, z: state.z, stair: self.stair_under(state) };
         for k in 1..=samples {
             let t = k as f32 / samples as f32;
             let q = [start[0] + (end[0] - start[0]) * t, start[1] + (end[1] - start[1]) * t];
-            let next = self.place_at(place, q);
-            if (next.z - place.z).abs() > self.config.max_climb || !map.is_navigable(next.floor, q) {
-                return None;
-            }
+            let next = self
+                .candidates(place, q)
+                .into_iter()
+                .flatten()
+                .find(|n| (n.z - place.z).abs() <= self.config.max_climb && map.is_navigable(n.floor, q))?;
             place = next;
         }
         Some(AgentState { x: end[0], y: end[1], floor: place.floor, z: place.z, ..*state })
@@ -402,25 +420,56 @@ impl MotionModel {
         self.stairs.iter().any(|s| (s.lower == floor || s.upper == floor) && s.contains(p))
     }
 
-    /// The stair the agent stands on, if any.
+    /// The stair the agent stands on, if any (the footprint plus the top-edge
+    /// tolerance, on the stair's lower floor).
     fn stair_under(&self, state: &AgentState) -> Option<usize> {
         let p = [state.x, state.y];
-        self.stairs.iter().position(|s| s.lower == state.floor && s.contains(p))
+        let tol = self.config.collision_step;
+        self.stairs.iter().position(|s| s.lower == state.floor && s.on_ramp(p, tol))
     }
 
-    /// Where the agent ends up at `q` coming from `from` (one sample step away).
-    fn place_at(&self, from: Place, q: [f32; 2]) -> Place {
+    /// Where the agent may be at `q` coming from `from` (one sample away),
+    /// most likely first. Near a stair's top edge both the stair (lower
+    /// floor's grid) and the landing (upper floor's grid) are offered, the
+    /// side of the edge `q` lies on first: the grids' cells straddle the
+    /// edge, so the other one answers where the preferred one has no cell.
+    fn candidates(&self, from: Place, q: [f32; 2]) -> [Option<Place>; 2] {
+        let tol = self.config.collision_step;
+        let on = |i: usize, s: &StairRamp| Place { floor: s.lower, z: s.z_at(q), stair: Some(i) };
+        let landing = |s: &StairRamp| Place { floor: s.upper, z: s.upper_z, stair: None };
+        let plain = |floor: usize| Place { floor, z: self.elevations[floor], stair: None };
+        // Near the top edge: the side q is on first, the other as fallback.
+        let top_edge = |i: usize, s: &StairRamp| {
+            let (t, _) = s.local(q);
+            if t > s.run { [Some(landing(s)), s.on_ramp(q, tol).then(|| on(i, s))] } else { [Some(on(i, s)), Some(landing(s))] }
+        };
+        if let Some(i) = from.stair {
+            let s = &self.stairs[i];
+            return if s.in_top_band(q, tol) {
+                top_edge(i, s)
+            } else if s.beyond_top(q, tol) {
+                [Some(landing(s)), None]
+            } else if s.on_ramp(q, tol) {
+                [Some(on(i, s)), None]
+            } else {
+                // off the bottom or a side, onto the lower floor
+                [Some(plain(s.lower)), None]
+            };
+        }
         for (i, s) in self.stairs.iter().enumerate() {
-            if (from.floor == s.lower || from.floor == s.upper) && s.contains(q) {
-                return Place { floor: s.lower, z: s.z_at(q), stair: Some(i) };
+            if s.lower == from.floor && s.contains(q) {
+                return [Some(on(i, s)), None];
+            }
+            if s.upper == from.floor && s.in_top_band(q, tol) {
+                return top_edge(i, s);
+            }
+            if s.upper == from.floor && s.contains(q) {
+                // into the stairwell other than across the top edge: the
+                // height drop stops it (and ground truth fences it off)
+                return [Some(on(i, s)), None];
             }
         }
-        if let Some(s) = from.stair.map(|i| &self.stairs[i]) {
-            if s.beyond_top(q) {
-                return Place { floor: s.upper, z: s.upper_z, stair: None };
-            }
-        }
-        Place { floor: from.floor, z: self.elevations[from.floor], stair: None }
+        [Some(plain(from.floor)), None]
     }
 }
 
