@@ -8,3 +8,4 @@
 pub mod cli;
 pub mod scene;
 pub mod sim;
+pub mod truth;
