@@ -113,7 +113,7 @@ fn starts_are_navigable_and_far_enough() {
         let d = world.distance_to(e.goal_category, 0, [e.start.x, e.start.y]).unwrap();
         assert!((d - e.info.geodesic_distance).abs() < 1e-6);
         assert!((2.0..=5.0).contains(&d), "{d}");
-        assert!(e.info.euclidean_distance >= d, "straight line to the box is at least the region distance");
+        assert!(e.info.object_euclidean_distance >= d, "straight line to the box is at least the region distance");
         assert_eq!(e.info.start_room_type, Some(RoomType::LivingRoom));
         assert!(e.seed < (1u64 << 53));
         assert!(e.validate().is_ok());

@@ -4,7 +4,9 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+pub mod episodes;
 pub mod scene;
+pub mod scene_input;
 
 /// Training data, verifiable rewards and checkpoint validation for VLM object
 /// navigation by Points of Interest (PIGEON).
@@ -24,6 +26,9 @@ pub enum Command {
     /// Make, import and inspect houses (procedural, ProcTHOR, native JSON).
     #[command(subcommand)]
     Scene(scene::SceneCommand),
+    /// Make ObjectNav episode files (start pose, goal category, seed).
+    #[command(subcommand)]
+    Episodes(episodes::EpisodesCommand),
 }
 
 /// Parse the command line, run the subcommand, and turn errors into a message
@@ -43,6 +48,7 @@ pub fn main() -> ExitCode {
 fn run(command: Command) -> anyhow::Result<()> {
     match command {
         Command::Scene(c) => scene::run(c),
+        Command::Episodes(c) => episodes::run(c),
     }
 }
 

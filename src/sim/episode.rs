@@ -3,7 +3,7 @@
 //! JSONL, one episode a line, described by `schemas/episode.schema.json`.
 //!
 //! Modelled on Habitat's ObjectNav episodes (`episode_id`, `scene_id`,
-//! `info.geodesic_distance`, `info.euclidean_distance`), in our frame: a plan
+//! `info.geodesic_distance`), in our frame: a plan
 //! position, a floor index and a yaw instead of a y-up position and a
 //! quaternion. `info.geodesic_distance` is `d0` of SPL, so evaluation never
 //! has to recompute it.
@@ -62,8 +62,11 @@ pub struct EpisodeInfo {
     /// (the category's distance field at the start), metres: SPL's `d0`.
     pub geodesic_distance: f32,
     /// Straight-line 3D distance from the start to the nearest footprint of a
-    /// goal instance (at its floor's elevation), metres.
-    pub euclidean_distance: f32,
+    /// goal instance (at its floor's elevation), metres. Unlike Habitat's
+    /// `euclidean_distance` (to the nearest view point) it measures to the
+    /// object itself, so it can exceed `geodesic_distance`, which stops at
+    /// the goal region 1 m short of the object.
+    pub object_euclidean_distance: f32,
     /// Ids of every instance of the goal category in the scene.
     pub goal_object_ids: Vec<String>,
     /// Type of the room the start lies in, when it lies in one.
@@ -91,7 +94,7 @@ impl Episode {
             ("start.y", self.start.y),
             ("start.yaw", self.start.yaw),
             ("info.geodesic_distance", self.info.geodesic_distance),
-            ("info.euclidean_distance", self.info.euclidean_distance),
+            ("info.object_euclidean_distance", self.info.object_euclidean_distance),
         ];
         for (field, v) in numbers {
             if !v.is_finite() {

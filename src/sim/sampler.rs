@@ -206,7 +206,7 @@ impl SceneSampler<'_> {
                 seed,
                 info: EpisodeInfo {
                     geodesic_distance: d0,
-                    euclidean_distance: nearest_footprint_distance(self.scene, floor, p, &goals),
+                    object_euclidean_distance: nearest_footprint_distance(self.scene, floor, p, &goals),
                     goal_object_ids: goals.iter().map(|(_, o)| o.id.clone()).collect(),
                     start_room_type: self.scene.floors[floor]
                         .rooms

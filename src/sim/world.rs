@@ -29,3 +29,19 @@ pub trait GoalDistance {
 pub trait World: NavigableMap + GoalDistance {}
 
 impl<T: NavigableMap + GoalDistance> World for T {}
+
+/// Ground truth answers with its eroded navigable grid.
+impl NavigableMap for crate::truth::GroundTruth {
+    fn is_navigable(&self, floor: usize, p: [f32; 2]) -> bool {
+        crate::truth::GroundTruth::is_navigable(self, floor, p)
+    }
+}
+
+/// Ground truth answers with the category's cached multi-source distance
+/// field, whose sources are the goal cells of every instance: the value is
+/// the geodesic distance to the goal region (0 inside it).
+impl GoalDistance for crate::truth::GroundTruth {
+    fn distance_to(&self, category: Category, floor: usize, p: [f32; 2]) -> Option<f32> {
+        crate::truth::GroundTruth::distance_to(self, category, floor, p)
+    }
+}

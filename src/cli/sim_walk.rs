@@ -1,0 +1,268 @@
+//! `pigeon sim walk`: take a list of actions through a scene, writing what
+//! the agent sees after each one, a log of poses and collisions, and the
+//! episode's metrics when a goal category is given.
+//!
+//! Output directory:
+//! - `frame_0000.png` (the start) and `frame_NNNN.png` after action N;
+//! - `walk.jsonl`: one line per frame (schemas/walk-log.schema.json);
+//! - `metrics.json` with `--goal` (schemas/episode-metrics.schema.json).
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result, bail};
+use clap::Args;
+use serde::Serialize;
+
+use crate::cli::scene_input::single_scene;
+use crate::scene::{Category, Scene};
+use crate::sim::episode::write_jsonl_atomically;
+use crate::sim::metrics::{EpisodeMetrics, MetricsConfig};
+use crate::sim::motion::{Action, AgentState, EndReason, MotionConfig, MotionModel, Walker, parse_actions};
+use crate::sim::render::{Camera, Layers, Pose, Renderer, SceneMesh, picture};
+use crate::sim::world::NavigableMap;
+use crate::truth::{GroundTruth, TruthConfig};
+
+/// Arguments of `pigeon sim walk`.
+#[derive(Debug, Args)]
+pub struct WalkArgs {
+    /// Scene: a native scene JSON file or `procedural:SEED`.
+    pub scene: String,
+    /// Actions, comma- or space-separated: F (MOVE_FORWARD), L (TURN_LEFT),
+    /// R (TURN_RIGHT), U (LOOK_UP), D (LOOK_DOWN), S (STOP), or the Habitat
+    /// names; a count in front repeats (`4F,L,2F,S`).
+    #[arg(long, conflicts_with = "actions_file", required_unless_present = "actions_file")]
+    pub actions: Option<String>,
+    /// File with actions in the same syntax (any mix of commas, spaces and
+    /// newlines; `#` starts a comment).
+    #[arg(long)]
+    pub actions_file: Option<PathBuf>,
+    /// Start pose `X,Y,YAW[,FLOOR]`: metres, metres, degrees counter-clockwise
+    /// from +x, floor index (default 0). Default: the navigable point nearest
+    /// the centre of floor 0's first room, facing +x.
+    #[arg(long, allow_hyphen_values = true)]
+    pub start: Option<String>,
+    /// Goal category: log the geodesic distance to it each step and write
+    /// metrics.json (success, SPL, SoftSPL, distance to goal).
+    #[arg(long)]
+    pub goal: Option<Category>,
+    /// Output directory (created if missing).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Motion settings as TOML (forward_step, turn_angle_deg, tilt_angle_deg,
+    /// min_pitch_deg, max_pitch_deg, max_steps, max_climb, collision_step).
+    #[arg(long)]
+    pub motion: Option<PathBuf>,
+    /// Camera settings as TOML (see `pigeon sim render --help`).
+    #[arg(long)]
+    pub camera: Option<PathBuf>,
+    /// Success distance for the metrics, metres.
+    #[arg(long, default_value_t = 0.1)]
+    pub success_distance: f32,
+    /// Write the log and metrics only, no PNG frames.
+    #[arg(long)]
+    pub no_frames: bool,
+}
+
+/// One line of `walk.jsonl`: the pose after an action (step 0 is the start).
+#[derive(Debug, Clone, Serialize)]
+pub struct WalkLogRecord {
+    pub step: u32,
+    /// `null` on the start line.
+    pub action: Option<Action>,
+    #[serde(flatten)]
+    pub state: AgentState,
+    /// The action was a MOVE_FORWARD that was blocked (the agent stayed put).
+    pub collided: bool,
+    /// Set on the line of the action that ended the episode.
+    pub ended: Option<EndReason>,
+    /// Geodesic distance to the goal (`--goal` only; `null` if unreachable).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub distance_to_goal: Option<Option<f32>>,
+    /// The frame's file name in the output directory (absent with --no-frames).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub frame: Option<String>,
+}
+
+/// Run `pigeon sim walk`.
+pub fn walk(args: &WalkArgs) -> Result<()> {
+    let scene_ref = single_scene(&args.scene)?;
+    let scene = scene_ref.load()?;
+    let actions = read_actions(args)?;
+    let motion_config = load_toml::<MotionConfig>(args.motion.as_deref(), "motion config")?;
+    let model = MotionModel::new(&scene, motion_config).map_err(|e| anyhow::anyhow!("{}: {e}", scene_ref.label()))?;
+    check_action_count(&actions, model.config())?;
+    let camera = crate::cli::sim::load_camera(args.camera.as_deref())?;
+    if !(args.success_distance.is_finite() && args.success_distance >= 0.0) {
+        bail!("--success-distance must be a non-negative number");
+    }
+    let truth = GroundTruth::build(&scene, &TruthConfig::default())
+        .map_err(|e| anyhow::anyhow!("ground truth of {}: {e}", scene_ref.label()))?;
+    let start = match &args.start {
+        Some(text) => {
+            let (x, y, yaw_deg, floor) = parse_start(text)?;
+            model.start(&truth, floor, x, y, yaw_deg.to_radians()).map_err(|e| anyhow::anyhow!("--start: {e}"))?
+        }
+        None => default_start(&scene, &truth, &model)?,
+    };
+    std::fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
+
+    let mesh = SceneMesh::build(&scene);
+    let mut renderer = Renderer::new(&camera);
+    let goal_distance = |s: &AgentState| args.goal.map(|c| truth.distance_to(c, s.floor, [s.x, s.y]));
+    let mut frame_of = |step: u32, s: &AgentState| -> Result<Option<String>> {
+        if args.no_frames {
+            return Ok(None);
+        }
+        let name = format!("frame_{step:04}.png");
+        let pose = Pose { x: s.x, y: s.y, floor: s.floor, z: s.z, yaw: s.yaw, pitch: s.pitch };
+        let frame = renderer.render(&mesh, &pose, Layers::RGB_DEPTH);
+        picture::save_png(&picture::rgb_image(&frame)?, &args.out.join(&name))?;
+        Ok(Some(name))
+    };
+
+    let mut log = vec![WalkLogRecord {
+        step: 0,
+        action: None,
+        state: start,
+        collided: false,
+        ended: None,
+        distance_to_goal: goal_distance(&start),
+        frame: frame_of(0, &start)?,
+    }];
+    let mut walker = Walker::new(&model, &truth, start);
+    for &action in &actions {
+        let rec = walker.act(action).map_err(|e| anyhow::anyhow!("{e}"))?;
+        log.push(WalkLogRecord {
+            step: rec.step,
+            action: Some(action),
+            state: rec.state,
+            collided: rec.collided,
+            ended: rec.ended,
+            distance_to_goal: goal_distance(&rec.state),
+            frame: frame_of(rec.step, &rec.state)?,
+        });
+    }
+    write_jsonl_atomically(&args.out.join("walk.jsonl"), log.iter())?;
+    let end = walker.state();
+    eprintln!(
+        "{} actions, {} collisions, {:.2} m walked; end ({:.2}, {:.2}) floor {} yaw {:.0} deg{}",
+        walker.steps(),
+        walker.collisions(),
+        walker.path_length(),
+        end.x,
+        end.y,
+        end.floor,
+        end.yaw.to_degrees(),
+        match walker.end() {
+            Some(r) => format!(" ({r})"),
+            None => String::new(),
+        }
+    );
+    if let Some(category) = args.goal {
+        let d0 = truth.distance_to(category, start.floor, [start.x, start.y]);
+        let dt = truth.distance_to(category, end.floor, [end.x, end.y]);
+        let metrics = EpisodeMetrics::compute(
+            &walker.summary(d0, dt),
+            &MetricsConfig { success_distance: args.success_distance },
+        );
+        let path = args.out.join("metrics.json");
+        let tmp = args.out.join("metrics.json.tmp");
+        std::fs::write(&tmp, serde_json::to_string_pretty(&metrics)? + "\n")
+            .with_context(|| format!("writing {}", tmp.display()))?;
+        std::fs::rename(&tmp, &path).with_context(|| format!("writing {}", path.display()))?;
+        eprintln!(
+            "goal {category}: success {}, SPL {:.3}, SoftSPL {:.3}, distance to goal {}",
+            metrics.success,
+            metrics.spl,
+            metrics.soft_spl,
+            metrics.distance_to_goal.map_or("unreachable".into(), |d| format!("{d:.2} m"))
+        );
+    }
+    Ok(())
+}
+
+fn read_actions(args: &WalkArgs) -> Result<Vec<Action>> {
+    let (text, origin) = match (&args.actions, &args.actions_file) {
+        (Some(a), _) => (a.clone(), "--actions".to_string()),
+        (None, Some(p)) => {
+            (std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?, p.display().to_string())
+        }
+        (None, None) => bail!("give --actions or --actions-file"),
+    };
+    parse_actions(&text).map_err(|e| anyhow::anyhow!("{origin}: {e}"))
+}
+
+/// Actions after STOP or beyond the step limit are refused up front, so a
+/// walk never writes half its frames and then fails.
+fn check_action_count(actions: &[Action], config: &MotionConfig) -> Result<()> {
+    if let Some(i) = actions.iter().position(|&a| a == Action::Stop) {
+        if i + 1 < actions.len() {
+            bail!("action {} ({}) comes after STOP (action {})", i + 2, actions[i + 1], i + 1);
+        }
+    }
+    if actions.len() > config.max_steps as usize {
+        bail!("{} actions exceed the {}-step limit (max_steps in --motion)", actions.len(), config.max_steps);
+    }
+    Ok(())
+}
+
+fn load_toml<T: serde::de::DeserializeOwned + Default>(path: Option<&Path>, what: &str) -> Result<T> {
+    match path {
+        None => Ok(T::default()),
+        Some(p) => {
+            let text = std::fs::read_to_string(p).with_context(|| format!("reading {what} {}", p.display()))?;
+            toml::from_str(&text).with_context(|| format!("parsing {what} {}", p.display()))
+        }
+    }
+}
+
+fn parse_start(text: &str) -> Result<(f32, f32, f32, usize)> {
+    let parts: Vec<&str> = text.split(',').map(str::trim).collect();
+    if !(3..=4).contains(&parts.len()) {
+        bail!("--start wants X,Y,YAW[,FLOOR] (metres, metres, degrees, floor index), got '{text}'");
+    }
+    let num = |i: usize, what: &str| -> Result<f32> {
+        let v: f32 = parts[i].parse().with_context(|| format!("--start {what} '{}' is not a number", parts[i]))?;
+        if !v.is_finite() {
+            bail!("--start {what} must be finite");
+        }
+        Ok(v)
+    };
+    let floor = match parts.get(3) {
+        Some(f) => f.parse().with_context(|| format!("--start FLOOR '{f}' is not a floor index"))?,
+        None => 0,
+    };
+    Ok((num(0, "X")?, num(1, "Y")?, num(2, "YAW")?, floor))
+}
+
+/// The navigable point nearest the centroid of floor 0's first room (off
+/// stairs), searched on a 5 cm lattice out to 10 m; facing +x.
+fn default_start(scene: &Scene, map: &dyn NavigableMap, model: &MotionModel) -> Result<AgentState> {
+    let room = scene
+        .floors
+        .first()
+        .and_then(|f| f.rooms.first())
+        .context("the scene has no room on floor 0 to start in; give --start")?;
+    let n = room.polygon.len() as f32;
+    let c = room.polygon.iter().fold([0.0f32; 2], |a, v| [a[0] + v[0] / n, a[1] + v[1] / n]);
+    let step = 0.05f32;
+    for ring in 0..=200i32 {
+        let mut best: Option<([f32; 2], f32)> = None;
+        for i in -ring..=ring {
+            for j in -ring..=ring {
+                if i.abs().max(j.abs()) != ring {
+                    continue;
+                }
+                let p = [c[0] + i as f32 * step, c[1] + j as f32 * step];
+                let d = (i * i + j * j) as f32;
+                if map.is_navigable(0, p) && !model.on_stair(0, p) && best.is_none_or(|(_, bd)| d < bd) {
+                    best = Some((p, d));
+                }
+            }
+        }
+        if let Some((p, _)) = best {
+            return model.start(map, 0, p[0], p[1], 0.0).map_err(|e| anyhow::anyhow!("{e}"));
+        }
+    }
+    bail!("no navigable point within 10 m of room {}'s centre on floor 0; give --start", room.id)
+}
