@@ -1,5 +1,10 @@
 //! The `pigeon` command line: one subcommand per capability, each in its own file.
 
+pub mod bench;
+pub mod bench_render;
+pub mod sim;
+pub mod sim_walk;
+
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
@@ -29,6 +34,12 @@ pub enum Command {
     /// Make ObjectNav episode files (start pose, goal category, seed).
     #[command(subcommand)]
     Episodes(episodes::EpisodesCommand),
+    /// Simulator: render first-person frames of a scene.
+    #[command(subcommand)]
+    Sim(sim::SimCommand),
+    /// Run a speed benchmark and print its figures.
+    #[command(subcommand)]
+    Bench(bench::BenchCommand),
 }
 
 /// Parse the command line, run the subcommand, and turn errors into a message
@@ -49,6 +60,8 @@ fn run(command: Command) -> anyhow::Result<()> {
     match command {
         Command::Scene(c) => scene::run(c),
         Command::Episodes(c) => episodes::run(c),
+        Command::Sim(command) => sim::run(command),
+        Command::Bench(command) => bench::run(command),
     }
 }
 

@@ -18,7 +18,7 @@ use crate::scene::{Category, Scene};
 use crate::sim::episode::write_jsonl_atomically;
 use crate::sim::metrics::{EpisodeMetrics, MetricsConfig};
 use crate::sim::motion::{Action, AgentState, EndReason, MotionConfig, MotionModel, Walker, parse_actions};
-use crate::sim::render::{Camera, Layers, Pose, Renderer, SceneMesh, picture};
+use crate::sim::render::{Layers, Pose, Renderer, SceneMesh, picture};
 use crate::sim::world::NavigableMap;
 use crate::truth::{GroundTruth, TruthConfig};
 
