@@ -195,10 +195,10 @@ fn read_actions(args: &WalkArgs) -> Result<Vec<Action>> {
 /// Actions after STOP or beyond the step limit are refused up front, so a
 /// walk never writes half its frames and then fails.
 fn check_action_count(actions: &[Action], config: &MotionConfig) -> Result<()> {
-    if let Some(i) = actions.iter().position(|&a| a == Action::Stop) {
-        if i + 1 < actions.len() {
-            bail!("action {} ({}) comes after STOP (action {})", i + 2, actions[i + 1], i + 1);
-        }
+    if let Some(i) = actions.iter().position(|&a| a == Action::Stop)
+        && i + 1 < actions.len()
+    {
+        bail!("action {} ({}) comes after STOP (action {})", i + 2, actions[i + 1], i + 1);
     }
     if actions.len() > config.max_steps as usize {
         bail!("{} actions exceed the {}-step limit (max_steps in --motion)", actions.len(), config.max_steps);

@@ -52,10 +52,10 @@ impl SamplerConfig {
         if !(self.min_distance.is_finite() && self.min_distance >= 0.0) {
             return Err("min_distance must be a non-negative number".into());
         }
-        if let Some(max) = self.max_distance {
-            if !(max.is_finite() && max >= self.min_distance) {
-                return Err(format!("max_distance ({max}) must be at least min_distance ({})", self.min_distance));
-            }
+        if let Some(max) = self.max_distance
+            && !(max.is_finite() && max >= self.min_distance)
+        {
+            return Err(format!("max_distance ({max}) must be at least min_distance ({})", self.min_distance));
         }
         if self.categories.is_empty() {
             return Err("categories is empty".into());
@@ -243,10 +243,8 @@ fn floor_boxes(scene: &Scene) -> Vec<PlanBox> {
         .map(|f| {
             let mut b = PlanBox { min: [f32::INFINITY; 2], max: [f32::NEG_INFINITY; 2] };
             for v in f.rooms.iter().flat_map(|r| r.polygon.iter()) {
-                for k in 0..2 {
-                    b.min[k] = b.min[k].min(v[k]);
-                    b.max[k] = b.max[k].max(v[k]);
-                }
+                b.min = [b.min[0].min(v[0]), b.min[1].min(v[1])];
+                b.max = [b.max[0].max(v[0]), b.max[1].max(v[1])];
             }
             if b.min[0] > b.max[0] { PlanBox { min: [0.0; 2], max: [0.0; 2] } } else { b }
         })
