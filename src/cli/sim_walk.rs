@@ -15,7 +15,7 @@ use serde::Serialize;
 
 use crate::cli::scene_input::single_scene;
 use crate::scene::{Category, Scene};
-use crate::sim::episode::write_jsonl_atomically;
+use crate::sim::episode::{Episode, read_episodes, write_jsonl_atomically};
 use crate::sim::metrics::{EpisodeMetrics, MetricsConfig};
 use crate::sim::motion::{Action, AgentState, EndReason, MotionConfig, MotionModel, Walker, parse_actions};
 use crate::sim::render::{Layers, Pose, Renderer, SceneMesh, picture};
@@ -25,8 +25,16 @@ use crate::truth::{GroundTruth, TruthConfig};
 /// Arguments of `pigeon sim walk`.
 #[derive(Debug, Args)]
 pub struct WalkArgs {
-    /// Scene: a native scene JSON file or `procedural:SEED`.
-    pub scene: String,
+    /// Scene: a native scene JSON file or `procedural:SEED`. Optional with
+    /// --episode, which names its scene.
+    #[arg(required_unless_present = "episode")]
+    pub scene: Option<String>,
+    /// Replay an episode's start and goal: `EPISODES.jsonl#EPISODE_ID` (or
+    /// just the file for its first episode). The scene comes from the
+    /// episode's `scene_path` unless SCENE is given; `d0` for SPL is the
+    /// episode's `info.geodesic_distance`.
+    #[arg(long, conflicts_with_all = ["start", "goal"])]
+    pub episode: Option<String>,
     /// Actions, comma- or space-separated: F (MOVE_FORWARD), L (TURN_LEFT),
     /// R (TURN_RIGHT), U (LOOK_UP), D (LOOK_DOWN), S (STOP), or the Habitat
     /// names; a count in front repeats (`4F,L,2F,S`).
@@ -85,8 +93,22 @@ pub struct WalkLogRecord {
 
 /// Run `pigeon sim walk`.
 pub fn walk(args: &WalkArgs) -> Result<()> {
-    let scene_ref = single_scene(&args.scene)?;
+    let episode = args.episode.as_deref().map(find_episode).transpose()?;
+    let scene_arg = match (&args.scene, &episode) {
+        (Some(s), _) => s.clone(),
+        (None, Some(e)) => e.scene_path.clone().with_context(|| {
+            format!("episode {} has no scene_path; give SCENE", e.episode_id)
+        })?,
+        (None, None) => bail!("give SCENE or --episode"),
+    };
+    let scene_ref = single_scene(&scene_arg)?;
     let scene = scene_ref.load()?;
+    if let Some(e) = &episode
+        && e.scene_id != scene.id
+    {
+        bail!("episode {} is for scene {}, but {} is scene {}", e.episode_id, e.scene_id, scene_arg, scene.id);
+    }
+    let goal = args.goal.or(episode.as_ref().map(|e| e.goal_category));
     let actions = read_actions(args)?;
     let motion_config = load_toml::<MotionConfig>(args.motion.as_deref(), "motion config")?;
     let model = MotionModel::new(&scene, motion_config).map_err(|e| anyhow::anyhow!("{}: {e}", scene_ref.label()))?;
@@ -97,18 +119,21 @@ pub fn walk(args: &WalkArgs) -> Result<()> {
     }
     let truth = GroundTruth::build(&scene, &TruthConfig::default())
         .map_err(|e| anyhow::anyhow!("ground truth of {}: {e}", scene_ref.label()))?;
-    let start = match &args.start {
-        Some(text) => {
+    let start = match (&args.start, &episode) {
+        (Some(text), _) => {
             let (x, y, yaw_deg, floor) = parse_start(text)?;
             model.start(&truth, floor, x, y, yaw_deg.to_radians()).map_err(|e| anyhow::anyhow!("--start: {e}"))?
         }
-        None => default_start(&scene, &truth, &model)?,
+        (None, Some(e)) => model
+            .start(&truth, e.start.floor, e.start.x, e.start.y, e.start.yaw)
+            .map_err(|err| anyhow::anyhow!("episode {}: {err}", e.episode_id))?,
+        (None, None) => default_start(&scene, &truth, &model)?,
     };
     std::fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
 
     let mesh = SceneMesh::build(&scene);
     let mut renderer = Renderer::new(&camera);
-    let goal_distance = |s: &AgentState| args.goal.map(|c| truth.distance_to(c, s.floor, [s.x, s.y]));
+    let goal_distance = |s: &AgentState| goal.map(|c| truth.distance_to(c, s.floor, [s.x, s.y]));
     let mut frame_of = |step: u32, s: &AgentState| -> Result<Option<String>> {
         if args.no_frames {
             return Ok(None);
@@ -152,14 +177,17 @@ pub fn walk(args: &WalkArgs) -> Result<()> {
         end.x,
         end.y,
         end.floor,
-        end.yaw.to_degrees(),
+        end.yaw.to_degrees().round() + 0.0,
         match walker.end() {
             Some(r) => format!(" ({r})"),
             None => String::new(),
         }
     );
-    if let Some(category) = args.goal {
-        let d0 = truth.distance_to(category, start.floor, [start.x, start.y]);
+    if let Some(category) = goal {
+        let d0 = match &episode {
+            Some(e) => Some(e.info.geodesic_distance),
+            None => truth.distance_to(category, start.floor, [start.x, start.y]),
+        };
         let dt = truth.distance_to(category, end.floor, [end.x, end.y]);
         let metrics = EpisodeMetrics::compute(
             &walker.summary(d0, dt),
@@ -179,6 +207,22 @@ pub fn walk(args: &WalkArgs) -> Result<()> {
         );
     }
     Ok(())
+}
+
+/// `FILE#ID` (or `FILE`, its first episode) from an episodes JSONL file.
+fn find_episode(spec: &str) -> Result<Episode> {
+    let (file, id) = match spec.rsplit_once('#') {
+        Some((f, id)) => (f, Some(id)),
+        None => (spec, None),
+    };
+    let episodes = read_episodes(Path::new(file))?;
+    match id {
+        Some(id) => episodes
+            .into_iter()
+            .find(|e| e.episode_id == id)
+            .with_context(|| format!("{file}: no episode with episode_id '{id}'")),
+        None => episodes.into_iter().next().with_context(|| format!("{file}: holds no episodes")),
+    }
 }
 
 fn read_actions(args: &WalkArgs) -> Result<Vec<Action>> {

@@ -128,3 +128,17 @@ def test_walk_rejects_bad_actions_before_writing(house, tmp_path):
     r = pigeon("sim", "walk", house, "--out", out, "--actions", "F,Q", check=False)
     assert r.returncode != 0 and "unknown action 'Q'" in r.stderr
     assert not out.exists()
+
+
+def test_walk_replays_an_episode(episodes, tmp_path):
+    ep = jsonl(episodes)[3]
+    out = tmp_path / "replay"
+    pigeon("sim", "walk", "--episode", f"{episodes}#{ep['episode_id']}", "--actions", "L,F,S", "--out", out,
+           "--no-frames")
+    first = jsonl(out / "walk.jsonl")[0]
+    assert (first["x"], first["y"], first["floor"]) == (ep["start"]["x"], ep["start"]["y"], ep["start"]["floor"])
+    metrics = json.loads((out / "metrics.json").read_text())
+    schema("episode-metrics.schema.json").validate(metrics)
+    assert metrics["start_goal_distance"] == ep["info"]["geodesic_distance"]
+    r = pigeon("sim", "walk", "--episode", f"{episodes}#nope", "--actions", "S", "--out", out, check=False)
+    assert r.returncode != 0 and "no episode with episode_id 'nope'" in r.stderr
