@@ -4,6 +4,7 @@
 use clap::Subcommand;
 
 use super::bench_render::BenchRenderArgs;
+use super::bench_scene::SceneBenchArgs;
 
 /// Which benchmark to run.
 #[derive(Debug, Subcommand)]
@@ -11,11 +12,16 @@ pub enum BenchCommand {
     /// The renderer: frames per second on one core at 640x480 with RGB,
     /// depth and instance ids, and depth-only at 160x120.
     Render(BenchRenderArgs),
+    /// Scenes and ground truth: one distance field over a 1000 x 1000-cell
+    /// floor, and generating + validating a 10-room two-floor house with its
+    /// BEV layers (single thread).
+    Scene(SceneBenchArgs),
 }
 
 /// Run one benchmark.
 pub fn run(command: BenchCommand) -> anyhow::Result<()> {
     match command {
         BenchCommand::Render(args) => super::bench_render::run(&args),
+        BenchCommand::Scene(args) => super::bench_scene::run(&args),
     }
 }

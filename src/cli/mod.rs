@@ -1,6 +1,5 @@
 //! The `pigeon` command line: one subcommand per capability, each in its own file.
 
-pub mod bench;
 pub mod bench_render;
 pub mod sim;
 pub mod sim_walk;
@@ -9,8 +8,13 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+pub mod bench;
+pub mod bench_scene;
 pub mod episodes;
 pub mod scene;
+pub mod scene_bev;
+pub mod scene_distance;
+pub mod scene_import;
 pub mod scene_input;
 
 /// Training data, verifiable rewards and checkpoint validation for VLM object
@@ -37,7 +41,7 @@ pub enum Command {
     /// Simulator: render first-person frames of a scene.
     #[command(subcommand)]
     Sim(sim::SimCommand),
-    /// Run a speed benchmark and print its figures.
+    /// Speed benchmarks; each prints its figures (see docs/benchmarks.md).
     #[command(subcommand)]
     Bench(bench::BenchCommand),
 }
@@ -61,7 +65,7 @@ fn run(command: Command) -> anyhow::Result<()> {
         Command::Scene(c) => scene::run(c),
         Command::Episodes(c) => episodes::run(c),
         Command::Sim(command) => sim::run(command),
-        Command::Bench(command) => bench::run(command),
+        Command::Bench(c) => bench::run(c),
     }
 }
 

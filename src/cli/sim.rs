@@ -19,6 +19,38 @@ pub enum SimCommand {
     /// episode's metrics (success, SPL, SoftSPL, distance to goal) with
     /// --goal.
     Walk(super::sim_walk::WalkArgs),
+    /// Render a spread of viewpoints over a scene into one captioned contact
+    /// sheet, to see at a glance how its rooms and objects read.
+    Sheet(SheetArgs),
+}
+
+/// Arguments of `pigeon sim sheet`.
+#[derive(Debug, Args)]
+pub struct SheetArgs {
+    /// Scene in the native JSON format.
+    pub scene: PathBuf,
+    /// Where to write the sheet PNG.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Number of frames.
+    #[arg(long, default_value_t = 12)]
+    pub count: usize,
+    /// Frames per row.
+    #[arg(long, default_value_t = 4)]
+    pub columns: usize,
+    /// Seed of the viewpoints.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Show the depth picture instead of RGB.
+    #[arg(long)]
+    pub depth: bool,
+    /// Look at objects instead of across rooms: one view per object category
+    /// present (goal categories first), then further objects.
+    #[arg(long)]
+    pub objects: bool,
+    /// Camera settings as TOML (see `sim render --camera`).
+    #[arg(long)]
+    pub camera: Option<PathBuf>,
 }
 
 /// Arguments of `pigeon sim render`.
@@ -59,6 +91,7 @@ pub fn run(command: SimCommand) -> Result<()> {
     match command {
         SimCommand::Render(args) => render(&args),
         SimCommand::Walk(args) => super::sim_walk::walk(&args),
+        SimCommand::Sheet(args) => sheet(&args),
     }
 }
 
@@ -115,4 +148,70 @@ fn render(args: &RenderArgs) -> Result<()> {
         picture::save_png(&picture::instance_image(frame.width, frame.height, frame.instance)?, path)?;
     }
     Ok(())
+}
+
+fn sheet(args: &SheetArgs) -> Result<()> {
+    let scene = load_scene(&args.scene)?;
+    let camera = load_camera(args.camera.as_deref())?;
+    let poses = if args.objects { object_poses(&scene, args.count) } else { crate::sim::render::viewpoints(&scene, args.count, args.seed) };
+    if poses.is_empty() {
+        bail!("{} has no clear floor to stand on", args.scene.display());
+    }
+    let looked_at: std::collections::HashMap<_, _> = if args.objects {
+        scene
+            .objects()
+            .enumerate()
+            .filter_map(|(i, (_, o))| crate::sim::render::looking_at(&scene, i).map(|p| (pose_key(&p), o.category.name())))
+            .collect()
+    } else {
+        Default::default()
+    };
+    let mesh = SceneMesh::build(&scene);
+    let mut renderer = Renderer::new(&camera);
+    let mut tiles = Vec::with_capacity(poses.len());
+    for pose in &poses {
+        let frame = renderer.render(&mesh, pose, Layers::RGB_DEPTH);
+        let img = if args.depth {
+            picture::depth_image(frame.width, frame.height, frame.depth, 5.0)?
+        } else {
+            picture::rgb_image(&frame)?
+        };
+        let room = scene.floors[pose.floor]
+            .rooms
+            .iter()
+            .find(|r| crate::sim::render::room_contains(&r.polygon, [pose.x, pose.y]))
+            .map(|r| r.room_type.name())
+            .unwrap_or("outside");
+        let caption = format!(
+            "f{} {}{} ({:.1}, {:.1}) {:.0}\u{b0}",
+            pose.floor,
+            room,
+            looked_at.get(&pose_key(pose)).map(|c| format!(": {c}")).unwrap_or_default(),
+            pose.x,
+            pose.y,
+            pose.yaw.to_degrees()
+        );
+        tiles.push((img, caption));
+    }
+    let sheet = picture::contact_sheet(&tiles, args.columns, 320)?;
+    picture::save_png(&sheet, &args.out)
+}
+
+fn pose_key(p: &Pose) -> [u32; 3] {
+    [p.x.to_bits(), p.y.to_bits(), p.yaw.to_bits()]
+}
+
+/// Views of objects: one per category present (the HM3D goals first), then
+/// the remaining objects in scene order, up to `count`.
+fn object_poses(scene: &Scene, count: usize) -> Vec<Pose> {
+    use crate::scene::HM3D_GOALS;
+    let objects: Vec<_> = scene.objects().map(|(_, o)| o.category).collect();
+    let mut order: Vec<usize> = Vec::new();
+    let mut seen = std::collections::HashSet::new();
+    let goal_rank = |c| HM3D_GOALS.iter().position(|&g| g == c).unwrap_or(HM3D_GOALS.len());
+    let mut firsts: Vec<usize> = (0..objects.len()).filter(|&i| seen.insert(objects[i])).collect();
+    firsts.sort_by_key(|&i| goal_rank(objects[i]));
+    order.extend(&firsts);
+    order.extend((0..objects.len()).filter(|i| !firsts.contains(i)));
+    order.into_iter().filter_map(|i| crate::sim::render::looking_at(scene, i)).take(count).collect()
 }
