@@ -139,7 +139,7 @@ pub fn walk(args: &WalkArgs) -> Result<()> {
             return Ok(None);
         }
         let name = format!("frame_{step:04}.png");
-        let pose = Pose { x: s.x, y: s.y, floor: s.floor, z: s.z, yaw: s.yaw, pitch: s.pitch };
+        let pose = Pose::from(s);
         let frame = renderer.render(&mesh, &pose, Layers::RGB_DEPTH);
         picture::save_png(&picture::rgb_image(&frame)?, &args.out.join(&name))?;
         Ok(Some(name))

@@ -239,6 +239,13 @@ impl AgentState {
     }
 }
 
+/// The renderer's camera pose for this state (same fields, same meaning).
+impl From<&AgentState> for crate::sim::render::Pose {
+    fn from(s: &AgentState) -> Self {
+        crate::sim::render::Pose { x: s.x, y: s.y, floor: s.floor, z: s.z, yaw: s.yaw, pitch: s.pitch }
+    }
+}
+
 /// Why an episode ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
