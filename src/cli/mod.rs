@@ -2,6 +2,7 @@
 
 pub mod bench_render;
 pub mod sim;
+pub mod sim_walk;
 
 use std::process::ExitCode;
 
@@ -11,10 +12,12 @@ mod score;
 pub mod bench;
 pub mod bench_procthor;
 pub mod bench_scene;
+pub mod episodes;
 pub mod scene;
-pub mod scene_import;
 pub mod scene_bev;
 pub mod scene_distance;
+pub mod scene_import;
+pub mod scene_input;
 
 /// Training data, verifiable rewards and checkpoint validation for VLM object
 /// navigation by Points of Interest (PIGEON).
@@ -46,6 +49,9 @@ pub enum Command {
     /// Make, import and inspect houses (procedural, ProcTHOR, native JSON).
     #[command(subcommand)]
     Scene(scene::SceneCommand),
+    /// Make ObjectNav episode files (start pose, goal category, seed).
+    #[command(subcommand)]
+    Episodes(episodes::EpisodesCommand),
     /// Simulator: render first-person frames of a scene.
     #[command(subcommand)]
     Sim(sim::SimCommand),
@@ -72,6 +78,7 @@ fn run(command: Command) -> anyhow::Result<()> {
     match command {
         Command::Score(args) => score::run(args),
         Command::Scene(c) => scene::run(c),
+        Command::Episodes(c) => episodes::run(c),
         Command::Sim(command) => sim::run(command),
         Command::Bench(c) => bench::run(c),
     }

@@ -14,6 +14,11 @@ pub enum SimCommand {
     /// Render one first-person frame (RGB, and optionally depth and instance
     /// pictures) of a scene from a pose.
     Render(RenderArgs),
+    /// Walk a list of actions (forward, turn, look, stop) through a scene:
+    /// one RGB PNG per step, a JSONL log of poses and collisions, and the
+    /// episode's metrics (success, SPL, SoftSPL, distance to goal) with
+    /// --goal.
+    Walk(super::sim_walk::WalkArgs),
     /// Render a spread of viewpoints over a scene into one captioned contact
     /// sheet, to see at a glance how its rooms and objects read.
     Sheet(SheetArgs),
@@ -88,6 +93,7 @@ pub struct RenderArgs {
 pub fn run(command: SimCommand) -> Result<()> {
     match command {
         SimCommand::Render(args) => render(&args),
+        SimCommand::Walk(args) => super::sim_walk::walk(&args),
         SimCommand::Sheet(args) => sheet(&args),
     }
 }
