@@ -7,3 +7,4 @@
 
 pub mod cli;
 pub mod scene;
+pub mod server;

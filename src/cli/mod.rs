@@ -1,5 +1,8 @@
 //! The `pigeon` command line: one subcommand per capability, each in its own file.
 
+pub mod bench;
+pub mod serve;
+
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
@@ -18,7 +21,13 @@ pub struct Cli {
 }
 
 #[derive(Debug, Subcommand)]
-pub enum Command {}
+pub enum Command {
+    /// Serve rewards over HTTP for GRPO trainers (default 127.0.0.1:8000).
+    Serve(serve::ServeArgs),
+    /// Run a speed benchmark and print its figures.
+    #[command(subcommand)]
+    Bench(bench::BenchCommand),
+}
 
 /// Parse the command line, run the subcommand, and turn errors into a message
 /// and a non-zero exit code.
@@ -35,7 +44,10 @@ pub fn main() -> ExitCode {
 }
 
 fn run(command: Command) -> anyhow::Result<()> {
-    match command {}
+    match command {
+        Command::Serve(args) => serve::run(args),
+        Command::Bench(command) => bench::run(command),
+    }
 }
 
 fn init_logging(filter: &str) {

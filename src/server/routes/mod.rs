@@ -1,0 +1,41 @@
+//! The HTTP handlers, one file per protocol.
+
+pub mod meta;
+pub mod openrlhf;
+pub mod rewards;
+
+use std::sync::Arc;
+
+use axum::body::Bytes;
+use axum::http::{HeaderValue, StatusCode, header};
+use axum::response::{IntoResponse, Response};
+use serde::Serialize;
+
+use super::error::{ApiError, ErrorCode};
+use super::state::AppState;
+
+/// Run a parse-and-score closure: inline for small bodies, on tokio's
+/// blocking pool (with the closure told to use all cores) for large ones, so
+/// that a 2,560-item batch never stalls the async workers.
+pub(crate) async fn run_sized<F>(app: Arc<AppState>, body: Bytes, work: F) -> Result<Response, ApiError>
+where
+    F: FnOnce(&AppState, &[u8], bool) -> Result<Response, ApiError> + Send + 'static,
+{
+    if body.len() >= app.parallel_min_bytes {
+        tokio::task::spawn_blocking(move || work(&app, &body, true))
+            .await
+            .map_err(|e| ApiError::new(StatusCode::INTERNAL_SERVER_ERROR, ErrorCode::Internal, format!("scoring task failed: {e}")))?
+    } else {
+        work(&app, &body, false)
+    }
+}
+
+/// A 200 JSON response.
+pub(crate) fn json_response<T: Serialize>(value: &T) -> Result<Response, ApiError> {
+    let bytes = serde_json::to_vec(value).map_err(|e| {
+        ApiError::new(StatusCode::INTERNAL_SERVER_ERROR, ErrorCode::Internal, format!("could not encode the answer: {e}"))
+    })?;
+    let mut response = (StatusCode::OK, bytes).into_response();
+    response.headers_mut().insert(header::CONTENT_TYPE, HeaderValue::from_static("application/json"));
+    Ok(response)
+}

@@ -1,0 +1,89 @@
+//! `POST /v1/rewards` (a batch, EasyR1/TRL) and `POST /v1/reward` (one item, verl).
+
+use std::borrow::Cow;
+use std::sync::Arc;
+
+use axum::extract::State;
+use axum::response::Response;
+use serde::{Deserialize, Serialize};
+
+use super::{json_response, run_sized};
+use crate::reward::Score;
+use crate::server::body::{JsonBytes, parse};
+use crate::server::error::ApiError;
+use crate::server::scoring::{Origin, Pair, score_pairs};
+use crate::server::state::AppState;
+
+/// One (response, ground truth) pair as sent; other keys (e.g. EasyR1's
+/// `response_length`) are ignored.
+#[derive(Debug, Deserialize)]
+pub struct RewardItem<'a> {
+    /// The sampled model response; any text, never an error.
+    #[serde(borrow)]
+    pub response: Cow<'a, str>,
+    /// The answer JSON, as a string or an object.
+    pub ground_truth: serde_json::Value,
+}
+
+/// `POST /v1/rewards` body.
+#[derive(Debug, Deserialize)]
+pub struct BatchRequest<'a> {
+    #[serde(borrow)]
+    pub items: Vec<RewardItem<'a>>,
+    /// `[reward]` keys overriding the server's for this request.
+    #[serde(default)]
+    pub config: Option<serde_json::Value>,
+}
+
+/// `POST /v1/reward` body: one item plus an optional config.
+#[derive(Debug, Deserialize)]
+pub struct SingleRequest<'a> {
+    #[serde(borrow)]
+    pub response: Cow<'a, str>,
+    pub ground_truth: serde_json::Value,
+    #[serde(default)]
+    pub config: Option<serde_json::Value>,
+}
+
+/// `POST /v1/rewards` answer: one score per item, in input order.
+#[derive(Debug, Serialize)]
+pub struct BatchResponse {
+    pub results: Vec<Score>,
+}
+
+/// Score a batch.
+pub async fn rewards(State(app): State<Arc<AppState>>, JsonBytes(body): JsonBytes) -> Result<Response, ApiError> {
+    run_sized(app, body, |app, bytes, parallel| {
+        let request: BatchRequest = parse(bytes, &["items"])?;
+        let config = app.request_config(request.config.as_ref())?;
+        let pairs: Vec<Pair> = request
+            .items
+            .iter()
+            .map(|item| Pair { response: &item.response, ground_truth: &item.ground_truth })
+            .collect();
+        let origin = Origin { field: "ground_truth", indexed: true };
+        let results = score_pairs(&pairs, &config, origin, parallel, &app.totals)?;
+        json_response(&BatchResponse { results })
+    })
+    .await
+}
+
+/// Score one item.
+pub async fn reward(State(app): State<Arc<AppState>>, JsonBytes(body): JsonBytes) -> Result<Response, ApiError> {
+    run_sized(app, body, |app, bytes, _parallel| {
+        let request: SingleRequest = parse(bytes, &[])?;
+        let config = app.request_config(request.config.as_ref())?;
+        let pair = [Pair { response: &request.response, ground_truth: &request.ground_truth }];
+        let origin = Origin { field: "ground_truth", indexed: false };
+        let mut results = score_pairs(&pair, &config, origin, false, &app.totals)?;
+        match results.pop() {
+            Some(score) => json_response(&score),
+            None => Err(ApiError::new(
+                axum::http::StatusCode::INTERNAL_SERVER_ERROR,
+                crate::server::error::ErrorCode::Internal,
+                "no score produced",
+            )),
+        }
+    })
+    .await
+}
