@@ -6,5 +6,6 @@
 //! trainer samples; `cli` is the command line over all of them.
 
 pub mod cli;
+pub mod reward;
 pub mod scene;
 pub mod server;
