@@ -14,9 +14,10 @@ use serde::Deserialize;
 use super::chat_template::ChatTemplate;
 use crate::reward::RewardConfig;
 
-/// The whole configuration file.
+/// The whole configuration file. Tables other than these three belong to
+/// other pigeon commands sharing the file; they are left alone (with a log line).
 #[derive(Debug, Clone, Deserialize)]
-#[serde(default, deny_unknown_fields)]
+#[serde(default)]
 pub struct ServerConfig {
     pub server: Limits,
     /// The `[reward]` table as written; kept raw so that a request's `config`
@@ -81,7 +82,11 @@ impl ServerConfig {
 
     /// Parse and check a configuration from TOML text.
     pub fn from_toml(text: &str) -> anyhow::Result<Self> {
-        let config: Self = toml::from_str(text)?;
+        let table: toml::Table = toml::from_str(text)?;
+        for key in table.keys().filter(|k| !matches!(k.as_str(), "server" | "reward" | "openrlhf")) {
+            tracing::info!("config: ignoring [{key}] (not a table of pigeon serve)");
+        }
+        let config: Self = table.try_into()?;
         config.validate()?;
         Ok(config)
     }
@@ -128,6 +133,21 @@ mod tests {
     fn unknown_key_is_an_error_naming_it() {
         let err = ServerConfig::from_toml("[server]\nmax_body = 3\n").unwrap_err();
         assert!(format!("{err:#}").contains("max_body"), "{err:#}");
+    }
+
+    #[test]
+    fn the_documented_example_loads_with_its_stated_defaults() {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/examples/serve.toml");
+        let c = ServerConfig::load(&path).unwrap();
+        assert_eq!(c.server, Limits::default());
+        assert_eq!(c.openrlhf, ChatTemplate::default());
+        assert_eq!(c.reward_config().unwrap(), RewardConfig::default());
+    }
+
+    #[test]
+    fn bad_reward_value_names_the_key() {
+        let err = ServerConfig::from_toml("[reward]\nformat_weight = 2.0\n").unwrap_err();
+        assert!(format!("{err:#}").contains("format_weight"), "{err:#}");
     }
 
     #[test]
