@@ -7,6 +7,8 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+mod score;
+
 /// Training data, verifiable rewards and checkpoint validation for VLM object
 /// navigation by Points of Interest (PIGEON).
 #[derive(Debug, Parser)]
@@ -27,6 +29,18 @@ pub enum Command {
     /// Run a speed benchmark and print its figures.
     #[command(subcommand)]
     Bench(bench::BenchCommand),
+    /// Score a JSONL file of model responses against their targets, offline.
+    ///
+    /// Same engine and rules as the reward server (docs/rewards.md), for
+    /// checking a checkpoint's outputs without one. Each input line is
+    /// {"response": "...", "ground_truth": "<answer JSON>"} (ground_truth may
+    /// also be a JSON object; other keys are ignored); each output line, in
+    /// input order, is {"overall", "accuracy", "format"}. Blank lines are
+    /// skipped. A line that cannot be scored gets {"error": {"line", "field",
+    /// "message"}} in its place and a message on stderr naming the file, line
+    /// and field; the other lines are still scored and the exit code is 1
+    /// (with --fail-fast: stop at the first bad line).
+    Score(score::ScoreArgs),
 }
 
 /// Parse the command line, run the subcommand, and turn errors into a message
@@ -47,6 +61,7 @@ fn run(command: Command) -> anyhow::Result<()> {
     match command {
         Command::Serve(args) => serve::run(args),
         Command::Bench(command) => bench::run(command),
+        Command::Score(args) => score::run(args),
     }
 }
 

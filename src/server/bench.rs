@@ -418,8 +418,9 @@ batch = int(sys.argv[3])
 def gt_text(gt):
     return gt if isinstance(gt, str) else json.dumps(gt)
 pairs = [(it["response"], gt_text(it["ground_truth"])) for it in items]
+score = ref.score
 def run():
-    return [ref.score_json(r, g)["overall"] for r, g in pairs]
+    return [score(r, g)["overall"] for r, g in pairs]
 first = run()[:batch]
 t = time.perf_counter()
 run()
