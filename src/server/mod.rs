@@ -11,6 +11,7 @@ pub mod body;
 pub mod chat_template;
 pub mod config;
 pub mod error;
+pub mod ground_truth;
 pub mod load;
 pub mod routes;
 pub mod scoring;

@@ -1,20 +1,24 @@
 //! Scoring a list of (response, ground truth) pairs with the reward engine:
 //! ground truths parsed strictly (the first bad one is the error), responses
 //! scored leniently, input order kept, large lists spread over all cores.
+//!
+//! GRPO sends n rollouts of one prompt next to each other (EasyR1: n = 5), so
+//! a ground truth equal to the previous one is parsed once.
 
 use std::collections::HashMap;
 
 use rayon::prelude::*;
 
 use super::error::{ApiError, ErrorCode};
+use super::ground_truth::{GroundTruth, GroundTruthError};
 use super::telemetry::TaskTotals;
-use crate::reward::{Answer, AnswerError, RewardConfig, Score, parse_answer, score};
+use crate::reward::{Answer, RewardConfig, Score, score};
 
-/// One pair to score; both borrowed from the request body.
+/// One pair to score, borrowed from the request.
 #[derive(Debug, Clone, Copy)]
-pub struct Pair<'a> {
-    pub response: &'a str,
-    pub ground_truth: &'a serde_json::Value,
+pub struct Pair<'r, 'a> {
+    pub response: &'r str,
+    pub ground_truth: &'r GroundTruth<'a>,
 }
 
 /// Where a list of pairs came from, so that errors name the right field.
@@ -26,92 +30,85 @@ pub struct Origin {
     pub indexed: bool,
 }
 
-/// Parse one ground truth: the answer JSON as a string, or as a JSON object.
-pub fn parse_ground_truth(value: &serde_json::Value) -> Result<Answer, GroundTruthError> {
-    match value {
-        serde_json::Value::String(text) => parse_answer(text).map_err(GroundTruthError::Answer),
-        serde_json::Value::Object(_) => parse_answer(&value.to_string()).map_err(GroundTruthError::Answer),
-        other => Err(GroundTruthError::NotJson(json_type(other))),
-    }
-}
+/// Pairs per parallel work unit.
+const CHUNK: usize = 128;
 
-/// Why a ground truth was refused.
-#[derive(Debug)]
-pub enum GroundTruthError {
-    /// The engine refused the answer document.
-    Answer(AnswerError),
-    /// Neither a string nor an object (the JSON type found).
-    NotJson(&'static str),
-}
-
-impl GroundTruthError {
-    fn into_api(self, origin: Origin, index: usize) -> ApiError {
-        let (message, inner_field) = match self {
-            GroundTruthError::Answer(err) => (format!("malformed ground truth: {err}"), err.field().to_string()),
-            GroundTruthError::NotJson(found) => (
-                format!("ground truth must be the answer JSON as a string or an object, found {found}"),
-                String::new(),
-            ),
-        };
-        let field = if inner_field.is_empty() || inner_field == "$" { origin.field.to_string() } else { format!("{}.{inner_field}", origin.field) };
-        let err = ApiError::bad_request(ErrorCode::InvalidGroundTruth, message).at_field(field);
-        if origin.indexed { err.at_item(index) } else { err }
-    }
-}
-
-fn json_type(value: &serde_json::Value) -> &'static str {
-    match value {
-        serde_json::Value::Null => "null",
-        serde_json::Value::Bool(_) => "a boolean",
-        serde_json::Value::Number(_) => "a number",
-        serde_json::Value::String(_) => "a string",
-        serde_json::Value::Array(_) => "an array",
-        serde_json::Value::Object(_) => "an object",
-    }
-}
-
-/// Score `pairs` in order. With `parallel`, ground truths and responses are
-/// processed on rayon's pool (call it off the async workers).
+/// Score `pairs` in order. With `parallel`, the work is spread over rayon's
+/// pool (call it off the async workers).
 pub fn score_pairs(
-    pairs: &[Pair<'_>],
+    pairs: &[Pair<'_, '_>],
     config: &RewardConfig,
     origin: Origin,
     parallel: bool,
     totals: &TaskTotals,
 ) -> Result<Vec<Score>, ApiError> {
-    let answers = parse_all(pairs, parallel).map_err(|(i, e)| e.into_api(origin, i))?;
-    let scores: Vec<Score> = if parallel {
-        pairs.par_iter().zip(answers.par_iter()).map(|(p, a)| score(p.response, a, config)).collect()
+    let chunks: Vec<Result<Scored, (usize, GroundTruthError)>> = if parallel && pairs.len() > CHUNK {
+        pairs.par_chunks(CHUNK).enumerate().map(|(c, chunk)| score_chunk(chunk, c * CHUNK, config)).collect()
     } else {
-        pairs.iter().zip(answers.iter()).map(|(p, a)| score(p.response, a, config)).collect()
+        vec![score_chunk(pairs, 0, config)]
     };
-    record(&answers, &scores, totals);
+    let mut scores = Vec::with_capacity(pairs.len());
+    let mut by_task: HashMap<&'static str, (u64, f64)> = HashMap::new();
+    for chunk in chunks {
+        // Chunks are in input order, so the first error met is the lowest index.
+        let chunk = chunk.map_err(|(i, e)| to_api(e, origin, i))?;
+        for (task, (n, sum)) in chunk.by_task {
+            let entry = by_task.entry(task).or_insert((0, 0.0));
+            entry.0 += n;
+            entry.1 += sum;
+        }
+        scores.extend(chunk.scores);
+    }
+    if !by_task.is_empty() {
+        totals.record(&by_task);
+    }
     Ok(scores)
 }
 
-/// Parse every ground truth; the error of the lowest index wins, so that the
-/// answer does not depend on thread timing.
-fn parse_all(pairs: &[Pair<'_>], parallel: bool) -> Result<Vec<Answer>, (usize, GroundTruthError)> {
-    let parsed: Vec<Result<Answer, GroundTruthError>> = if parallel {
-        pairs.par_iter().map(|p| parse_ground_truth(p.ground_truth)).collect()
-    } else {
-        pairs.iter().map(|p| parse_ground_truth(p.ground_truth)).collect()
-    };
-    let mut answers = Vec::with_capacity(parsed.len());
-    for (i, result) in parsed.into_iter().enumerate() {
-        answers.push(result.map_err(|e| (i, e))?);
-    }
-    Ok(answers)
+/// One chunk's scores and per-task (count, sum of overall).
+struct Scored {
+    scores: Vec<Score>,
+    by_task: Vec<(&'static str, (u64, f64))>,
 }
 
-fn record(answers: &[Answer], scores: &[Score], totals: &TaskTotals) {
-    let mut batch: HashMap<&str, (u64, f64)> = HashMap::new();
-    for (answer, s) in answers.iter().zip(scores) {
-        let entry = batch.entry(answer.task().as_str()).or_insert((0, 0.0));
-        entry.0 += 1;
-        entry.1 += s.overall;
+fn score_chunk(pairs: &[Pair<'_, '_>], offset: usize, config: &RewardConfig) -> Result<Scored, (usize, GroundTruthError)> {
+    let mut scores = Vec::with_capacity(pairs.len());
+    let mut by_task: Vec<(&'static str, (u64, f64))> = Vec::new();
+    let mut previous: Option<(&GroundTruth, Answer)> = None;
+    for (i, pair) in pairs.iter().enumerate() {
+        let reuse = matches!(&previous, Some((gt, _)) if *gt == pair.ground_truth);
+        if !reuse {
+            let answer = pair.ground_truth.parse().map_err(|e| (offset + i, e))?;
+            previous = Some((pair.ground_truth, answer));
+        }
+        let Some((_, answer)) = &previous else { continue };
+        let s = score(pair.response, answer, config);
+        let task = answer.task().as_str();
+        match by_task.iter_mut().find(|(t, _)| *t == task) {
+            Some((_, (n, sum))) => {
+                *n += 1;
+                *sum += s.overall;
+            }
+            None => by_task.push((task, (1, s.overall))),
+        }
+        scores.push(s);
     }
-    if !batch.is_empty() {
-        totals.record(&batch);
-    }
+    Ok(Scored { scores, by_task })
+}
+
+fn to_api(error: GroundTruthError, origin: Origin, index: usize) -> ApiError {
+    let (message, inner_field) = match error {
+        GroundTruthError::Answer(err) => (format!("malformed ground truth: {err}"), err.field().to_string()),
+        GroundTruthError::NotAnswer(found) => (
+            format!("ground truth must be the answer JSON as a string or an object, found {found}"),
+            String::new(),
+        ),
+    };
+    let field = if inner_field.is_empty() || inner_field == "$" {
+        origin.field.to_string()
+    } else {
+        format!("{}.{inner_field}", origin.field)
+    };
+    let err = ApiError::bad_request(ErrorCode::InvalidGroundTruth, message).at_field(field);
+    if origin.indexed { err.at_item(index) } else { err }
 }

@@ -67,7 +67,7 @@ pub struct TaskTotals {
 
 impl TaskTotals {
     /// Add one request's per-task (count, sum of overall) to the metrics.
-    pub fn record(&self, batch: &HashMap<&str, (u64, f64)>) {
+    pub fn record(&self, batch: &HashMap<&'static str, (u64, f64)>) {
         let Ok(mut totals) = self.by_task.lock() else {
             return;
         };

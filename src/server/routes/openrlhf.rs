@@ -15,6 +15,7 @@ use serde::{Deserialize, Serialize};
 use super::{json_response, run_sized};
 use crate::server::body::{JsonBytes, parse};
 use crate::server::error::{ApiError, ErrorCode};
+use crate::server::ground_truth::GroundTruth;
 use crate::server::scoring::{Origin, Pair, score_pairs};
 use crate::server::state::AppState;
 
@@ -28,8 +29,8 @@ pub struct GetRewardRequest<'a> {
     #[serde(default)]
     pub prompts: Vec<serde_json::Value>,
     /// `data[label_key]`: the answer JSON, as a string or an object.
-    #[serde(default)]
-    pub labels: Vec<serde_json::Value>,
+    #[serde(default, borrow)]
+    pub labels: Vec<GroundTruth<'a>>,
 }
 
 /// What OpenRLHF reads back.

@@ -11,6 +11,7 @@ use super::{json_response, run_sized};
 use crate::reward::Score;
 use crate::server::body::{JsonBytes, parse};
 use crate::server::error::ApiError;
+use crate::server::ground_truth::GroundTruth;
 use crate::server::scoring::{Origin, Pair, score_pairs};
 use crate::server::state::AppState;
 
@@ -22,7 +23,8 @@ pub struct RewardItem<'a> {
     #[serde(borrow)]
     pub response: Cow<'a, str>,
     /// The answer JSON, as a string or an object.
-    pub ground_truth: serde_json::Value,
+    #[serde(borrow)]
+    pub ground_truth: GroundTruth<'a>,
 }
 
 /// `POST /v1/rewards` body.
@@ -40,7 +42,8 @@ pub struct BatchRequest<'a> {
 pub struct SingleRequest<'a> {
     #[serde(borrow)]
     pub response: Cow<'a, str>,
-    pub ground_truth: serde_json::Value,
+    #[serde(borrow)]
+    pub ground_truth: GroundTruth<'a>,
     #[serde(default)]
     pub config: Option<serde_json::Value>,
 }
