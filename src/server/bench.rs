@@ -89,6 +89,8 @@ pub struct RewardBenchReport {
     pub mean_response_bytes: f64,
     pub throughput_items_per_s: f64,
     pub throughput_batches: u64,
+    pub single_client_p50_ms: f64,
+    pub single_client_p99_ms: f64,
     pub latency_clients: usize,
     pub latency_p50_ms: f64,
     pub latency_p90_ms: f64,
@@ -192,7 +194,23 @@ async fn run_speed(args: &RewardBenchArgs, targets: &[workload::Target], base: &
         args.throughput_clients.max(1)
     );
 
-    // (2) Latency with concurrent clients.
+    // (2a) Service time: one client, one batch at a time.
+    let mut alone = Vec::with_capacity(args.latency_rounds);
+    for r in 0..args.latency_rounds.max(1) {
+        let t = Instant::now();
+        post_batch(&client, &url, &bodies[r % bodies.len()]).await?;
+        alone.push(t.elapsed().as_secs_f64() * 1e3);
+    }
+    alone.sort_by(f64::total_cmp);
+    println!(
+        "latency 1  : p50 {:.1} ms, p99 {:.1} ms  ({} batches of {}, one client)",
+        percentile(&alone, 0.50),
+        percentile(&alone, 0.99),
+        alone.len(),
+        args.batch
+    );
+
+    // (2b) Latency with concurrent clients.
     let clients = args.latency_clients.max(1);
     let bar = progress((clients * args.latency_rounds) as u64, "latency (batches)");
     let mut tasks = Vec::new();
@@ -217,7 +235,7 @@ async fn run_speed(args: &RewardBenchArgs, targets: &[workload::Target], base: &
     latencies.sort_by(f64::total_cmp);
     let pct = |p: f64| percentile(&latencies, p);
     println!(
-        "latency    : p50 {:.1} ms, p90 {:.1} ms, p99 {:.1} ms, max {:.1} ms  ({} batches of {}, {clients} concurrent clients)",
+        "latency {clients:<3}: p50 {:.1} ms, p90 {:.1} ms, p99 {:.1} ms, max {:.1} ms  ({} batches of {}, {clients} concurrent clients)",
         pct(0.50),
         pct(0.90),
         pct(0.99),
@@ -231,6 +249,8 @@ async fn run_speed(args: &RewardBenchArgs, targets: &[workload::Target], base: &
         mean_response_bytes,
         throughput_items_per_s: throughput,
         throughput_batches: batches,
+        single_client_p50_ms: percentile(&alone, 0.50),
+        single_client_p99_ms: percentile(&alone, 0.99),
         latency_clients: clients,
         latency_p50_ms: pct(0.50),
         latency_p90_ms: pct(0.90),
