@@ -116,7 +116,10 @@ async fn batch_config_overrides_the_format_weight() {
     assert_eq!(got["results"][0], json!({"overall": 0.5, "accuracy": 0.0, "format": 1.0}));
 }
 
-fn error_of(got: &Value) -> (&str, Option<u64>, Option<&str>) {
+/// (code, item, field) of an error body.
+type ErrorParts<'a> = (&'a str, Option<u64>, Option<&'a str>);
+
+fn error_of(got: &Value) -> ErrorParts<'_> {
     (got["code"].as_str().unwrap(), got["item"].as_u64(), got["field"].as_str())
 }
 
@@ -125,7 +128,7 @@ async fn bad_requests_are_4xx_naming_item_and_field() {
     let app = app();
     let gt = r#"{"v":1,"task":"floor_switch","should_switch":true}"#;
     let ok = json!({"response": "r", "ground_truth": gt});
-    let cases: Vec<(&str, Value, StatusCode, (&str, Option<u64>, Option<&str>))> = vec![
+    let cases: Vec<(&str, Value, StatusCode, ErrorParts)> = vec![
         ("/v1/rewards", json!({"items": [ok, {"ground_truth": gt}]}), StatusCode::BAD_REQUEST, ("missing_field", Some(1), Some("response"))),
         ("/v1/rewards", json!({"items": [ok, ok, {"response": 3, "ground_truth": gt}]}), StatusCode::BAD_REQUEST, ("invalid_field", Some(2), Some("response"))),
         ("/v1/rewards", json!({"items": [ok, {"response": "r", "ground_truth": "{\"v\":1,\"task\":\"fly\"}"}]}), StatusCode::BAD_REQUEST, ("invalid_ground_truth", Some(1), Some("ground_truth.task"))),
