@@ -297,34 +297,54 @@ const DISTANCE_RULE: &str = "must be a non-negative number of metres, or null if
 /// fields one by one (types), then the rules of [`Answer::validate`].
 pub fn parse_answer(json: &str) -> Result<Answer, AnswerError> {
     let value: Value = serde_json::from_str(json).map_err(|e| AnswerError::Json(e.to_string()))?;
+    parse_answer_value(&value)
+}
+
+/// [`parse_answer`] for a target that arrived already decoded (a request
+/// that carries the answer as a JSON object rather than as a string).
+pub fn parse_answer_value(value: &Value) -> Result<Answer, AnswerError> {
     let Value::Object(map) = value else {
         return Err(AnswerError::at("$", "must be a JSON object"));
     };
-    read_version(&map)?;
-    let task = read_task(&map)?;
+    read_version(map)?;
+    let task = read_task(map)?;
     if let Some(unknown) = map
         .keys()
-        .filter(|k| !matches!(k.as_str(), "v" | "task" | "goal") && !task.fields().contains(&k.as_str()))
+        .filter(|k| {
+            !matches!(k.as_str(), "v" | "task" | "goal") && !task.fields().contains(&k.as_str())
+        })
         .min()
     {
         // An empty key would give an empty path; name it as the JSON `""`.
-        let field = if unknown.is_empty() { "\"\"" } else { unknown.as_str() };
-        return Err(AnswerError::at(field, format!("is not a field of a {task} answer")));
+        let field = if unknown.is_empty() {
+            "\"\""
+        } else {
+            unknown.as_str()
+        };
+        return Err(AnswerError::at(
+            field,
+            format!("is not a field of a {task} answer"),
+        ));
     }
     let goal = match map.get("goal") {
         None | Some(Value::Null) => None,
         Some(Value::String(s)) => Some(s.clone()),
-        Some(_) => return Err(AnswerError::at("goal", "must be a string (a category name)")),
+        Some(_) => {
+            return Err(AnswerError::at(
+                "goal",
+                "must be a string (a category name)",
+            ));
+        }
     };
     let target = match task {
-        Task::FrontierSelect => Target::FrontierSelect(read_selection(&map)?),
-        Task::StairSelect => Target::StairSelect(read_selection(&map)?),
-        Task::ObjectConfirm => Target::ObjectConfirm(read_confirmation(&map)?),
+        Task::FrontierSelect => Target::FrontierSelect(read_selection(map)?),
+        Task::StairSelect => Target::StairSelect(read_selection(map)?),
+        Task::ObjectConfirm => Target::ObjectConfirm(read_confirmation(map)?),
         Task::FloorSwitch => Target::FloorSwitch {
-            should_switch: read_bool(&map, "should_switch")?,
+            should_switch: read_bool(map, "should_switch")?,
         },
         Task::StagnationBan => Target::StagnationBan {
-            should_ban: read_bool(&map, "should_ban")?,
+            should_ban: read_bool(map, "should_ban")?,
         },
     };
     let answer = Answer { goal, target };
@@ -349,10 +369,20 @@ fn read_version(map: &Map<String, Value>) -> Result<(), AnswerError> {
 fn read_task(map: &Map<String, Value>) -> Result<Task, AnswerError> {
     let names = Task::ALL.map(Task::as_str).join(", ");
     match map.get("task") {
-        None => Err(AnswerError::at("task", format!("is required (one of {names})"))),
-        Some(Value::String(s)) => Task::from_name(s)
-            .ok_or_else(|| AnswerError::at("task", format!("unknown task `{s}` (expected one of {names})"))),
-        Some(_) => Err(AnswerError::at("task", format!("must be a string (one of {names})"))),
+        None => Err(AnswerError::at(
+            "task",
+            format!("is required (one of {names})"),
+        )),
+        Some(Value::String(s)) => Task::from_name(s).ok_or_else(|| {
+            AnswerError::at(
+                "task",
+                format!("unknown task `{s}` (expected one of {names})"),
+            )
+        }),
+        Some(_) => Err(AnswerError::at(
+            "task",
+            format!("must be a string (one of {names})"),
+        )),
     }
 }
 
@@ -363,7 +393,10 @@ fn required<'a>(map: &'a Map<String, Value>, field: &str) -> Result<&'a Value, A
 
 fn read_selection(map: &Map<String, Value>) -> Result<Selection, AnswerError> {
     let Value::Array(ids) = required(map, "candidates")? else {
-        return Err(AnswerError::at("candidates", "must be an array of marker ids"));
+        return Err(AnswerError::at(
+            "candidates",
+            "must be an array of marker ids",
+        ));
     };
     let candidates = ids
         .iter()
@@ -419,7 +452,10 @@ fn read_fraction(map: &Map<String, Value>, field: &str, default: f64) -> Result<
         Some(Value::Number(n)) => n
             .as_f64()
             .ok_or_else(|| AnswerError::at(field, "must be a number")),
-        Some(_) => Err(AnswerError::at(field, "must be a number (a fraction of the view)")),
+        Some(_) => Err(AnswerError::at(
+            field,
+            "must be a number (a fraction of the view)",
+        )),
     }
 }
 
@@ -448,7 +484,9 @@ impl Serialize for Answer {
                 m.serialize_entry("present_threshold", &c.present_threshold)?;
                 m.serialize_entry("absent_threshold", &c.absent_threshold)?;
             }
-            Target::FloorSwitch { should_switch } => m.serialize_entry("should_switch", should_switch)?,
+            Target::FloorSwitch { should_switch } => {
+                m.serialize_entry("should_switch", should_switch)?
+            }
             Target::StagnationBan { should_ban } => m.serialize_entry("should_ban", should_ban)?,
         }
         m.end()
@@ -474,7 +512,9 @@ mod tests {
                 distances: vec![Some(0.0)],
             })),
             Answer::new(Target::ObjectConfirm(Confirmation::new(1200, 640 * 480))),
-            Answer::new(Target::FloorSwitch { should_switch: true }),
+            Answer::new(Target::FloorSwitch {
+                should_switch: true,
+            }),
             Answer::new(Target::StagnationBan { should_ban: false }),
         ];
         for a in answers {
@@ -483,16 +523,32 @@ mod tests {
     }
 
     #[test]
+    fn decoded_and_text_targets_parse_alike() {
+        for text in [
+            r#"{"v":1,"task":"stair_select","candidates":[2,5],"distances":[null,3]}"#,
+            r#"{"v":1,"task":"object_confirm","pixel_count":7,"image_pixels":100,"absent_threshold":0.5}"#,
+        ] {
+            let value: Value = serde_json::from_str(text).unwrap();
+            assert_eq!(parse_answer_value(&value), parse_answer(text));
+        }
+    }
+
+    #[test]
     fn newer_version_is_named() {
         let e = parse_answer(r#"{"v":2,"task":"future_task","x":1}"#).unwrap_err();
-        assert_eq!(e.to_string(), "answer version 2 is newer than this scorer (1)");
+        assert_eq!(
+            e.to_string(),
+            "answer version 2 is newer than this scorer (1)"
+        );
         assert_eq!(e.field(), "v");
     }
 
     #[test]
     fn bad_distance_names_its_index() {
-        let e = parse_answer(r#"{"v":1,"task":"frontier_select","candidates":[1,2,3],"distances":[1,2,-1]}"#)
-            .unwrap_err();
+        let e = parse_answer(
+            r#"{"v":1,"task":"frontier_select","candidates":[1,2,3],"distances":[1,2,-1]}"#,
+        )
+        .unwrap_err();
         assert_eq!(e.field(), "distances[2]");
     }
 }

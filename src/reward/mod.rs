@@ -18,14 +18,15 @@ mod selection;
 
 pub use answer::{
     ANSWER_VERSION, Answer, AnswerError, Confirmation, Selection, Target, Task, parse_answer,
+    parse_answer_value,
 };
 pub use config::{ConfigError, RewardConfig, SelectionMode};
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// The reward of one response. Every result has exactly these three numeric
 /// keys, because EasyR1 averages every key it is given.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Score {
     /// (1 - w) * accuracy + w * format, in [0, 1].
     pub overall: f64,
@@ -47,9 +48,10 @@ pub fn score(response: &str, answer: &Answer, cfg: &RewardConfig) -> Score {
             })
         }
         Target::ObjectConfirm(c) => confirm::confirm_accuracy(c, value),
-        Target::FloorSwitch { should_switch: truth } | Target::StagnationBan { should_ban: truth } => {
-            binary_accuracy(*truth, value)
+        Target::FloorSwitch {
+            should_switch: truth,
         }
+        | Target::StagnationBan { should_ban: truth } => binary_accuracy(*truth, value),
     };
     let accuracy = clamp_unit(accuracy, 0.0);
     let format = if structure.format_ok { 1.0 } else { 0.0 };
@@ -64,7 +66,11 @@ pub fn score(response: &str, answer: &Answer, cfg: &RewardConfig) -> Score {
 
 /// Parse `answer_json` (the dataset's `answer` string) and score `response`
 /// against it; the error is about the target, never about the response.
-pub fn score_json(response: &str, answer_json: &str, cfg: &RewardConfig) -> Result<Score, AnswerError> {
+pub fn score_json(
+    response: &str,
+    answer_json: &str,
+    cfg: &RewardConfig,
+) -> Result<Score, AnswerError> {
     let answer = parse_answer(answer_json)?;
     Ok(score(response, &answer, cfg))
 }
@@ -74,13 +80,29 @@ pub fn score_json(response: &str, answer_json: &str, cfg: &RewardConfig) -> Resu
 fn binary_accuracy(truth: bool, value: Option<reading::Value>) -> f64 {
     use reading::Value;
     let said = match value {
-        Some(Value::Number { negative: false, magnitude: 1 } | Value::Yes) => true,
-        Some(Value::Number { negative: false, magnitude: 0 } | Value::No) => false,
+        Some(
+            Value::Number {
+                negative: false,
+                magnitude: 1,
+            }
+            | Value::Yes,
+        ) => true,
+        Some(
+            Value::Number {
+                negative: false,
+                magnitude: 0,
+            }
+            | Value::No,
+        ) => false,
         _ => return 0.0,
     };
     if said == truth { 1.0 } else { 0.0 }
 }
 
 fn clamp_unit(x: f64, fallback: f64) -> f64 {
-    if x.is_finite() { x.clamp(0.0, 1.0) } else { fallback }
+    if x.is_finite() {
+        x.clamp(0.0, 1.0)
+    } else {
+        fallback
+    }
 }
