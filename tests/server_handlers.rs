@@ -48,7 +48,7 @@ fn assert_close(got: &Value, want: &Value, what: &str) {
 }
 
 #[tokio::test]
-async fn golden_vectors_through_the_single_endpoint() {
+async fn server_golden_vectors_through_the_single_endpoint() {
     let app = app();
     for case in golden() {
         let name = case["name"].as_str().unwrap();
@@ -72,7 +72,7 @@ async fn golden_vectors_through_the_single_endpoint() {
 }
 
 #[tokio::test]
-async fn golden_batch_keeps_input_order_and_accepts_object_ground_truths() {
+async fn server_golden_batch_keeps_input_order_and_accepts_object_ground_truths() {
     let app = app();
     let cases: Vec<Value> =
         golden().into_iter().filter(|c| c.get("expected").is_some() && c.get("config").is_none()).collect();
@@ -107,7 +107,7 @@ async fn golden_batch_keeps_input_order_and_accepts_object_ground_truths() {
 }
 
 #[tokio::test]
-async fn batch_config_overrides_the_format_weight() {
+async fn server_batch_config_overrides_the_format_weight() {
     let app = app();
     let gt = r#"{"v":1,"task":"floor_switch","should_switch":true}"#;
     let body = json!({"items": [{"response": "<think>x</think><answer>0</answer>", "ground_truth": gt}], "config": {"format_weight": 0.5}});
@@ -124,7 +124,7 @@ fn error_of(got: &Value) -> ErrorParts<'_> {
 }
 
 #[tokio::test]
-async fn bad_requests_are_4xx_naming_item_and_field() {
+async fn server_bad_requests_are_4xx_naming_item_and_field() {
     let app = app();
     let gt = r#"{"v":1,"task":"floor_switch","should_switch":true}"#;
     let ok = json!({"response": "r", "ground_truth": gt});
@@ -161,7 +161,7 @@ async fn bad_requests_are_4xx_naming_item_and_field() {
 }
 
 #[tokio::test]
-async fn unreadable_responses_score_zero_not_error() {
+async fn server_unreadable_responses_score_zero_not_error() {
     let app = app();
     let gt = r#"{"v":1,"task":"frontier_select","candidates":[1,2],"distances":[1.0,2.0]}"#;
     for response in ["", "\u{0}\u{fffd}\u{1b}[31m", "<answer>", "</think></think><answer><answer>", &"x".repeat(1 << 20)] {
@@ -172,7 +172,7 @@ async fn unreadable_responses_score_zero_not_error() {
 }
 
 #[tokio::test]
-async fn empty_lists_answer_200_with_empty_lists() {
+async fn server_empty_lists_answer_200_with_empty_lists() {
     let app = app();
     let (status, got) = post(&app, "/get_reward", &json!({"query": [], "prompts": [], "labels": []})).await;
     assert_eq!(status, StatusCode::OK);
@@ -182,7 +182,7 @@ async fn empty_lists_answer_200_with_empty_lists() {
 }
 
 #[tokio::test]
-async fn body_over_the_limit_is_413_in_the_error_shape() {
+async fn server_body_over_the_limit_is_413_in_the_error_shape() {
     let mut config = ServerConfig::default();
     config.server.max_body_bytes = 1024;
     let app = server::router(&config).unwrap();
@@ -193,7 +193,7 @@ async fn body_over_the_limit_is_413_in_the_error_shape() {
 }
 
 #[tokio::test]
-async fn admission_queues_then_refuses_with_retry_after() {
+async fn server_admission_queues_then_refuses_with_retry_after() {
     use axum::routing::get;
     let admission = server::Admission::new(1, 1, 7);
     let app: Router = Router::new()
@@ -214,7 +214,7 @@ async fn admission_queues_then_refuses_with_retry_after() {
 }
 
 #[tokio::test]
-async fn metrics_count_requests_items_and_mean_reward_per_task() {
+async fn server_metrics_count_requests_items_and_mean_reward_per_task() {
     let app = app();
     let gt = r#"{"v":1,"task":"stagnation_ban","should_ban":true}"#;
     let body = json!({"items": [{"response": "<think>a</think><answer>1</answer>", "ground_truth": gt}]});
@@ -296,7 +296,7 @@ fn malformed_body(rng: &mut ChaCha8Rng, valid: &[u8]) -> Vec<u8> {
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-async fn generated_responses_and_malformed_bodies_never_5xx() {
+async fn server_generated_responses_and_malformed_bodies_never_5xx() {
     let app = app();
     let mut rng = ChaCha8Rng::seed_from_u64(20261212);
     let paths = ["/v1/rewards", "/v1/reward", "/get_reward"];

@@ -10,7 +10,7 @@ use pigeon::server::bench::load_shots;
 use pigeon::server::{self, ServerConfig, load, workload};
 
 #[test]
-fn two_hundred_connections_for_thirty_seconds_without_a_failure() {
+fn server_two_hundred_connections_for_thirty_seconds_without_a_failure() {
     let seconds: f64 = std::env::var("PIGEON_LOAD_SECS").ok().and_then(|s| s.parse().ok()).unwrap_or(30.0);
     let golden = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(workload::GOLDEN_PATH);
     let targets = workload::load_targets(&golden).unwrap();
