@@ -10,3 +10,4 @@ pub mod reward;
 pub mod scene;
 pub mod sim;
 pub mod truth;
+pub mod server;

@@ -6,6 +6,7 @@ use clap::Subcommand;
 use super::bench_procthor::ProcthorBenchArgs;
 use super::bench_render::BenchRenderArgs;
 use super::bench_scene::SceneBenchArgs;
+use crate::server::bench::RewardBenchArgs;
 
 /// Which benchmark to run.
 #[derive(Debug, Subcommand)]
@@ -20,6 +21,10 @@ pub enum BenchCommand {
     /// ProcTHOR import: loading the asset database, and one house from JSON
     /// to a validated scene with its BEV layers and checks (single thread).
     Procthor(ProcthorBenchArgs),
+    /// The reward server: batch throughput, p99 latency under 8 clients, and
+    /// the speed-up over the pure-Python reference scorer (or, with --load,
+    /// a sustained many-connection load run).
+    Reward(RewardBenchArgs),
 }
 
 /// Run one benchmark.
@@ -28,5 +33,6 @@ pub fn run(command: BenchCommand) -> anyhow::Result<()> {
         BenchCommand::Render(args) => super::bench_render::run(&args),
         BenchCommand::Scene(args) => super::bench_scene::run(&args),
         BenchCommand::Procthor(args) => super::bench_procthor::run(&args),
+        BenchCommand::Reward(args) => crate::server::bench::run(&args).map(|_| ()),
     }
 }

@@ -1,16 +1,12 @@
 //! The `pigeon` command line: one subcommand per capability, each in its own file.
 
-pub mod bench_render;
-pub mod sim;
-pub mod sim_walk;
-
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
-mod score;
 pub mod bench;
 pub mod bench_procthor;
+pub mod bench_render;
 pub mod bench_scene;
 pub mod episodes;
 pub mod scene;
@@ -18,6 +14,10 @@ pub mod scene_bev;
 pub mod scene_distance;
 pub mod scene_import;
 pub mod scene_input;
+mod score;
+pub mod serve;
+pub mod sim;
+pub mod sim_walk;
 
 /// Training data, verifiable rewards and checkpoint validation for VLM object
 /// navigation by Points of Interest (PIGEON).
@@ -34,6 +34,11 @@ pub struct Cli {
 
 #[derive(Debug, Subcommand)]
 pub enum Command {
+    /// Serve rewards over HTTP for GRPO trainers (default 127.0.0.1:8000).
+    Serve(serve::ServeArgs),
+    /// Speed benchmarks; each prints its figures (see docs/benchmarks.md).
+    #[command(subcommand)]
+    Bench(bench::BenchCommand),
     /// Score a JSONL file of model responses against their targets, offline.
     ///
     /// Same engine and rules as the reward server (docs/rewards.md), for
@@ -55,9 +60,6 @@ pub enum Command {
     /// Simulator: render first-person frames of a scene.
     #[command(subcommand)]
     Sim(sim::SimCommand),
-    /// Speed benchmarks; each prints its figures (see docs/benchmarks.md).
-    #[command(subcommand)]
-    Bench(bench::BenchCommand),
 }
 
 /// Parse the command line, run the subcommand, and turn errors into a message
@@ -76,11 +78,12 @@ pub fn main() -> ExitCode {
 
 fn run(command: Command) -> anyhow::Result<()> {
     match command {
+        Command::Serve(args) => serve::run(args),
+        Command::Bench(command) => bench::run(command),
         Command::Score(args) => score::run(args),
         Command::Scene(c) => scene::run(c),
         Command::Episodes(c) => episodes::run(c),
         Command::Sim(command) => sim::run(command),
-        Command::Bench(c) => bench::run(c),
     }
 }
 
