@@ -19,7 +19,7 @@ mod walls;
 use std::path::Path;
 
 pub use assets::{locate as locate_asset_db, Asset, AssetDb, AssetDbError, ASSET_DB_ENV, ASSET_DB_HINT};
-pub use convert::{plan_box, typed_id_prefix};
+pub use convert::typed_id_prefix;
 pub use error::{FieldError, HouseRef, ImportError};
 pub use reader::{HouseReader, HouseText};
 pub use walls::WALL_THICKNESS;
