@@ -4,6 +4,7 @@
 use clap::Subcommand;
 
 use super::bench_scene::SceneBenchArgs;
+use super::bench_scene_gen::SceneGenBenchArgs;
 
 /// Which benchmark to run.
 #[derive(Debug, Subcommand)]
@@ -12,11 +13,15 @@ pub enum BenchCommand {
     /// floor, and generating + validating a 10-room two-floor house with its
     /// BEV layers (single thread).
     Scene(SceneBenchArgs),
+    /// Procedural houses: generating (and validating) a 10-room two-floor
+    /// house, and a native JSON round trip of it (single thread).
+    SceneGen(SceneGenBenchArgs),
 }
 
 /// Run one benchmark.
 pub fn run(command: BenchCommand) -> anyhow::Result<()> {
     match command {
         BenchCommand::Scene(args) => super::bench_scene::run(&args),
+        BenchCommand::SceneGen(args) => super::bench_scene_gen::run(&args),
     }
 }

@@ -6,6 +6,7 @@ use clap::{Parser, Subcommand};
 
 pub mod bench;
 pub mod bench_scene;
+pub mod bench_scene_gen;
 pub mod scene;
 pub mod scene_bev;
 pub mod scene_distance;

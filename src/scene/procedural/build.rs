@@ -41,7 +41,19 @@ pub fn attempt(seed: u64, attempt: u64, cfg: &ProceduralConfig) -> Option<Scene>
     let dims = (floors > 1).then(|| draw_dims(&mut rng, rise));
     let plan = lay_out(&mut rng, &mut program, cfg, t, dims.as_ref())?;
     let stairs = match (dims, plan.hall) {
-        (Some(d), Some(hall)) => place_stairs(&mut rng, hall, &d, floors, t)?,
+        (Some(d), Some(hall)) => {
+            // a few candidate spots; keep the one that leaves the most
+            // rooms a door onto the hallway
+            let mut best: Option<(usize, Vec<PlacedStair>)> = None;
+            for _ in 0..6 {
+                let Some(cand) = place_stairs(&mut rng, hall, &d, floors, t) else { continue };
+                let score = rooms_cut_off(&cand, &plan.floors, t);
+                if best.as_ref().is_none_or(|b| score < b.0) {
+                    best = Some((score, cand));
+                }
+            }
+            best?.1
+        }
         (Some(_), None) => return None,
         _ => Vec::new(),
     };
@@ -49,7 +61,7 @@ pub fn attempt(seed: u64, attempt: u64, cfg: &ProceduralConfig) -> Option<Scene>
 
     let mut scene_floors = Vec::with_capacity(floors);
     for (k, rooms) in plan.floors.iter().enumerate() {
-        let segs = segments(rooms, plan.widths[k], plan.depth);
+        let segs = segments(rooms, plan.extents[k], plan.depth);
         let blocked = |seg: &Segment| door_blocks(seg, k, rooms, plan.hall, &stairs);
         let doors = place_doors(&mut rng, rooms, &segs, t, k == 0, &blocked)?;
         let windows = place_windows(&mut rng, rooms, &segs, t, &doors, ceiling);
@@ -104,6 +116,34 @@ pub fn attempt(seed: u64, attempt: u64, cfg: &ProceduralConfig) -> Option<Scene>
         return None;
     }
     Some(scene)
+}
+
+/// How many rooms the stairs leave without room for a door onto the
+/// hallway (their whole shared wall is beside a flight or stairwell).
+fn rooms_cut_off(stairs: &[PlacedStair], floors: &[Vec<PlanRoom>], t: f32) -> usize {
+    let margin = t * 0.5 + 0.15;
+    let mut count = 0;
+    for s in stairs {
+        for k in [s.stair.lower_floor, s.stair.upper_floor] {
+            let Some(hall) = floors[k].iter().find(|r| r.ty == RoomType::Hallway).map(|r| r.rect) else { continue };
+            for room in floors[k].iter().filter(|r| r.ty != RoomType::Hallway) {
+                let r = room.rect;
+                let beside = match s.side {
+                    HallSide::South => (r.y1 - hall.y0).abs() < 1e-3,
+                    HallSide::North => (r.y0 - hall.y1).abs() < 1e-3,
+                };
+                let (lo, hi) = (r.x0.max(hall.x0) + margin, r.x1.min(hall.x1) - margin);
+                if beside && hi > lo {
+                    let before = (s.x0 - 0.1).min(hi) - lo;
+                    let after = hi - (s.x1 + 0.1).max(lo);
+                    if before < 0.95 && after < 0.95 {
+                        count += 1;
+                    }
+                }
+            }
+        }
+    }
+    count
 }
 
 /// Spans of a wall segment on floor `k` where a door would open onto a stair

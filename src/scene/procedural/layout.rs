@@ -31,12 +31,12 @@ pub struct PlanRoom {
     pub rect: Rect,
 }
 
-/// The whole house in plan: floor `k` covers `[0, widths[k]] x [0, depth]`
-/// (upper floors may be shorter than the ground floor), rooms per floor, and
-/// the stretch of hallway that every floor has (where the stairs go).
+/// The whole house in plan: floor `k` covers `[extents[k].0, extents[k].1]
+/// x [0, depth]` (upper floors may be shorter than the ground floor), rooms
+/// per floor, and the stretch of hallway every floor has (where the stairs go).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Plan {
-    pub widths: Vec<f32>,
+    pub extents: Vec<(f32, f32)>,
     pub depth: f32,
     pub hall: Option<Rect>,
     pub floors: Vec<Vec<PlanRoom>>,
@@ -66,13 +66,14 @@ pub fn lay_out(
     let mut depths = [snap(rng.random_range(dlo..dhi)), snap(rng.random_range(dlo..dhi))];
 
     let mut total_rooms: usize = program.iter().map(|f| f.room_count()).sum();
-    // End room: needs at least two other rooms on every floor for the bands.
+    // End room (ground floor only; upper floors stop short of it, leaving a
+    // single-storey wing): needs two other rooms for the bands.
     let end_side_west = rng.random_bool(0.5);
-    let use_end = hallway && program.iter().all(|f| f.rooms.len() >= 3) && rng.random_bool(0.5);
+    let use_end = hallway && program[0].rooms.len() >= 3 && rng.random_bool(0.5);
     let mut ends: Vec<Option<RoomSpec>> = vec![None; floors];
     if use_end {
-        for (k, fp) in program.iter_mut().enumerate() {
-            let want = if k == 0 { RoomType::LivingRoom } else { RoomType::Bedroom };
+        for (k, fp) in program.iter_mut().enumerate().take(1) {
+            let want = RoomType::LivingRoom;
             let pick = fp
                 .rooms
                 .iter()
@@ -109,9 +110,8 @@ pub fn lay_out(
 
     let depth = depths[0] + hw + depths[1];
     // Upper floors may be shorter than the ground floor (the rest of the
-    // ground floor has a roof over it), as long as they hold the stairs;
-    // a house with an end room keeps all floors full length.
-    let shrink = floors > 1 && ends.iter().all(Option::is_none);
+    // ground floor has a roof over it), as long as they hold the stairs.
+    let shrink = floors > 1;
     let floor_lens = |bands: &[[Vec<RoomSpec>; 2]], depths: &[f32; 2]| -> Vec<f32> {
         let need: Vec<f32> = bands
             .iter()
@@ -192,7 +192,7 @@ pub fn lay_out(
     let lens: Vec<f32> = lens.iter().map(|&l| snap(l + 0.024)).collect();
     let width = lens[0] + end_w;
     for (k, &l) in lens.iter().enumerate() {
-        let area = (l + if k == 0 || ends[k].is_some() { end_w } else { 0.0 }) * depth;
+        let area = (l + if k == 0 { end_w } else { 0.0 }) * depth;
         if area < amin - 0.5 || area > amax + 0.5 {
             return None;
         }
@@ -207,7 +207,7 @@ pub fn lay_out(
     let hall = hallway.then(|| Rect::new(hall_x0, depths[0], hall_x0 + shortest, depths[0] + hw));
 
     let mut plan_floors = Vec::with_capacity(floors);
-    let mut widths = Vec::with_capacity(floors);
+    let mut extents = Vec::with_capacity(floors);
     for (k, band) in bands.iter_mut().enumerate() {
         let (hx0, hx1) = (hall_x0, hall_x0 + lens[k]);
         let mut rooms = Vec::new();
@@ -234,9 +234,8 @@ pub fn lay_out(
                 x = next;
             }
         }
-        widths.push(lens[k] + if ends[k].is_some() { end_w } else { 0.0 });
+        extents.push(if k == 0 { (0.0, width) } else { (hx0, hx1) });
         plan_floors.push(rooms);
     }
-    debug_assert!((widths[0] - width).abs() < 1e-3);
-    Some(Plan { widths, depth, hall, floors: plan_floors })
+    Some(Plan { extents, depth, hall, floors: plan_floors })
 }

@@ -94,11 +94,12 @@ pub fn place_stairs(
     let x0 = snap(rng.random_range(lo..=hi)).clamp(lo, hi);
     let x1 = x0 + dims.run;
     let up_east = rng.random_bool(0.5);
+    let first_south = rng.random_bool(0.5);
     let offset = thickness * 0.5 + 0.03 + dims.width * 0.5;
     let keep_clear = Rect::new(x0 - LANDING - 0.1, hall.y0, x1 + LANDING + 0.1, hall.y1);
     let mut out = Vec::new();
     for lower in 0..floors.saturating_sub(1) {
-        let side = if lower % 2 == 0 { HallSide::South } else { HallSide::North };
+        let side = if (lower % 2 == 0) == first_south { HallSide::South } else { HallSide::North };
         let y = match side {
             HallSide::South => hall.y0 + offset,
             HallSide::North => hall.y1 - offset,

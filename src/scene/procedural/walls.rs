@@ -40,8 +40,8 @@ impl Segment {
 
 const EPS: f32 = 1e-3;
 
-/// All wall segments of one floor whose rooms tile `[0, w] x [0, d]`.
-pub fn segments(rooms: &[PlanRoom], w: f32, d: f32) -> Vec<Segment> {
+/// All wall segments of one floor whose rooms tile `[x0, x1] x [0, d]`.
+pub fn segments(rooms: &[PlanRoom], (x0, w): (f32, f32), d: f32) -> Vec<Segment> {
     let mut out = Vec::new();
     for i in 0..rooms.len() {
         let ri = rooms[i].rect;
@@ -65,7 +65,7 @@ pub fn segments(rooms: &[PlanRoom], w: f32, d: f32) -> Vec<Segment> {
             }
         }
         let outline = [
-            (ri.x0.abs() < EPS, false, ri.x0, ri.y0, ri.y1),
+            ((ri.x0 - x0).abs() < EPS, false, ri.x0, ri.y0, ri.y1),
             ((ri.x1 - w).abs() < EPS, false, ri.x1, ri.y0, ri.y1),
             (ri.y0.abs() < EPS, true, ri.y0, ri.x0, ri.x1),
             ((ri.y1 - d).abs() < EPS, true, ri.y1, ri.x0, ri.x1),
