@@ -10,6 +10,7 @@ use clap::{Parser, Subcommand};
 
 pub mod bench;
 pub mod bench_scene;
+pub mod bench_scene_gen;
 pub mod episodes;
 pub mod scene;
 pub mod scene_bev;

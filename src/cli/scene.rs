@@ -12,6 +12,7 @@ use crate::scene::native;
 use crate::scene::procedural::{try_generate, ProceduralConfig};
 use crate::scene::stats::stats;
 use crate::scene::validate;
+use crate::truth::{check_scene, GroundTruth, TruthConfig};
 
 use super::scene_import::{self, ImportProcthorArgs};
 
@@ -91,6 +92,10 @@ fn generate(args: GenerateArgs) -> anyhow::Result<()> {
     }
     let scene = try_generate(args.seed, &cfg)?;
     validate(&scene).map_err(|e| anyhow::anyhow!("generated house {} is invalid: {e}", scene.id))?;
+    let gt = GroundTruth::build(&scene, &TruthConfig::default())
+        .with_context(|| format!("generated house {}: ground truth", scene.id))?;
+    let report = check_scene(&scene, &gt);
+    anyhow::ensure!(report.is_ok(), "generated house {} fails the ground-truth checks: {report}", scene.id);
     native::save(&scene, &args.out)?;
     let s = stats(&scene);
     eprintln!(
@@ -106,7 +111,22 @@ fn generate(args: GenerateArgs) -> anyhow::Result<()> {
 
 fn print_stats(args: StatsArgs) -> anyhow::Result<()> {
     let scene = native::load(&args.scene)?;
-    let s = stats(&scene);
-    println!("{}", serde_json::to_string_pretty(&s)?);
-    Ok(())
+    let mut s = stats(&scene);
+    let gt = GroundTruth::build(&scene, &TruthConfig::default())
+        .with_context(|| format!("{}: ground truth", args.scene.display()))?;
+    for (floor, layers) in s.per_floor.iter_mut().zip(gt.floors()) {
+        floor.navigable_area_m2 = Some((f64::from(layers.navigable_area()) * 100.0).round() / 100.0);
+    }
+    print_json(&s)
+}
+
+/// Print a value as pretty JSON on stdout; a closed pipe (`| head`) is not an error.
+fn print_json<T: serde::Serialize>(value: &T) -> anyhow::Result<()> {
+    use std::io::Write;
+    let mut text = serde_json::to_string_pretty(value)?;
+    text.push('\n');
+    match std::io::stdout().lock().write_all(text.as_bytes()) {
+        Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => Err(e.into()),
+        _ => Ok(()),
+    }
 }
