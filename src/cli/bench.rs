@@ -7,6 +7,7 @@ use super::bench_procthor::ProcthorBenchArgs;
 use super::bench_render::BenchRenderArgs;
 use super::bench_scene::SceneBenchArgs;
 use crate::server::bench::RewardBenchArgs;
+use super::bench_scene_gen::SceneGenBenchArgs;
 
 /// Which benchmark to run.
 #[derive(Debug, Subcommand)]
@@ -25,6 +26,9 @@ pub enum BenchCommand {
     /// the speed-up over the pure-Python reference scorer (or, with --load,
     /// a sustained many-connection load run).
     Reward(RewardBenchArgs),
+    /// Procedural houses: generating (and validating) a 10-room two-floor
+    /// house, and a native JSON round trip of it (single thread).
+    SceneGen(SceneGenBenchArgs),
 }
 
 /// Run one benchmark.
@@ -34,5 +38,6 @@ pub fn run(command: BenchCommand) -> anyhow::Result<()> {
         BenchCommand::Scene(args) => super::bench_scene::run(&args),
         BenchCommand::Procthor(args) => super::bench_procthor::run(&args),
         BenchCommand::Reward(args) => crate::server::bench::run(&args).map(|_| ()),
+        BenchCommand::SceneGen(args) => super::bench_scene_gen::run(&args),
     }
 }
