@@ -30,6 +30,9 @@ pub struct Admission {
 impl Admission {
     /// `max_in_flight` requests are processed at once, `max_queued` wait.
     pub fn new(max_in_flight: usize, max_queued: usize, retry_after_secs: u64) -> Self {
+        // Register both gauges (at their current value) so /metrics shows them from the start.
+        metrics::gauge!(IN_FLIGHT).increment(0.0);
+        metrics::gauge!(QUEUED).increment(0.0);
         Self {
             permits: Arc::new(Semaphore::new(max_in_flight.max(1))),
             waiting: Arc::new(AtomicUsize::new(0)),
@@ -44,6 +47,11 @@ impl Admission {
     }
 }
 
+/// Scoring requests being processed (a gauge).
+pub const IN_FLIGHT: &str = "pigeon_requests_in_flight";
+/// Scoring requests waiting for a slot (a gauge).
+pub const QUEUED: &str = "pigeon_requests_queued";
+
 /// Decrements the waiting count when a queued request gets its slot or its
 /// client goes away.
 struct WaitingGuard<'a>(&'a AtomicUsize);
@@ -51,6 +59,16 @@ struct WaitingGuard<'a>(&'a AtomicUsize);
 impl Drop for WaitingGuard<'_> {
     fn drop(&mut self) {
         self.0.fetch_sub(1, Ordering::Relaxed);
+        metrics::gauge!(QUEUED).decrement(1.0);
+    }
+}
+
+/// Keeps the in-flight gauge right even if the handler's future is dropped.
+struct InFlightGuard;
+
+impl Drop for InFlightGuard {
+    fn drop(&mut self) {
+        metrics::gauge!(IN_FLIGHT).decrement(1.0);
     }
 }
 
@@ -63,6 +81,7 @@ pub async fn admit(State(adm): State<Admission>, req: Request, next: Next) -> Re
                 adm.waiting.fetch_sub(1, Ordering::Relaxed);
                 return ApiError::overloaded(adm.retry_after_secs).into_response();
             }
+            metrics::gauge!(QUEUED).increment(1.0);
             let _waiting = WaitingGuard(&adm.waiting);
             match adm.permits.clone().acquire_owned().await {
                 Ok(permit) => permit,
@@ -73,7 +92,10 @@ pub async fn admit(State(adm): State<Admission>, req: Request, next: Next) -> Re
             }
         }
     };
+    metrics::gauge!(IN_FLIGHT).increment(1.0);
+    let in_flight = InFlightGuard;
     let response = next.run(req).await;
+    drop(in_flight);
     drop(permit);
     response
 }

@@ -133,6 +133,8 @@ def test_healthz_and_metrics(pigeon_server: Server):
         'pigeon_http_request_duration_seconds_bucket{route="/v1/rewards",le="0.05"}',
         'pigeon_items_scored_total{task="frontier_select"}',
         'pigeon_reward_overall_mean{task="frontier_select"}',
+        "pigeon_requests_in_flight",
+        "pigeon_requests_queued",
     ]:
         assert needle in text, needle
 
