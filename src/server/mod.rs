@@ -6,6 +6,7 @@
 //! `GET /openapi.json`. Decisions are in docs/server.md.
 
 pub mod admission;
+pub mod batch_parse;
 pub mod bench;
 pub mod body;
 pub mod chat_template;

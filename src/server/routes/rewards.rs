@@ -10,7 +10,8 @@ use serde::{Deserialize, Serialize};
 use super::{json_response, run_sized};
 use crate::reward::Score;
 use crate::server::body::{JsonBytes, parse};
-use crate::server::error::ApiError;
+use crate::server::batch_parse::parse_batch;
+use crate::server::error::{ApiError, ErrorCode};
 use crate::server::ground_truth::GroundTruth;
 use crate::server::scoring::{Origin, Pair, score_pairs};
 use crate::server::state::AppState;
@@ -27,7 +28,8 @@ pub struct RewardItem<'a> {
     pub ground_truth: GroundTruth<'a>,
 }
 
-/// `POST /v1/rewards` body.
+/// `POST /v1/rewards` body, as the derived parser reads it (the reference
+/// for errors; the fast path is `batch_parse`).
 #[derive(Debug, Deserialize)]
 pub struct BatchRequest<'a> {
     #[serde(borrow)]
@@ -57,12 +59,16 @@ pub struct BatchResponse {
 /// Score a batch.
 pub async fn rewards(State(app): State<Arc<AppState>>, JsonBytes(body): JsonBytes) -> Result<Response, ApiError> {
     run_sized(app, body, |app, bytes, parallel| {
-        let request: BatchRequest = parse(bytes, &["items"])?;
-        let config = app.request_config(request.config.as_ref())?;
-        let pairs: Vec<Pair> = request
+        // Fast path; a body it refuses is parsed by the derived BatchRequest for the error.
+        let Some(batch) = parse_batch(bytes) else {
+            parse::<BatchRequest>(bytes, &["items"])?;
+            return Err(ApiError::bad_request(ErrorCode::InvalidJson, "request body is not a valid batch"));
+        };
+        let config = app.request_config(batch.config.as_ref())?;
+        let pairs: Vec<Pair> = batch
             .items
             .iter()
-            .map(|item| Pair { response: &item.response, ground_truth: &item.ground_truth })
+            .map(|item| Pair { response: batch.text(&item.response), ground_truth: &item.ground_truth })
             .collect();
         let origin = Origin { field: "ground_truth", indexed: true };
         let results = score_pairs(&pairs, &config, origin, parallel, &app.totals)?;
@@ -83,7 +89,7 @@ pub async fn reward(State(app): State<Arc<AppState>>, JsonBytes(body): JsonBytes
             Some(score) => json_response(&score),
             None => Err(ApiError::new(
                 axum::http::StatusCode::INTERNAL_SERVER_ERROR,
-                crate::server::error::ErrorCode::Internal,
+                ErrorCode::Internal,
                 "no score produced",
             )),
         }
