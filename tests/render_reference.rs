@@ -159,7 +159,7 @@ fn render_a_box_fills_exactly_its_analytic_image_region() {
     assert_eq!(counts.len(), 1);
     assert_eq!(counts[&1], expected);
     assert!(expected > 10_000, "the box should cover a large region, got {expected}");
-    let rgb = &frame.rgb[..];
+    let rgb = frame.rgb;
     assert_eq!(rgb.len(), (w * h * 3) as usize);
 }
 

@@ -92,10 +92,9 @@ pub fn run(command: SimCommand) -> Result<()> {
     }
 }
 
-/// Read a scene from native JSON.
+/// Read a native scene file (version-checked and validated).
 pub fn load_scene(path: &Path) -> Result<Scene> {
-    let text = std::fs::read_to_string(path).with_context(|| format!("reading scene {}", path.display()))?;
-    serde_json::from_str(&text).with_context(|| format!("parsing scene {}", path.display()))
+    Ok(crate::scene::native::load(path)?)
 }
 
 /// Read camera settings from TOML, defaults for what the file leaves out.

@@ -18,7 +18,7 @@ pub fn rgb_image(frame: &FrameRef<'_>) -> Result<RgbImage> {
 /// Google's turbo colour map (polynomial fit), `x` in `[0, 1]`.
 pub fn turbo(x: f32) -> [u8; 3] {
     let x = x.clamp(0.0, 1.0);
-    let r = 0.135_721_38 + x * (4.615_392_6 + x * (-42.660_322 + x * (132.131_08 + x * (-152.942_39 + x * 59.286_38))));
+    let r = 0.135_721_38 + x * (4.615_392_6 + x * (-42.660_32 + x * (132.131_08 + x * (-152.942_39 + x * 59.286_38))));
     let g = 0.091_402_61 + x * (2.194_188_4 + x * (4.842_966_6 + x * (-14.185_033 + x * (4.277_298_6 + x * 2.829_566))));
     let b = 0.106_673_3 + x * (12.641_946 + x * (-60.582_05 + x * (110.362_77 + x * (-89.903_11 + x * 27.348_25))));
     [r, g, b].map(|c| (c.clamp(0.0, 1.0) * 255.0).round() as u8)
@@ -67,8 +67,10 @@ pub fn save_png(img: &RgbImage, path: &Path) -> Result<()> {
     let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
     let name = path.file_name().with_context(|| format!("{} is not a file path", path.display()))?;
     let tmp = dir.join(format!(".{}.tmp", name.to_string_lossy()));
-    img.save_with_format(&tmp, image::ImageFormat::Png)
-        .with_context(|| format!("writing {}", tmp.display()))?;
+    if let Err(err) = img.save_with_format(&tmp, image::ImageFormat::Png) {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(err).with_context(|| format!("writing {}", tmp.display()));
+    }
     std::fs::rename(&tmp, path).with_context(|| format!("renaming {} to {}", tmp.display(), path.display()))?;
     Ok(())
 }

@@ -222,7 +222,7 @@ impl Renderer {
             v.swap(0, 1);
         }
         let [top, mid, bot] = v;
-        if !(bot[1] - top[1] > 0.0) {
+        if bot[1] - top[1] <= 0.0 || bot[1].is_nan() || top[1].is_nan() {
             return;
         }
         let (w, h) = (self.w, self.h);
@@ -295,7 +295,7 @@ fn span_visible(z: &mut [f32], t: &mut [u32], x: &[f32], a: f32, c: f32, index: 
 /// `ceil(v)` clamped to `[0, n]` as an index, without calling libm.
 #[inline]
 fn ceil_index(v: f32, n: usize) -> usize {
-    if !(v > 0.0) {
+    if v.is_nan() || v <= 0.0 {
         return 0;
     }
     if v >= n as f32 {
