@@ -41,8 +41,12 @@ pub struct SheetArgs {
     pub depth: bool,
     /// Look at objects instead of across rooms: one view per object category
     /// present (goal categories first), then further objects.
-    #[arg(long)]
+    #[arg(long, conflicts_with = "walk")]
     pub objects: bool,
+    /// Show a short walk instead: from the first viewpoint, 0.5 m forward per
+    /// frame along clear floor, turning where the way is blocked.
+    #[arg(long)]
+    pub walk: bool,
     /// Camera settings as TOML (see `sim render --camera`).
     #[arg(long)]
     pub camera: Option<PathBuf>,
@@ -161,7 +165,14 @@ fn render(args: &RenderArgs) -> Result<()> {
 fn sheet(args: &SheetArgs) -> Result<()> {
     let scene = load_scene(&args.scene)?;
     let camera = load_camera(args.camera.as_deref())?;
-    let poses = if args.objects { object_poses(&scene, args.count) } else { crate::sim::render::viewpoints(&scene, args.count, args.seed) };
+    let poses = if args.objects {
+        object_poses(&scene, args.count)
+    } else if args.walk {
+        let start = crate::sim::render::viewpoints(&scene, 1, args.seed);
+        start.first().map(|&p| crate::sim::render::wander(&scene, p, args.count, 0.5)).unwrap_or_default()
+    } else {
+        crate::sim::render::viewpoints(&scene, args.count, args.seed)
+    };
     if poses.is_empty() {
         bail!("{} has no clear floor to stand on", args.scene.display());
     }

@@ -22,4 +22,4 @@ pub use frame::{instance_pixel_counts, instance_pixel_counts_into, FrameRef, Lay
 pub use mesh::SceneMesh;
 pub use raster::Renderer;
 pub use polygon::contains as room_contains;
-pub use viewpoints::{is_clear, looking_at, viewpoints};
+pub use viewpoints::{is_clear, looking_at, viewpoints, wander};

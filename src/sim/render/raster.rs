@@ -13,6 +13,7 @@ use glam::Vec3;
 use super::camera::{Camera, CameraFrame, Pose};
 use super::frame::{FrameRef, Layers};
 use super::mesh::{SceneMesh, Triangle};
+use super::palette;
 
 /// Renders frames of one camera, keeping its buffers between frames so that a
 /// warmed-up renderer allocates nothing.
@@ -85,9 +86,15 @@ impl Renderer {
             }
         }
         // `visible` holds the background entry where nothing was drawn
-        let colours = &mesh.colour_lut[..];
-        let ids = &mesh.instance_lut[..];
-        let last = colours.len() - 1;
+        let bg = palette::BACKGROUND;
+        let background = [u32::from_le_bytes([bg[0], bg[1], bg[2], 0])];
+        // a mesh that was never built has no tables: everything is background
+        let (colours, ids): (&[u32], &[u32]) = if mesh.colour_lut.is_empty() || mesh.instance_lut.is_empty() {
+            (&background, &[0])
+        } else {
+            (&mesh.colour_lut, &mesh.instance_lut)
+        };
+        let last = colours.len().min(ids.len()) - 1;
         if layers.rgb {
             let n = self.visible.len();
             let rgb = &mut self.rgb[..n * 3];
@@ -117,6 +124,9 @@ impl Renderer {
         self.inv_z.fill(0.0);
         if VIS {
             self.visible.fill(mesh.triangles.len() as u32);
+        }
+        if mesh.positions.is_empty() {
+            return;
         }
         if self.cam.len() < mesh.positions.len() {
             self.cam.resize(mesh.positions.len(), Vec3::ZERO);
@@ -321,4 +331,20 @@ fn box_in_view(fr: &CameraFrame, sides: &[Vec3; 4], lo: Vec3, hi: Vec3, near: f3
         return false;
     }
     sides.iter().all(|&n| (farthest(n) - fr.eye).dot(n) >= 0.0)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn render_an_empty_mesh_is_all_background() {
+        let camera = Camera { width: 8, height: 6, ..Camera::default() };
+        let mut r = Renderer::new(&camera);
+        let pose = Pose { x: 0.0, y: 0.0, floor: 0, z: 0.0, yaw: 0.0, pitch: 0.0 };
+        let frame = r.render(&SceneMesh::default(), &pose, Layers::ALL);
+        assert!(frame.depth.iter().all(|d| d.is_infinite()));
+        assert!(frame.instance.iter().all(|&i| i == 0));
+        assert!(frame.rgb.chunks(3).all(|p| p == palette::BACKGROUND));
+    }
 }

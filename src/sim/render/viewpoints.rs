@@ -137,3 +137,61 @@ pub fn looking_at(scene: &Scene, index: usize) -> Option<Pose> {
     }
     None
 }
+
+/// How far one can walk from `p` along `yaw` on `floor` before leaving clear
+/// floor, probing every 5 cm up to `max` metres.
+fn free_run(scene: &Scene, floor: usize, p: [f32; 2], yaw: f32, max: f32) -> f32 {
+    let (s, c) = yaw.sin_cos();
+    let mut d = 0.0;
+    while d + 0.05 <= max {
+        let q = [p[0] + c * (d + 0.05), p[1] + s * (d + 0.05)];
+        if !is_clear(scene, floor, q) {
+            break;
+        }
+        d += 0.05;
+    }
+    d
+}
+
+/// A short deterministic walk for looking at a house frame by frame: from
+/// `start`, move `step` metres forward per frame along clear floor; when the
+/// way ahead is shorter than a step, turn to the most open of the directions
+/// 30..330 degrees away (never straight back unless nothing else is open).
+/// A picture helper on the same clearance rule as [`viewpoints`], not the
+/// simulator's motion model.
+pub fn wander(scene: &Scene, start: Pose, frames: usize, step: f32) -> Vec<Pose> {
+    let mut pose = start;
+    let mut out = Vec::with_capacity(frames);
+    let mut turned = false;
+    for _ in 0..frames {
+        out.push(pose);
+        let p = [pose.x, pose.y];
+        let ahead = free_run(scene, pose.floor, p, pose.yaw, 3.0);
+        // a full step when the way is open; after a turn, whatever is open
+        let advance = if ahead >= step + 0.3 {
+            step
+        } else if turned && ahead > 0.4 {
+            (ahead - 0.3).min(step)
+        } else {
+            0.0
+        };
+        if advance == 0.0 {
+            let turn = (1..12)
+                .map(|k| {
+                    let a = k as f32 * 30f32.to_radians();
+                    let back_penalty = if k == 6 { 0.5 } else { 0.0 };
+                    (free_run(scene, pose.floor, p, pose.yaw + a, 3.0) - back_penalty, a)
+                })
+                .fold((f32::NEG_INFINITY, 0.0), |best, x| if x.0 > best.0 { x } else { best });
+            pose.yaw += turn.1;
+            turned = true;
+            continue;
+        }
+        turned = false;
+        let (s, c) = pose.yaw.sin_cos();
+        if let Some(next) = Pose::standing(scene, pose.floor, pose.x + c * advance, pose.y + s * advance, pose.yaw) {
+            pose = Pose { pitch: start.pitch, ..next };
+        }
+    }
+    out
+}
