@@ -160,10 +160,43 @@ impl MeshBuilder {
         });
     }
 
-    /// A planar convex polygon (given in order) facing `facing`.
+    /// A planar convex polygon (given in order) facing `facing`, as a fan of
+    /// triangles sharing its vertices and one plane.
     pub fn polygon(&mut self, p: &[Vec3], facing: Vec3, base: [u8; 3], instance: u32) {
-        for i in 1..p.len().saturating_sub(1) {
-            self.triangle([p[0], p[i], p[i + 1]], facing, base, instance);
+        if p.len() < 3 {
+            return;
+        }
+        // Newell's normal: robust for any planar polygon
+        let mut n = Vec3::ZERO;
+        for i in 0..p.len() {
+            let (a, b) = (p[i], p[(i + 1) % p.len()]);
+            n += Vec3::new((a.y - b.y) * (a.z + b.z), (a.z - b.z) * (a.x + b.x), (a.x - b.x) * (a.y + b.y));
+        }
+        let len = n.length();
+        if len < 1e-10 {
+            return;
+        }
+        let mut n = n / len;
+        if n.dot(facing) < 0.0 {
+            n = -n;
+        }
+        let centre = p.iter().copied().sum::<Vec3>() / p.len() as f32;
+        let offset = n.dot(centre);
+        let colour = palette::shade(base, n);
+        let first = self.mesh.positions.len() as u32;
+        self.mesh.positions.extend_from_slice(p);
+        for i in 1..p.len() - 1 {
+            let (a, b, c) = (p[0], p[i], p[i + 1]);
+            if (b - a).cross(c - a).length() < 1e-10 {
+                continue;
+            }
+            self.mesh.triangles.push(Triangle {
+                v: [first, first + i as u32, first + i as u32 + 1],
+                normal: n,
+                offset,
+                colour,
+                instance,
+            });
         }
     }
 
