@@ -21,11 +21,11 @@ pub struct BenchRenderArgs {
     #[arg(long, default_value_t = 1)]
     pub house_seed: u64,
     /// Frames to time at 640x480 with RGB, depth and instance ids.
-    #[arg(long, default_value_t = 2000)]
-    pub frames: usize,
+    #[arg(long, default_value_t = 2000, value_parser = clap::value_parser!(u64).range(1..))]
+    pub frames: u64,
     /// Frames to time at 160x120, depth only.
-    #[arg(long, default_value_t = 20000)]
-    pub depth_frames: usize,
+    #[arg(long, default_value_t = 20000, value_parser = clap::value_parser!(u64).range(1..))]
+    pub depth_frames: u64,
     /// Seed of the viewpoints the benchmark cycles through.
     #[arg(long, default_value_t = 7)]
     pub seed: u64,
@@ -84,8 +84,8 @@ pub fn run(args: &BenchRenderArgs) -> Result<()> {
     let mut counts = Vec::new();
     let mut count_ms = 0.0;
     for (label, camera, layers, frames, target) in [
-        ("640x480 rgb+depth+instance", &full, Layers::ALL, args.frames, 250.0),
-        ("160x120 depth only", &small, Layers::DEPTH, args.depth_frames, 2000.0),
+        ("640x480 rgb+depth+instance", &full, Layers::ALL, args.frames as usize, 250.0),
+        ("160x120 depth only", &small, Layers::DEPTH, args.depth_frames as usize, 2000.0),
     ] {
         let mut renderer = Renderer::new(camera);
         for pose in &poses {
