@@ -46,8 +46,12 @@ pub struct SheetArgs {
     pub depth: bool,
     /// Look at objects instead of across rooms: one view per object category
     /// present (goal categories first), then further objects.
-    #[arg(long)]
+    #[arg(long, conflicts_with = "walk")]
     pub objects: bool,
+    /// Show a short walk instead: from the first viewpoint, 0.5 m forward per
+    /// frame along clear floor, turning where the way is blocked.
+    #[arg(long)]
+    pub walk: bool,
     /// Camera settings as TOML (see `sim render --camera`).
     #[arg(long)]
     pub camera: Option<PathBuf>,
@@ -98,10 +102,9 @@ pub fn run(command: SimCommand) -> Result<()> {
     }
 }
 
-/// Read a scene from native JSON.
+/// Read a native scene file (version-checked and validated).
 pub fn load_scene(path: &Path) -> Result<Scene> {
-    let text = std::fs::read_to_string(path).with_context(|| format!("reading scene {}", path.display()))?;
-    serde_json::from_str(&text).with_context(|| format!("parsing scene {}", path.display()))
+    Ok(crate::scene::native::load(path)?)
 }
 
 /// Read camera settings from TOML, defaults for what the file leaves out.
@@ -168,7 +171,14 @@ fn render(args: &RenderArgs) -> Result<()> {
 fn sheet(args: &SheetArgs) -> Result<()> {
     let scene = load_scene(&args.scene)?;
     let camera = load_camera(args.camera.as_deref())?;
-    let poses = if args.objects { object_poses(&scene, args.count) } else { crate::sim::render::viewpoints(&scene, args.count, args.seed) };
+    let poses = if args.objects {
+        object_poses(&scene, args.count)
+    } else if args.walk {
+        let start = crate::sim::render::viewpoints(&scene, 1, args.seed);
+        start.first().map(|&p| crate::sim::render::wander(&scene, p, args.count, 0.5)).unwrap_or_default()
+    } else {
+        crate::sim::render::viewpoints(&scene, args.count, args.seed)
+    };
     if poses.is_empty() {
         bail!("{} has no clear floor to stand on", args.scene.display());
     }
