@@ -174,4 +174,6 @@ fn scene_schema_enums_match_the_category_table() {
     assert_eq!(names("category"), cats, "schemas/scene.schema.json category enum is out of date");
     let rooms: Vec<String> = pigeon::scene::RoomType::ALL.iter().map(|r| r.name().to_string()).collect();
     assert_eq!(names("room_type"), rooms);
+    let version = &schema["properties"]["format_version"]["maximum"];
+    assert_eq!(version.as_u64(), Some(u64::from(pigeon::scene::SCENE_FORMAT_VERSION)));
 }

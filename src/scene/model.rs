@@ -127,7 +127,8 @@ pub struct Object {
     pub center: [f32; 3],
     /// Full extents `[along local x, along local y, height]`.
     pub size: [f32; 3],
-    /// Rotation about z, radians, counter-clockwise from +x.
+    /// Rotation about z, radians, counter-clockwise from +x. The object's
+    /// front (a bed's foot, a sofa's seat, a TV's screen) faces its local +y.
     pub yaw: f32,
     /// How the renderer should draw it; `None` means the category's usual shape.
     #[serde(default, skip_serializing_if = "Option::is_none")]

@@ -71,11 +71,13 @@ impl Checker {
             if !(floor.ceiling_height > 0.0 && floor.ceiling_height.is_finite()) {
                 self.push(&item, "ceiling_height", format!("{} is not a positive height", floor.ceiling_height));
             }
-            if fi > 0 && !(floor.elevation > scene.floors[fi - 1].elevation) {
+            let below = fi.checked_sub(1).map(|b| scene.floors[b].elevation);
+            if let Some(below) = below
+                && floor.elevation.partial_cmp(&below) != Some(std::cmp::Ordering::Greater)
+            {
                 self.push(&item, "elevation", format!(
-                    "{} is not above the floor below ({})",
-                    floor.elevation,
-                    scene.floors[fi - 1].elevation
+                    "{} is not above the floor below ({below})",
+                    floor.elevation
                 ));
             }
             if floor.rooms.is_empty() {

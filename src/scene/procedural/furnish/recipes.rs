@@ -156,6 +156,9 @@ fn tv_and_sofa(job: &mut RoomJob<'_>) -> bool {
     false
 }
 
+/// One piece of a kitchen run: category, generator name, size.
+type RunPiece = (Category, &'static str, [f32; 3]);
+
 /// Counter, stove, sink and fridge along one wall (or split over two).
 fn kitchen_run(job: &mut RoomJob<'_>) -> bool {
     let depth = 0.62;
@@ -164,7 +167,7 @@ fn kitchen_run(job: &mut RoomJob<'_>) -> bool {
     let stove = [0.6, depth, 0.9];
     let sink = [0.8, depth, 0.9];
     let counter_b = [job.rng.random_range(0.4..1.0f32), depth, 0.9];
-    let full: Vec<(Category, &'static str, [f32; 3])> = vec![
+    let full: Vec<RunPiece> = vec![
         (Category::Refrigerator, "refrigerator", fridge),
         (Category::Counter, "counter", counter_a),
         (Category::Stove, "stove", stove),
@@ -172,7 +175,7 @@ fn kitchen_run(job: &mut RoomJob<'_>) -> bool {
         (Category::Sink, "kitchen_sink", sink),
     ];
     // longest first; then without the second counter; then split in two
-    let variants: Vec<Vec<Vec<(Category, &'static str, [f32; 3])>>> = vec![
+    let variants: Vec<Vec<Vec<RunPiece>>> = vec![
         vec![full.clone()],
         vec![vec![full[0], full[1], full[2], full[4]]],
         vec![vec![full[0], full[1]], vec![full[2], full[4]]],
@@ -196,7 +199,7 @@ fn kitchen_run(job: &mut RoomJob<'_>) -> bool {
     false
 }
 
-fn place_run(job: &mut RoomJob<'_>, run: &[(Category, &'static str, [f32; 3])]) -> bool {
+fn place_run(job: &mut RoomJob<'_>, run: &[RunPiece]) -> bool {
     let total: f32 = run.iter().map(|p| p.2[0]).sum();
     let clear = job.space.clear;
     for frame in wall_spots(job.rng, &clear, total, 4) {
