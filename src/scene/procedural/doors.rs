@@ -31,10 +31,14 @@ pub struct PlacedOpening {
 /// half the wall thickness (room for the frame and the meeting wall).
 const END_MARGIN: f32 = 0.15;
 
-fn pair_weight(a: RoomType, b: RoomType) -> Option<f32> {
+/// How much a door between rooms of types `a` and `b` is avoided (lower is
+/// preferred; `None` = never). `shared_bath`: the floor has one bathroom,
+/// which should then open onto a common room rather than a bedroom.
+fn pair_weight(a: RoomType, b: RoomType, shared_bath: bool) -> Option<f32> {
     use RoomType::*;
     let (a, b) = if a <= b { (a, b) } else { (b, a) };
     let w = match (a, b) {
+        (Bedroom, Bathroom) if shared_bath => 5.0,
         (_, Hallway) | (Hallway, _) => 1.0,
         (LivingRoom, Kitchen) | (LivingRoom, DiningRoom) | (Kitchen, DiningRoom) => 1.3,
         (Kitchen, Laundry) | (Kitchen, Storage) => 2.0,
@@ -114,9 +118,10 @@ pub fn place_doors(
     blocked: &dyn Fn(&Segment) -> Vec<(f32, f32)>,
 ) -> Option<Vec<PlacedOpening>> {
     let mut candidates: Vec<(f32, usize)> = Vec::new();
+    let shared_bath = rooms.iter().filter(|r| r.ty == RoomType::Bathroom).count() == 1;
     for (si, s) in segs.iter().enumerate() {
         if let Some(b) = s.b
-            && let Some(w) = pair_weight(rooms[s.a].ty, rooms[b].ty)
+            && let Some(w) = pair_weight(rooms[s.a].ty, rooms[b].ty, shared_bath)
         {
             candidates.push((w + rng.random_range(0.0..0.4), si));
         }
