@@ -15,7 +15,7 @@ use rand_chacha::ChaCha8Rng;
 use super::config::ProceduralConfig;
 use super::program::{extra_type, target_area, FloorProgram, RoomSpec};
 use super::rect::{snap, Rect};
-use super::stairs::StairDims;
+use super::stairs::{StairDims, DOOR_BESIDE_LANDING};
 use crate::scene::category::RoomType;
 
 /// Narrowest room (centre-line width, m); the clear width is one wall
@@ -106,7 +106,7 @@ pub fn lay_out(
         bands.push(band);
     }
     let band_len = |band: &[RoomSpec], d: f32| band.iter().map(|r| width_of(r, d)).sum::<f32>();
-    let stair_len = stair.map(|s| s.run + 2.0 * LANDING + thickness + 0.3).unwrap_or(0.0);
+    let stair_len = stair.map(|s| s.run + 2.0 * (LANDING + DOOR_BESIDE_LANDING) + thickness + 0.1).unwrap_or(0.0);
 
     let depth = depths[0] + hw + depths[1];
     // Upper floors may be shorter than the ground floor (the rest of the

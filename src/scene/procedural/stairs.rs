@@ -15,6 +15,10 @@ use super::layout::LANDING;
 use super::rect::{snap, Rect};
 use crate::scene::model::Stair;
 
+/// Extra hallway length at each end of a flight, so that a room beside the
+/// landing still gets a door onto the hallway.
+pub const DOOR_BESIDE_LANDING: f32 = 0.35;
+
 /// Size of one flight, drawn before the layout so the hallway can fit it.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct StairDims {
@@ -86,8 +90,9 @@ pub fn place_stairs(
     floors: usize,
     thickness: f32,
 ) -> Option<Vec<PlacedStair>> {
-    let lo = hall.x0 + thickness * 0.5 + LANDING + 0.1;
-    let hi = hall.x1 - thickness * 0.5 - LANDING - 0.1 - dims.run;
+    // beyond each landing, room for a door in the hallway's side walls
+    let lo = hall.x0 + thickness * 0.5 + LANDING + DOOR_BESIDE_LANDING;
+    let hi = hall.x1 - thickness * 0.5 - LANDING - DOOR_BESIDE_LANDING - dims.run;
     if hi < lo {
         return None;
     }
