@@ -3,6 +3,7 @@
 use crate::scene::{Category, Object};
 
 use super::layers::FloorLayers;
+use super::raster::SummedArea;
 
 /// The goal region of one object instance: navigable cells on its floor
 /// within `goal_radius` (horizontal) of its footprint that see the footprint
@@ -63,7 +64,9 @@ impl Footprint {
 }
 
 /// The goal region of `object` standing on `layers`' floor.
-pub(crate) fn goal_region(floor: usize, object: &Object, layers: &FloorLayers, goal_radius: f32) -> GoalRegion {
+/// `walls` counts the floor's wall cells: a cell whose straight line to the
+/// footprint has no wall cell in its bounding box sees it without a walk.
+pub(crate) fn goal_region(floor: usize, object: &Object, layers: &FloorLayers, walls_sat: &SummedArea, goal_radius: f32) -> GoalRegion {
     let g = layers.geometry();
     let fp = Footprint::of(object);
     let corners = object.footprint();
@@ -81,9 +84,7 @@ pub(crate) fn goal_region(floor: usize, object: &Object, layers: &FloorLayers, g
     };
     let nav = layers.navigable();
     let walls = layers.walls();
-    // Are there walls at all near the object? Most open-room objects skip
-    // the line-of-sight walk entirely.
-    let any_wall = (r0..=r1).any(|r| walls[g.index(c0, r)..=g.index(c1, r)].iter().any(|&w| w));
+    let any_wall = walls_sat.count(c0, r0, c1, r1) > 0;
     let step = g.cell * 0.5;
     for r in r0..=r1 {
         for c in c0..=c1 {
@@ -96,7 +97,7 @@ pub(crate) fn goal_region(floor: usize, object: &Object, layers: &FloorLayers, g
             if d > goal_radius {
                 continue;
             }
-            if any_wall && !clear_line(p, q, step, |s| {
+            if any_wall && !no_wall_near(g, walls_sat, (c, r), q) && !clear_line(p, q, step, |s| {
                 g.index_of(s).is_some_and(|j| walls[j]) && !fp.contains(s, g.cell * 0.5)
             }) {
                 continue;
@@ -105,6 +106,12 @@ pub(crate) fn goal_region(floor: usize, object: &Object, layers: &FloorLayers, g
         }
     }
     GoalRegion { floor, category: object.category, cells }
+}
+
+/// No wall cell in the cell box spanned by cell `from` and point `to`.
+fn no_wall_near(g: &super::GridGeometry, walls_sat: &SummedArea, from: (usize, usize), to: [f32; 2]) -> bool {
+    let Some((tc, tr)) = g.cell_of(to) else { return false };
+    walls_sat.count(from.0.min(tc), from.1.min(tr), from.0.max(tc), from.1.max(tr)) == 0
 }
 
 /// Walk from `a` to `b` in steps of at most `step`; false if `blocked` holds

@@ -20,6 +20,7 @@ use crate::scene::Scene;
 
 use super::grid::GridGeometry;
 use super::layers::{FloorLayers, BORDER_CELLS};
+use super::raster::SummedArea;
 use super::stairs::StairFrame;
 
 /// Chamfer costs of a straight, diagonal and knight step.
@@ -261,20 +262,21 @@ impl NavGraph {
             }
         }
         // nodes with a blocked cell in their 5 x 5 neighbourhood
-        let near: Vec<bool> = (0..navigable.len())
-            .map(|i| {
-                navigable[i] && {
-                    let (c, r) = geometry.col_row(i % n);
-                    let base = i - i % n;
-                    (r.saturating_sub(2)..=(r + 2).min(geometry.height - 1)).any(|rr| {
-                        (c.saturating_sub(2)..=(c + 2).min(geometry.width - 1)).any(|cc| !navigable[base + rr * geometry.width + cc])
-                    })
+        for (fi, _) in floors.iter().enumerate() {
+            let base = fi * n;
+            let blocked = SummedArea::new(geometry.width, geometry.height, |i| !navigable[base + i]);
+            for r in 0..geometry.height {
+                for c in 0..geometry.width {
+                    let i = base + r * geometry.width + c;
+                    if !navigable[i] {
+                        continue;
+                    }
+                    let (c0, r0) = (c.saturating_sub(2), r.saturating_sub(2));
+                    let (c1, r1) = ((c + 2).min(geometry.width - 1), (r + 2).min(geometry.height - 1));
+                    if blocked.count(c0, r0, c1, r1) > 0 {
+                        flags[i] |= NEAR_BLOCKED;
+                    }
                 }
-            })
-            .collect();
-        for (f, &b) in flags.iter_mut().zip(&near) {
-            if b {
-                *f |= NEAR_BLOCKED;
             }
         }
         // from row-major cells to tiled nodes

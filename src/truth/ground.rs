@@ -11,6 +11,7 @@ use super::goals::{goal_region, GoalRegion};
 use super::graph::NavGraph;
 use super::grid::GridGeometry;
 use super::layers::{build_floors, FloorLayers};
+use super::raster::SummedArea;
 
 type FieldSlot = Arc<OnceLock<Arc<DistanceField>>>;
 
@@ -43,9 +44,13 @@ impl GroundTruth {
     pub fn build(scene: &Scene, config: &TruthConfig) -> Result<GroundTruth, TruthError> {
         config.validate()?;
         let (geometry, floors) = build_floors(scene, config)?;
+        let walls: Vec<SummedArea> = floors
+            .iter()
+            .map(|l| SummedArea::new(geometry.width, geometry.height, |i| l.walls()[i]))
+            .collect();
         let goals = scene
             .objects()
-            .map(|(f, o)| goal_region(f, o, &floors[f], config.goal_radius))
+            .map(|(f, o)| goal_region(f, o, &floors[f], &walls[f], config.goal_radius))
             .collect();
         let graph = Arc::new(NavGraph::build(scene, &floors));
         Ok(GroundTruth {

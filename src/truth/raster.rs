@@ -156,6 +156,35 @@ fn envelope(f: &[f32], d: &mut [f32], v: &mut [usize], z: &mut [f32]) {
     }
 }
 
+/// Counts of set cells over any axis-aligned box of a mask in O(1): a
+/// summed-area table with a zero row and column in front.
+pub struct SummedArea {
+    width: usize,
+    sums: Vec<u32>,
+}
+
+impl SummedArea {
+    pub fn new(width: usize, height: usize, mask: impl Fn(usize) -> bool) -> SummedArea {
+        let w1 = width + 1;
+        let mut sums = vec![0u32; w1 * (height + 1)];
+        for r in 0..height {
+            let mut run = 0u32;
+            for c in 0..width {
+                run += u32::from(mask(r * width + c));
+                sums[(r + 1) * w1 + c + 1] = sums[r * w1 + c + 1] + run;
+            }
+        }
+        SummedArea { width, sums }
+    }
+
+    /// Set cells in columns `c0..=c1`, rows `r0..=r1`.
+    pub fn count(&self, c0: usize, r0: usize, c1: usize, r1: usize) -> u32 {
+        let w1 = self.width + 1;
+        let at = |c: usize, r: usize| self.sums[r * w1 + c];
+        at(c1 + 1, r1 + 1) + at(c0, r0) - at(c0, r1 + 1) - at(c1 + 1, r0)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -167,6 +196,17 @@ mod tests {
         paint_polygon(&g, &[[2.0, 2.0], [5.0, 2.0], [5.0, 4.0], [2.0, 4.0]], &mut m, true);
         assert_eq!(m.iter().filter(|&&b| b).count(), 6);
         assert!(m[2 * 10 + 2] && m[3 * 10 + 4] && !m[4 * 10 + 2]);
+    }
+
+    #[test]
+    fn summed_area_counts_boxes() {
+        let (w, h) = (13, 9);
+        let mask: Vec<bool> = (0..w * h).map(|i| (i * 37 + 5) % 7 == 0).collect();
+        let sat = SummedArea::new(w, h, |i| mask[i]);
+        for (c0, r0, c1, r1) in [(0, 0, 12, 8), (3, 2, 3, 2), (1, 4, 10, 7), (5, 0, 12, 3)] {
+            let want = (r0..=r1).flat_map(|r| (c0..=c1).map(move |c| r * w + c)).filter(|&i| mask[i]).count();
+            assert_eq!(sat.count(c0, r0, c1, r1) as usize, want);
+        }
     }
 
     #[test]
