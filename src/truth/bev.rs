@@ -343,6 +343,7 @@ fn draw_legend(img: &mut RgbImage, font: &FontRef, scene: &Scene, x: u32, y: u32
     yy += 20;
     swatch(img, font, x, yy, DOOR, "door opening");
     yy += 20;
+    if !scene.stairs.is_empty() {
     // treads sample
     draw_filled_rect_mut(img, Rect::at(x as i32, yy as i32).of_size(22, 14), STAIR);
     for k in [3, 9, 15, 21] {
@@ -358,6 +359,7 @@ fn draw_legend(img: &mut RgbImage, font: &FontRef, scene: &Scene, x: u32, y: u32
     }
     draw_text_mut(img, TEXT, x as i32 + 30, yy as i32 - 1, PxScale::from(14.0), font, "stairwell (no floor)");
     yy += 20;
+    }
     swatch(img, font, x, yy, mix(object_colour(Category::Chair), Rgb([255, 255, 255]), 0.25), "object (category)");
     yy += 28;
 

@@ -260,13 +260,12 @@ fn build_floor(scene: &Scene, fi: usize, g: GridGeometry, config: &TruthConfig, 
             .filter(|(a, b)| b > a)
             .collect();
         cuts.sort_by(|p, q| p.0.total_cmp(&q.0));
-        let half = wall.thickness * 0.5;
+        // the wall is exactly its segment: sources that want closed corners
+        // extend their segments themselves (the procedural generator does)
         let mut t = 0.0f32;
         let mut solid = |t0: f32, t1: f32| {
             if t1 - t0 > 1e-4 {
-                let ea = if t0 <= 1e-4 { half } else { 0.0 };
-                let eb = if t1 >= len - 1e-4 { half } else { 0.0 };
-                if let Some(r) = segment_rect(along(t0), along(t1), wall.thickness, ea, eb) {
+                if let Some(r) = segment_rect(along(t0), along(t1), wall.thickness, 0.0, 0.0) {
                     paint_polygon(&g, &r, &mut walls, true);
                 }
             }
