@@ -3,6 +3,7 @@
 
 use clap::Subcommand;
 
+use super::bench_procthor::ProcthorBenchArgs;
 use super::bench_scene::SceneBenchArgs;
 use super::bench_scene_gen::SceneGenBenchArgs;
 
@@ -16,6 +17,9 @@ pub enum BenchCommand {
     /// Procedural houses: generating (and validating) a 10-room two-floor
     /// house, and a native JSON round trip of it (single thread).
     SceneGen(SceneGenBenchArgs),
+    /// ProcTHOR import: loading the asset database, and one house from JSON
+    /// to a validated scene with its BEV layers and checks (single thread).
+    Procthor(ProcthorBenchArgs),
 }
 
 /// Run one benchmark.
@@ -23,5 +27,6 @@ pub fn run(command: BenchCommand) -> anyhow::Result<()> {
     match command {
         BenchCommand::Scene(args) => super::bench_scene::run(&args),
         BenchCommand::SceneGen(args) => super::bench_scene_gen::run(&args),
+        BenchCommand::Procthor(args) => super::bench_procthor::run(&args),
     }
 }

@@ -5,9 +5,11 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 
 pub mod bench;
+pub mod bench_procthor;
 pub mod bench_scene;
 pub mod bench_scene_gen;
 pub mod scene;
+pub mod scene_import;
 pub mod scene_bev;
 pub mod scene_distance;
 

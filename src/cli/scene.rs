@@ -14,6 +14,8 @@ use crate::scene::stats::stats;
 use crate::scene::validate;
 use crate::truth::{check_scene, GroundTruth, TruthConfig};
 
+use super::scene_import::{self, ImportProcthorArgs};
+
 /// Scene subcommands.
 #[derive(Debug, Subcommand)]
 pub enum SceneCommand {
@@ -27,6 +29,9 @@ pub enum SceneCommand {
     /// Print a scene's figures as JSON: floors, rooms by type, objects by
     /// category, floor and navigable area per floor.
     Stats(StatsArgs),
+    /// Import ProcTHOR houses (one `.json`, or a ProcTHOR-10K `.jsonl.gz`) as
+    /// native scene files, one per house, and check each.
+    ImportProcthor(ImportProcthorArgs),
     /// Draw a top-down picture of a scene's ground truth: one panel per
     /// floor, rooms coloured by type, walls, doors, stairs, labelled
     /// objects, legend and scale bar; with `--category`, that category's
@@ -67,6 +72,7 @@ pub fn run(command: SceneCommand) -> anyhow::Result<()> {
     match command {
         SceneCommand::Generate(args) => generate(args),
         SceneCommand::Stats(args) => print_stats(args),
+        SceneCommand::ImportProcthor(args) => scene_import::run(&args),
         SceneCommand::Bev(args) => super::scene_bev::run(args),
         SceneCommand::Distance(args) => super::scene_distance::run(args),
     }

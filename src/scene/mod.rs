@@ -10,6 +10,7 @@ pub mod error;
 pub mod geometry;
 pub mod model;
 pub mod native;
+pub mod procthor;
 pub mod procedural;
 pub mod stats;
 pub mod validate;

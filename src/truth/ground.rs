@@ -11,6 +11,7 @@ use super::goals::{goal_region, GoalRegion};
 use super::graph::NavGraph;
 use super::grid::GridGeometry;
 use super::layers::{build_floors, FloorLayers};
+use super::raster::SummedArea;
 
 type FieldSlot = Arc<OnceLock<Arc<DistanceField>>>;
 
@@ -23,7 +24,7 @@ pub struct GroundTruth {
     geometry: GridGeometry,
     floors: Vec<FloorLayers>,
     goals: Vec<GoalRegion>,
-    graph: NavGraph,
+    graph: Arc<NavGraph>,
     fields: Mutex<HashMap<Category, FieldSlot>>,
 }
 
@@ -43,11 +44,15 @@ impl GroundTruth {
     pub fn build(scene: &Scene, config: &TruthConfig) -> Result<GroundTruth, TruthError> {
         config.validate()?;
         let (geometry, floors) = build_floors(scene, config)?;
+        let walls: Vec<SummedArea> = floors
+            .iter()
+            .map(|l| SummedArea::new(geometry.width, geometry.height, |i| l.walls()[i]))
+            .collect();
         let goals = scene
             .objects()
-            .map(|(f, o)| goal_region(f, o, &floors[f], config.goal_radius))
+            .map(|(f, o)| goal_region(f, o, &floors[f], &walls[f], config.goal_radius))
             .collect();
-        let graph = NavGraph::build(scene, &floors);
+        let graph = Arc::new(NavGraph::build(scene, &floors));
         Ok(GroundTruth {
             scene_id: scene.id.clone(),
             config: config.clone(),
@@ -134,7 +139,6 @@ impl GroundTruth {
     /// The distance field of `category` computed afresh, bypassing the cache
     /// (benchmarks; everyone else calls [`GroundTruth::distance_field`]).
     pub fn compute_distance_field(&self, category: Category) -> DistanceField {
-        let n = self.geometry.len();
         let mut sources = Vec::new();
         let mut goal_floors = vec![false; self.floors.len()];
         for (k, g) in self.goals.iter().enumerate() {
@@ -142,8 +146,7 @@ impl GroundTruth {
                 continue;
             }
             goal_floors[g.floor] = true;
-            let base = g.floor * n;
-            sources.extend(g.cells.iter().map(|&c| ((base + c as usize) as u32, k as u32 + 1)));
+            sources.extend(g.cells.iter().map(|&c| (self.graph.node(g.floor, c as usize) as u32, k as u32 + 1)));
         }
         let run = self.graph.dial(&sources, None);
         let object_floors = self.goals.iter().map(|g| g.floor).collect();
@@ -181,8 +184,7 @@ impl GroundTruth {
         let a = self.graph.node(from.0, fi) as u32;
         let b = self.graph.node(to.0, ti) as u32;
         let run = self.graph.dial(&[(a, 1)], Some(b));
-        let d = run.dist[b as usize];
-        (d != u32::MAX).then(|| d as f32 * self.graph.metres_per_unit() + fe + te)
+        run.dist(b as usize).map(|d| d as f32 * self.graph.metres_per_unit() + fe + te)
     }
 
     /// Single-source distance field from one point (for the oracle and
@@ -229,5 +231,40 @@ impl GroundTruth {
             }
         }
         best
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::procedural::{generate, ProceduralConfig};
+
+    /// The open-space pruning of the Dial changes no distance: compare it
+    /// with the plain 16-move relaxation on procedural houses (one, two and
+    /// three floors), from every category's goals.
+    #[test]
+    fn pruned_dial_equals_the_plain_one() {
+        let mut compared = 0usize;
+        for (seed, floors) in [(1u64, 1u32), (2, 2), (3, 3), (4, 2), (5, 1)] {
+            let cfg = ProceduralConfig { floors: Some(floors), ..ProceduralConfig::default() };
+            let scene = generate(seed, &cfg);
+            let gt = GroundTruth::build(&scene, &TruthConfig::default()).unwrap();
+            let n = gt.geometry.len();
+            for cat in [Category::Bed, Category::Chair, Category::Toilet, Category::Plant] {
+                let mut sources = Vec::new();
+                for (k, g) in gt.goals.iter().enumerate() {
+                    if g.category == cat {
+                        sources.extend(g.cells.iter().map(|&c| (gt.graph.node(g.floor, c as usize) as u32, k as u32 + 1)));
+                    }
+                }
+                let fast = gt.graph.dial_with(&sources, None, true);
+                let full = gt.graph.dial_with(&sources, None, false);
+                for i in 0..fast.state.len() {
+                    assert_eq!(fast.dist(i), full.dist(i), "seed {seed} {cat} node {i}");
+                }
+                compared += fast.state.len();
+            }
+        }
+        assert!(compared > 100_000);
     }
 }

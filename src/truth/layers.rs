@@ -3,6 +3,7 @@
 use crate::scene::{OpeningKind, RoomType, Scene};
 
 use super::config::{TruthConfig, TruthError};
+use super::graph::{MAX_LABEL, MAX_STAIRS};
 use super::grid::GridGeometry;
 use super::raster::{paint_polygon, segment_rect, squared_distance_to};
 use super::stairs::StairFrame;
@@ -128,8 +129,15 @@ fn validate_scene(scene: &Scene) -> Result<(), TruthError> {
     if scene.floors.is_empty() {
         return Err(scene_error(scene, "scene".into(), "floors", "has no floors"));
     }
-    if scene.floors.len() > u8::MAX as usize || scene.stairs.len() > 127 {
-        return Err(scene_error(scene, "scene".into(), "floors", "more than 255 floors or 127 stairs"));
+    if scene.floors.len() > u8::MAX as usize {
+        return Err(scene_error(scene, "scene".into(), "floors", "more than 255 floors"));
+    }
+    if scene.stairs.len() > MAX_STAIRS {
+        return Err(scene_error(scene, "scene".into(), "stairs", format!("more than {MAX_STAIRS} stairs")));
+    }
+    let objects: usize = scene.floors.iter().map(|f| f.objects.len()).sum();
+    if objects >= MAX_LABEL as usize {
+        return Err(scene_error(scene, "scene".into(), "objects", format!("more than {} objects", MAX_LABEL - 1)));
     }
     for (fi, floor) in scene.floors.iter().enumerate() {
         if !floor.elevation.is_finite() {
@@ -252,13 +260,12 @@ fn build_floor(scene: &Scene, fi: usize, g: GridGeometry, config: &TruthConfig, 
             .filter(|(a, b)| b > a)
             .collect();
         cuts.sort_by(|p, q| p.0.total_cmp(&q.0));
-        let half = wall.thickness * 0.5;
+        // the wall is exactly its segment: sources that want closed corners
+        // extend their segments themselves (the procedural generator does)
         let mut t = 0.0f32;
         let mut solid = |t0: f32, t1: f32| {
             if t1 - t0 > 1e-4 {
-                let ea = if t0 <= 1e-4 { half } else { 0.0 };
-                let eb = if t1 >= len - 1e-4 { half } else { 0.0 };
-                if let Some(r) = segment_rect(along(t0), along(t1), wall.thickness, ea, eb) {
+                if let Some(r) = segment_rect(along(t0), along(t1), wall.thickness, 0.0, 0.0) {
                     paint_polygon(&g, &r, &mut walls, true);
                 }
             }
