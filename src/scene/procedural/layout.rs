@@ -66,6 +66,8 @@ pub fn lay_out(
     let mut depths = [snap(rng.random_range(dlo..dhi)), snap(rng.random_range(dlo..dhi))];
 
     let mut total_rooms: usize = program.iter().map(|f| f.room_count()).sum();
+    // filling may add at most two rooms to the drawn count
+    let fill_limit = (total_rooms + 2).min(cfg.rooms.max as usize);
     // End room (ground floor only; upper floors stop short of it, leaving a
     // single-storey wing): needs two other rooms for the bands.
     let end_side_west = rng.random_bool(0.5);
@@ -132,7 +134,7 @@ pub fn lay_out(
         'fill: for (k, band) in bands.iter_mut().enumerate() {
             for b in 0..2 {
                 let len = band_len(&band[b], depths[b]);
-                if lens[k] / len > 1.45 && total_rooms < cfg.rooms.max as usize {
+                if lens[k] / len > 1.45 && total_rooms < fill_limit {
                     let fp = FloorProgram { hallway: true, rooms: band.iter().flatten().copied().collect() };
                     let ty = extra_type(rng, &fp, k == 0, floors == 1);
                     let area = ((lens[k] - len) * depths[b]).clamp(4.0, target_area(rng, ty, false).max(6.0));
