@@ -4,12 +4,17 @@
 use std::path::Path;
 
 use pigeon::scene::native::{self, from_str, load, save, to_string};
-use pigeon::scene::procedural::{generate, ProceduralConfig};
+use pigeon::scene::procedural::{ProceduralConfig, generate};
 use pigeon::scene::{Category, Scene, SceneError};
 use proptest::prelude::*;
 
 fn fixture(name: &str) -> Scene {
-    load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("datasets/scenes").join(name)).unwrap()
+    load(
+        &Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("datasets/scenes")
+            .join(name),
+    )
+    .unwrap()
 }
 
 #[test]
@@ -62,7 +67,11 @@ proptest! {
 fn scene_fixtures_load_and_round_trip() {
     for name in ["two-room-house.json", "two-floor-house.json"] {
         let scene = fixture(name);
-        assert_eq!(from_str(&to_string(&scene).unwrap()).unwrap(), scene, "{name}");
+        assert_eq!(
+            from_str(&to_string(&scene).unwrap()).unwrap(),
+            scene,
+            "{name}"
+        );
     }
     let two = fixture("two-floor-house.json");
     assert_eq!(two.floors.len(), 2);
@@ -76,14 +85,20 @@ fn scene_save_writes_atomically_and_loads_back() {
     let scene = generate(3, &ProceduralConfig::default());
     save(&scene, &path).unwrap();
     assert_eq!(load(&path).unwrap(), scene);
-    let names: Vec<_> = std::fs::read_dir(dir.path()).unwrap().map(|e| e.unwrap().file_name()).collect();
+    let names: Vec<_> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
     assert_eq!(names.len(), 1, "no temporary file is left: {names:?}");
 
     // an invalid scene is refused and the existing file stays untouched
     let mut bad = scene.clone();
     bad.floors[0].rooms[0].polygon.truncate(2);
     let err = save(&bad, &path).unwrap_err().to_string();
-    assert!(err.contains("house.json") && err.contains("polygon"), "{err}");
+    assert!(
+        err.contains("house.json") && err.contains("polygon"),
+        "{err}"
+    );
     assert_eq!(load(&path).unwrap(), scene);
 }
 
@@ -97,7 +112,10 @@ fn scene_errors_name_the_file_and_field() {
 
     let missing = good.replacen("\"room_type\": \"bedroom\",", "", 1);
     let err = parse_error(&missing).to_string();
-    assert!(err.starts_with("bad.json: at `floors[0].rooms[1]`") && err.contains("room_type"), "{err}");
+    assert!(
+        err.starts_with("bad.json: at `floors[0].rooms[1]`") && err.contains("room_type"),
+        "{err}"
+    );
 
     let wrong_type = good.replacen("\"thickness\": 0.12", "\"thickness\": \"thin\"", 1);
     let err = parse_error(&wrong_type).to_string();
@@ -105,7 +123,10 @@ fn scene_errors_name_the_file_and_field() {
 
     let unknown_cat = good.replacen("\"category\": \"sofa\"", "\"category\": \"hammock\"", 1);
     let err = parse_error(&unknown_cat).to_string();
-    assert!(err.contains("floors[0].objects[0].category") && err.contains("hammock"), "{err}");
+    assert!(
+        err.contains("floors[0].objects[0].category") && err.contains("hammock"),
+        "{err}"
+    );
 
     let unknown_field = good.replacen("\"yaw\":", "\"colour\": 1, \"yaw\":", 1);
     let err = parse_error(&unknown_field).to_string();
@@ -121,7 +142,9 @@ fn scene_errors_name_the_file_and_field() {
     let err = parse_error("{\"format_version\": 1,").to_string();
     assert!(err.starts_with("bad.json:"), "{err}");
 
-    let err = load(Path::new("/nonexistent/house.json")).unwrap_err().to_string();
+    let err = load(Path::new("/nonexistent/house.json"))
+        .unwrap_err()
+        .to_string();
     assert!(err.contains("/nonexistent/house.json"), "{err}");
 }
 
@@ -132,18 +155,30 @@ fn scene_validation_names_item_and_field() {
         let mut s = base.clone();
         f(&mut s);
         let err = pigeon::scene::validate(&s).unwrap_err();
-        err.issues.iter().map(|i| i.to_string()).collect::<Vec<_>>().join("\n")
+        err.issues
+            .iter()
+            .map(|i| i.to_string())
+            .collect::<Vec<_>>()
+            .join("\n")
     };
     let e = problem(&|s| s.floors[0].rooms[1].id = "f0_hall".into());
-    assert!(e.contains("floors[0].rooms[1] (f0_hall): field `id`"), "{e}");
+    assert!(
+        e.contains("floors[0].rooms[1] (f0_hall): field `id`"),
+        "{e}"
+    );
     let e = problem(&|s| s.floors[0].rooms[0].polygon.reverse());
     assert!(e.contains("clockwise"), "{e}");
-    let e = problem(&|s| s.floors[0].rooms[0].polygon = vec![[0.0, 0.0], [2.0, 2.0], [2.0, 0.0], [0.0, 1.0]]);
+    let e = problem(&|s| {
+        s.floors[0].rooms[0].polygon = vec![[0.0, 0.0], [2.0, 2.0], [2.0, 0.0], [0.0, 1.0]]
+    });
     assert!(e.contains("self-intersecting"), "{e}");
     let e = problem(&|s| s.floors[0].rooms[0].polygon = vec![[0.0, 0.0], [1.0, 0.0], [2.0, 0.0]]);
     assert!(e.contains("degenerate"), "{e}");
     let e = problem(&|s| s.floors[0].walls[0].openings[0].end = 99.0);
-    assert!(e.contains("floors[0].walls[0] (f0_south): field `openings[0].start/end`"), "{e}");
+    assert!(
+        e.contains("floors[0].walls[0] (f0_south): field `openings[0].start/end`"),
+        "{e}"
+    );
     let e = problem(&|s| s.floors[0].walls[2].openings[0].bottom = 0.5);
     assert!(e.contains("openings[0].bottom"), "{e}");
     let e = problem(&|s| s.stairs[0].upper_floor = 2);
@@ -151,7 +186,10 @@ fn scene_validation_names_item_and_field() {
     let e = problem(&|s| s.stairs[0].rise = 2.0);
     assert!(e.contains("field `rise`"), "{e}");
     let e = problem(&|s| s.floors[0].objects[0].center[0] = 20.0);
-    assert!(e.contains("floors[0].objects[0] (f0_tv): field `center`"), "{e}");
+    assert!(
+        e.contains("floors[0].objects[0] (f0_tv): field `center`"),
+        "{e}"
+    );
     let e = problem(&|s| {
         s.floors[0].objects[0].center[0] = 2.0;
         s.floors[0].objects[0].center[1] = 3.6;
@@ -165,15 +203,33 @@ fn scene_validation_names_item_and_field() {
 
 #[test]
 fn scene_schema_enums_match_the_category_table() {
-    let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("schemas/scene.schema.json")).unwrap();
+    let text = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("schemas/scene.schema.json"),
+    )
+    .unwrap();
     let schema: serde_json::Value = serde_json::from_str(&text).unwrap();
     let names = |def: &str| -> Vec<String> {
-        schema["$defs"][def]["enum"].as_array().unwrap().iter().map(|v| v.as_str().unwrap().to_string()).collect()
+        schema["$defs"][def]["enum"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_str().unwrap().to_string())
+            .collect()
     };
     let cats: Vec<String> = Category::ALL.iter().map(|c| c.name().to_string()).collect();
-    assert_eq!(names("category"), cats, "schemas/scene.schema.json category enum is out of date");
-    let rooms: Vec<String> = pigeon::scene::RoomType::ALL.iter().map(|r| r.name().to_string()).collect();
+    assert_eq!(
+        names("category"),
+        cats,
+        "schemas/scene.schema.json category enum is out of date"
+    );
+    let rooms: Vec<String> = pigeon::scene::RoomType::ALL
+        .iter()
+        .map(|r| r.name().to_string())
+        .collect();
     assert_eq!(names("room_type"), rooms);
     let version = &schema["properties"]["format_version"]["maximum"];
-    assert_eq!(version.as_u64(), Some(u64::from(pigeon::scene::SCENE_FORMAT_VERSION)));
+    assert_eq!(
+        version.as_u64(),
+        Some(u64::from(pigeon::scene::SCENE_FORMAT_VERSION))
+    );
 }

@@ -15,7 +15,7 @@ use clap::Args;
 use serde::Serialize;
 
 use crate::scene::native;
-use crate::scene::procedural::{generate, CountRange, ProceduralConfig};
+use crate::scene::procedural::{CountRange, ProceduralConfig, generate};
 use crate::scene::validate;
 
 #[derive(Debug, Args)]
@@ -39,7 +39,11 @@ struct Figure {
 
 pub fn run(args: &SceneGenBenchArgs) -> anyhow::Result<()> {
     let reps = args.reps.max(1);
-    let cfg = ProceduralConfig { floors: Some(2), rooms: CountRange { min: 10, max: 10 }, ..ProceduralConfig::default() };
+    let cfg = ProceduralConfig {
+        floors: Some(2),
+        rooms: CountRange { min: 10, max: 10 },
+        ..ProceduralConfig::default()
+    };
     let mut figures = Vec::new();
 
     let mut seed = args.seed;
@@ -74,7 +78,10 @@ pub fn run(args: &SceneGenBenchArgs) -> anyhow::Result<()> {
             Some(t) => format!("target {t:.1} ms  ok"),
             None => String::new(),
         };
-        eprintln!("{:<40} median {:>7.3} ms  best {:>7.3} ms  {verdict}", f.name, f.median_ms, f.best_ms);
+        eprintln!(
+            "{:<40} median {:>7.3} ms  best {:>7.3} ms  {verdict}",
+            f.name, f.median_ms, f.best_ms
+        );
     }
     println!("{}", serde_json::to_string_pretty(&figures)?);
     Ok(())
@@ -95,5 +102,11 @@ fn time(reps: usize, mut work: impl FnMut()) -> Vec<f64> {
 }
 
 fn figure(name: &'static str, sorted_ms: &[f64], target_ms: Option<f64>) -> Figure {
-    Figure { name, median_ms: sorted_ms[sorted_ms.len() / 2], best_ms: sorted_ms[0], target_ms, reps: sorted_ms.len() }
+    Figure {
+        name,
+        median_ms: sorted_ms[sorted_ms.len() / 2],
+        best_ms: sorted_ms[0],
+        target_ms,
+        reps: sorted_ms.len(),
+    }
 }

@@ -9,10 +9,10 @@ use anyhow::Context;
 use clap::{Args, Subcommand};
 
 use crate::scene::native;
-use crate::scene::procedural::{try_generate, ProceduralConfig};
+use crate::scene::procedural::{ProceduralConfig, try_generate};
 use crate::scene::stats::stats;
 use crate::scene::validate;
-use crate::truth::{check_scene, GroundTruth, TruthConfig};
+use crate::truth::{GroundTruth, TruthConfig, check_scene};
 
 use super::scene_import::{self, ImportProcthorArgs};
 
@@ -91,11 +91,16 @@ fn generate(args: GenerateArgs) -> anyhow::Result<()> {
         cfg.floors = args.floors;
     }
     let scene = try_generate(args.seed, &cfg)?;
-    validate(&scene).map_err(|e| anyhow::anyhow!("generated house {} is invalid: {e}", scene.id))?;
+    validate(&scene)
+        .map_err(|e| anyhow::anyhow!("generated house {} is invalid: {e}", scene.id))?;
     let gt = GroundTruth::build(&scene, &TruthConfig::default())
         .with_context(|| format!("generated house {}: ground truth", scene.id))?;
     let report = check_scene(&scene, &gt);
-    anyhow::ensure!(report.is_ok(), "generated house {} fails the ground-truth checks: {report}", scene.id);
+    anyhow::ensure!(
+        report.is_ok(),
+        "generated house {} fails the ground-truth checks: {report}",
+        scene.id
+    );
     native::save(&scene, &args.out)?;
     let s = stats(&scene);
     eprintln!(
@@ -115,7 +120,8 @@ fn print_stats(args: StatsArgs) -> anyhow::Result<()> {
     let gt = GroundTruth::build(&scene, &TruthConfig::default())
         .with_context(|| format!("{}: ground truth", args.scene.display()))?;
     for (floor, layers) in s.per_floor.iter_mut().zip(gt.floors()) {
-        floor.navigable_area_m2 = Some((f64::from(layers.navigable_area()) * 100.0).round() / 100.0);
+        floor.navigable_area_m2 =
+            Some((f64::from(layers.navigable_area()) * 100.0).round() / 100.0);
     }
     print_json(&s)
 }

@@ -12,7 +12,7 @@ use std::path::Path;
 use serde::Deserialize;
 
 use super::error::SceneError;
-use super::model::{Scene, SCENE_FORMAT_VERSION};
+use super::model::{SCENE_FORMAT_VERSION, Scene};
 use super::validate::validate;
 
 /// Read, version-check and validate a native scene file.
@@ -59,7 +59,11 @@ pub fn parse(text: &str, origin: &str) -> Result<Scene, SceneError> {
             }
             return Err(SceneError::Parse {
                 origin: origin.to_string(),
-                field: if path == "." { "(top level)".into() } else { path },
+                field: if path == "." {
+                    "(top level)".into()
+                } else {
+                    path
+                },
                 line: inner.line(),
                 column: inner.column(),
                 message: strip_position(&inner.to_string()),
@@ -110,7 +114,11 @@ pub fn save(scene: &Scene, path: &Path) -> Result<(), SceneError> {
     let tmp = path.with_file_name(format!(".{file_name}.tmp{}", std::process::id()));
     let io_err = |action: &'static str, p: &Path| {
         let p = p.to_path_buf();
-        move |source| SceneError::Io { path: p, action, source }
+        move |source| SceneError::Io {
+            path: p,
+            action,
+            source,
+        }
     };
     std::fs::write(&tmp, text).map_err(io_err("cannot write scene", &tmp))?;
     std::fs::rename(&tmp, path).map_err(|e| {
@@ -150,7 +158,10 @@ fn check_finite(scene: &Scene, origin: &str) -> Result<(), SceneError> {
         }
     };
     for (fi, floor) in scene.floors.iter().enumerate() {
-        check(&|| format!("floors[{fi}].elevation"), &[floor.elevation, floor.ceiling_height])?;
+        check(
+            &|| format!("floors[{fi}].elevation"),
+            &[floor.elevation, floor.ceiling_height],
+        )?;
         for (ri, room) in floor.rooms.iter().enumerate() {
             for (vi, v) in room.polygon.iter().enumerate() {
                 check(&|| format!("floors[{fi}].rooms[{ri}].polygon[{vi}]"), v)?;
@@ -158,13 +169,34 @@ fn check_finite(scene: &Scene, origin: &str) -> Result<(), SceneError> {
         }
         for (wi, wall) in floor.walls.iter().enumerate() {
             let field = || format!("floors[{fi}].walls[{wi}]");
-            check(&field, &[wall.a[0], wall.a[1], wall.b[0], wall.b[1], wall.thickness, wall.height])?;
+            check(
+                &field,
+                &[
+                    wall.a[0],
+                    wall.a[1],
+                    wall.b[0],
+                    wall.b[1],
+                    wall.thickness,
+                    wall.height,
+                ],
+            )?;
             for (oi, o) in wall.openings.iter().enumerate() {
-                check(&|| format!("floors[{fi}].walls[{wi}].openings[{oi}]"), &[o.start, o.end, o.bottom, o.top])?;
+                check(
+                    &|| format!("floors[{fi}].walls[{wi}].openings[{oi}]"),
+                    &[o.start, o.end, o.bottom, o.top],
+                )?;
             }
         }
         for (oi, o) in floor.objects.iter().enumerate() {
-            let v = [o.center[0], o.center[1], o.center[2], o.size[0], o.size[1], o.size[2], o.yaw];
+            let v = [
+                o.center[0],
+                o.center[1],
+                o.center[2],
+                o.size[0],
+                o.size[1],
+                o.size[2],
+                o.yaw,
+            ];
             check(&|| format!("floors[{fi}].objects[{oi}]"), &v)?;
         }
     }

@@ -45,12 +45,20 @@ pub fn stats(scene: &Scene) -> SceneStats {
     let mut per_floor = Vec::new();
     for (fi, floor) in scene.floors.iter().enumerate() {
         for room in &floor.rooms {
-            *rooms_by_type.entry(room.room_type.name().to_string()).or_insert(0) += 1;
+            *rooms_by_type
+                .entry(room.room_type.name().to_string())
+                .or_insert(0) += 1;
         }
         for object in &floor.objects {
-            *objects_by_category.entry(object.category.name().to_string()).or_insert(0) += 1;
+            *objects_by_category
+                .entry(object.category.name().to_string())
+                .or_insert(0) += 1;
         }
-        let area: f64 = floor.rooms.iter().map(|r| f64::from(signed_area(&r.polygon).abs())).sum();
+        let area: f64 = floor
+            .rooms
+            .iter()
+            .map(|r| f64::from(signed_area(&r.polygon).abs()))
+            .sum();
         per_floor.push(FloorStats {
             floor: fi,
             elevation: floor.elevation,

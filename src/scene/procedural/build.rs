@@ -6,19 +6,19 @@ use std::collections::HashMap;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
+use super::GENERATOR_VERSION;
 use super::config::ProceduralConfig;
-use super::doors::{place_doors, place_windows, PlacedOpening};
-use super::furnish::recipes::{furnish, RoomJob};
+use super::doors::{PlacedOpening, place_doors, place_windows};
+use super::furnish::recipes::{RoomJob, furnish};
 use super::furnish::space::{Piece, Space};
-use super::layout::{lay_out, PlanRoom};
+use super::layout::{PlanRoom, lay_out};
 use super::program::draw_program;
 use super::rect::Rect;
-use super::stairs::{draw_dims, place_stairs, HallSide, PlacedStair};
-use super::walls::{segments, Segment};
-use super::GENERATOR_VERSION;
-use crate::scene::category::{Category, RoomType, HM3D_GOALS};
+use super::stairs::{HallSide, PlacedStair, draw_dims, place_stairs};
+use super::walls::{Segment, segments};
+use crate::scene::category::{Category, HM3D_GOALS, RoomType};
 use crate::scene::model::{
-    Floor, Object, Opening, Room, Scene, SceneSource, Wall, SCENE_FORMAT_VERSION,
+    Floor, Object, Opening, Room, SCENE_FORMAT_VERSION, Scene, SceneSource, Wall,
 };
 use crate::scene::validate::validate;
 
@@ -35,8 +35,14 @@ pub fn attempt(seed: u64, attempt: u64, cfg: &ProceduralConfig) -> Option<Scene>
     rng.set_stream(attempt);
     let mut program = draw_program(&mut rng, cfg);
     let floors = program.len();
-    let t = round_to(rng.random_range(cfg.wall_thickness.min..=cfg.wall_thickness.max), 0.01);
-    let ceiling = round_to(rng.random_range(cfg.ceiling_height.min..=cfg.ceiling_height.max), 0.05);
+    let t = round_to(
+        rng.random_range(cfg.wall_thickness.min..=cfg.wall_thickness.max),
+        0.01,
+    );
+    let ceiling = round_to(
+        rng.random_range(cfg.ceiling_height.min..=cfg.ceiling_height.max),
+        0.05,
+    );
     let rise = ceiling + round_to(rng.random_range(0.15..0.25f32), 0.05);
     let dims = (floors > 1).then(|| draw_dims(&mut rng, rise));
     let plan = lay_out(&mut rng, &mut program, cfg, t, dims.as_ref())?;
@@ -46,7 +52,9 @@ pub fn attempt(seed: u64, attempt: u64, cfg: &ProceduralConfig) -> Option<Scene>
             // rooms a door onto the hallway
             let mut best: Option<(usize, Vec<PlacedStair>)> = None;
             for _ in 0..6 {
-                let Some(cand) = place_stairs(&mut rng, hall, &d, floors, t) else { continue };
+                let Some(cand) = place_stairs(&mut rng, hall, &d, floors, t) else {
+                    continue;
+                };
                 let score = rooms_cut_off(&cand, &plan.floors, t);
                 if best.as_ref().is_none_or(|b| score < b.0) {
                     best = Some((score, cand));
@@ -57,7 +65,11 @@ pub fn attempt(seed: u64, attempt: u64, cfg: &ProceduralConfig) -> Option<Scene>
         (Some(_), None) => return None,
         _ => Vec::new(),
     };
-    let has_kitchen = plan.floors.iter().flatten().any(|r| r.ty == RoomType::Kitchen);
+    let has_kitchen = plan
+        .floors
+        .iter()
+        .flatten()
+        .any(|r| r.ty == RoomType::Kitchen);
 
     let mut scene_floors = Vec::with_capacity(floors);
     for (k, rooms) in plan.floors.iter().enumerate() {
@@ -98,12 +110,21 @@ pub fn attempt(seed: u64, attempt: u64, cfg: &ProceduralConfig) -> Option<Scene>
             });
             *n += 1;
         }
-        scene_floors.push(Floor { elevation, ceiling_height: ceiling, rooms: room_models, walls, objects });
+        scene_floors.push(Floor {
+            elevation,
+            ceiling_height: ceiling,
+            rooms: room_models,
+            walls,
+            objects,
+        });
     }
     let scene = Scene {
         format_version: SCENE_FORMAT_VERSION,
         id: format!("procedural-{seed}"),
-        source: SceneSource::Procedural { seed, generator_version: GENERATOR_VERSION.to_string() },
+        source: SceneSource::Procedural {
+            seed,
+            generator_version: GENERATOR_VERSION.to_string(),
+        },
         floors: scene_floors,
         stairs: stairs.iter().map(|s| s.stair.clone()).collect(),
     };
@@ -125,7 +146,13 @@ fn rooms_cut_off(stairs: &[PlacedStair], floors: &[Vec<PlanRoom>], t: f32) -> us
     let mut count = 0;
     for s in stairs {
         for k in [s.stair.lower_floor, s.stair.upper_floor] {
-            let Some(hall) = floors[k].iter().find(|r| r.ty == RoomType::Hallway).map(|r| r.rect) else { continue };
+            let Some(hall) = floors[k]
+                .iter()
+                .find(|r| r.ty == RoomType::Hallway)
+                .map(|r| r.rect)
+            else {
+                continue;
+            };
             for room in floors[k].iter().filter(|r| r.ty != RoomType::Hallway) {
                 let r = room.rect;
                 let beside = match s.side {
@@ -155,8 +182,11 @@ fn door_blocks(
     hall: Option<Rect>,
     stairs: &[PlacedStair],
 ) -> Vec<(f32, f32)> {
-    let (Some(hall), true) = (hall, seg.horizontal) else { return Vec::new() };
-    let touches_hall = rooms[seg.a].ty == RoomType::Hallway || seg.b.is_some_and(|b| rooms[b].ty == RoomType::Hallway);
+    let (Some(hall), true) = (hall, seg.horizontal) else {
+        return Vec::new();
+    };
+    let touches_hall = rooms[seg.a].ty == RoomType::Hallway
+        || seg.b.is_some_and(|b| rooms[b].ty == RoomType::Hallway);
     if !touches_hall {
         return Vec::new();
     }
@@ -187,7 +217,13 @@ fn build_walls(
                 .iter()
                 .chain(windows)
                 .filter(|o| o.segment == si)
-                .map(|o| Opening { kind: o.kind, start: o.u0 - start, end: o.u1 - start, bottom: o.bottom, top: o.top })
+                .map(|o| Opening {
+                    kind: o.kind,
+                    start: o.u0 - start,
+                    end: o.u1 - start,
+                    bottom: o.bottom,
+                    top: o.top,
+                })
                 .collect();
             openings.sort_by(|a, b| a.start.total_cmp(&b.start));
             Wall {
@@ -239,9 +275,16 @@ fn room_space(
     let mut obstacles = Vec::new();
     for s in stairs.iter().filter(|s| s.touches_floor(k)) {
         let fp = s.stair.footprint();
-        let r = fp.iter().fold(Rect::new(fp[0][0], fp[0][1], fp[0][0], fp[0][1]), |r, p| {
-            Rect::new(r.x0.min(p[0]), r.y0.min(p[1]), r.x1.max(p[0]), r.y1.max(p[1]))
-        });
+        let r = fp
+            .iter()
+            .fold(Rect::new(fp[0][0], fp[0][1], fp[0][0], fp[0][1]), |r, p| {
+                Rect::new(
+                    r.x0.min(p[0]),
+                    r.y0.min(p[1]),
+                    r.x1.max(p[0]),
+                    r.y1.max(p[1]),
+                )
+            });
         if r.overlaps(&room.rect, 0.0) {
             obstacles.push(r);
             keepout.push(s.keep_clear);
@@ -257,7 +300,11 @@ fn to_object(p: &Piece, k: usize, n: usize, elevation: f32) -> Object {
     Object {
         id: format!("f{k}_{}_{n}", p.category.name()),
         category: p.category,
-        center: [p.center[0], p.center[1], elevation + p.lift + p.height * 0.5],
+        center: [
+            p.center[0],
+            p.center[1],
+            elevation + p.lift + p.height * 0.5,
+        ],
         size: [p.along, p.depth, p.height],
         yaw: p.facing.yaw(),
         shape: None,

@@ -44,8 +44,14 @@ impl Default for ProceduralConfig {
         ProceduralConfig {
             floors: None,
             rooms: CountRange { min: 3, max: 12 },
-            floor_area: SpanRange { min: 40.0, max: 250.0 },
-            wall_thickness: SpanRange { min: 0.10, max: 0.15 },
+            floor_area: SpanRange {
+                min: 40.0,
+                max: 250.0,
+            },
+            wall_thickness: SpanRange {
+                min: 0.10,
+                max: 0.15,
+            },
             ceiling_height: SpanRange { min: 2.6, max: 2.8 },
             clutter: 0.5,
         }
@@ -81,12 +87,18 @@ impl ProceduralConfig {
         }
         let r = self.rooms;
         if r.min > r.max || r.min < 3 || r.max > 12 {
-            return err("rooms", format!("{}..={} is not a range within 3..=12", r.min, r.max));
+            return err(
+                "rooms",
+                format!("{}..={} is not a range within 3..=12", r.min, r.max),
+            );
         }
         if let Some(f) = self.floors
             && r.max < 3 * f
         {
-            return err("rooms", format!("{f} floors need at least {} rooms, max is {}", 3 * f, r.max));
+            return err(
+                "rooms",
+                format!("{f} floors need at least {} rooms, max is {}", 3 * f, r.max),
+            );
         }
         let spans = [
             ("floor_area", self.floor_area, 40.0, 250.0),
@@ -95,7 +107,10 @@ impl ProceduralConfig {
         ];
         for (field, s, lo, hi) in spans {
             if !(s.min <= s.max && s.min >= lo && s.max <= hi) {
-                return err(field, format!("{}..={} is not a range within {lo}..={hi}", s.min, s.max));
+                return err(
+                    field,
+                    format!("{}..={} is not a range within {lo}..={hi}", s.min, s.max),
+                );
             }
         }
         if !(0.0..=1.0).contains(&self.clutter) {

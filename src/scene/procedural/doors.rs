@@ -72,7 +72,11 @@ fn door_start(
             0..=5 => {
                 // homes put doors near a corner more often than centred
                 let jitter = rng.random_range(0.0..0.3f32).min(hi - lo);
-                if rng.random_bool(0.5) { lo + jitter } else { hi - jitter }
+                if rng.random_bool(0.5) {
+                    lo + jitter
+                } else {
+                    hi - jitter
+                }
             }
             _ => rng.random_range(lo..=hi),
         };
@@ -132,11 +136,26 @@ pub fn place_doors(
     let mut used = vec![false; segs.len()];
     let make_door = |rng: &mut ChaCha8Rng, si: usize, exterior: bool| -> Option<PlacedOpening> {
         let seg = &segs[si];
-        let dw = if exterior { rng.random_range(0.9..1.0f32) } else { rng.random_range(0.8..0.92f32) };
+        let dw = if exterior {
+            rng.random_range(0.9..1.0f32)
+        } else {
+            rng.random_range(0.8..0.92f32)
+        };
         let dw = (dw / 0.05).round() * 0.05;
         let start = door_start(rng, seg, dw, thickness, &blocked(seg))?;
-        let top = if exterior { 2.1 } else { (rng.random_range(2.0..2.1f32) / 0.05).round() * 0.05 };
-        Some(PlacedOpening { segment: si, kind: OpeningKind::Door, u0: start, u1: start + dw, bottom: 0.0, top })
+        let top = if exterior {
+            2.1
+        } else {
+            (rng.random_range(2.0..2.1f32) / 0.05).round() * 0.05
+        };
+        Some(PlacedOpening {
+            segment: si,
+            kind: OpeningKind::Door,
+            u0: start,
+            u1: start + dw,
+            bottom: 0.0,
+            top,
+        })
     };
     for &(_, si) in &candidates {
         let s = &segs[si];
@@ -163,7 +182,9 @@ pub fn place_doors(
         let day = |t: RoomType| matches!(t, LivingRoom | Kitchen | DiningRoom | Hallway);
         let (ta, tb) = (rooms[s.a].ty, rooms[b].ty);
         let extra = day(ta) && day(tb) && !(ta == Hallway && tb == Hallway);
-        if !used[si] && extra && rng.random_bool(0.6)
+        if !used[si]
+            && extra
+            && rng.random_bool(0.6)
             && let Some(door) = make_door(rng, si, false)
         {
             used[si] = true;
@@ -171,7 +192,12 @@ pub fn place_doors(
         }
     }
     if exterior_door {
-        let prefer = [RoomType::Hallway, RoomType::LivingRoom, RoomType::Kitchen, RoomType::DiningRoom];
+        let prefer = [
+            RoomType::Hallway,
+            RoomType::LivingRoom,
+            RoomType::Kitchen,
+            RoomType::DiningRoom,
+        ];
         let mut placed = false;
         for ty in prefer {
             let mut outside: Vec<usize> = (0..segs.len())
@@ -224,7 +250,11 @@ pub fn place_windows(
         }
         let (ww, bottom, top) = match ty {
             RoomType::Bathroom | RoomType::Laundry => (0.6, 1.4, 2.0),
-            _ => (rng.random_range(0.9..1.5f32).min(usable), 0.85, 2.05f32.min(wall_height - 0.3)),
+            _ => (
+                rng.random_range(0.9..1.5f32).min(usable),
+                0.85,
+                2.05f32.min(wall_height - 0.3),
+            ),
         };
         let ww = ((ww / 0.05).round() * 0.05).max(0.6);
         let count = ((usable / (ww + 1.6)).floor() as usize).clamp(1, 3);
@@ -232,9 +262,21 @@ pub fn place_windows(
         for k in 0..count {
             let mid = seg.lo + pitch * (k as f32 + 0.5);
             let (u0, u1) = (mid - ww * 0.5, mid + ww * 0.5);
-            let clash = doors.iter().any(|d| d.segment == si && u0 < d.u1 + 0.3 && d.u0 - 0.3 < u1);
-            if !clash && u0 >= seg.lo + thickness * 0.5 + 0.2 && u1 <= seg.hi - thickness * 0.5 - 0.2 {
-                out.push(PlacedOpening { segment: si, kind: OpeningKind::Window, u0, u1, bottom, top });
+            let clash = doors
+                .iter()
+                .any(|d| d.segment == si && u0 < d.u1 + 0.3 && d.u0 - 0.3 < u1);
+            if !clash
+                && u0 >= seg.lo + thickness * 0.5 + 0.2
+                && u1 <= seg.hi - thickness * 0.5 - 0.2
+            {
+                out.push(PlacedOpening {
+                    segment: si,
+                    kind: OpeningKind::Window,
+                    u0,
+                    u1,
+                    bottom,
+                    top,
+                });
             }
         }
     }

@@ -13,9 +13,9 @@ use rand::seq::SliceRandom;
 use rand_chacha::ChaCha8Rng;
 
 use super::config::ProceduralConfig;
-use super::program::{extra_type, target_area, FloorProgram, RoomSpec};
-use super::rect::{snap, Rect};
-use super::stairs::{StairDims, DOOR_BESIDE_LANDING};
+use super::program::{FloorProgram, RoomSpec, extra_type, target_area};
+use super::rect::{Rect, snap};
+use super::stairs::{DOOR_BESIDE_LANDING, StairDims};
 use crate::scene::category::RoomType;
 
 /// Narrowest room (centre-line width, m); the clear width is one wall
@@ -63,7 +63,10 @@ pub fn lay_out(
         }
     };
     let (dlo, dhi) = if hallway { (3.2, 4.6) } else { (3.0, 5.0) };
-    let mut depths = [snap(rng.random_range(dlo..dhi)), snap(rng.random_range(dlo..dhi))];
+    let mut depths = [
+        snap(rng.random_range(dlo..dhi)),
+        snap(rng.random_range(dlo..dhi)),
+    ];
 
     let mut total_rooms: usize = program.iter().map(|f| f.room_count()).sum();
     // filling may add at most two rooms to the drawn count
@@ -108,7 +111,9 @@ pub fn lay_out(
         bands.push(band);
     }
     let band_len = |band: &[RoomSpec], d: f32| band.iter().map(|r| width_of(r, d)).sum::<f32>();
-    let stair_len = stair.map(|s| s.run + 2.0 * (LANDING + DOOR_BESIDE_LANDING) + thickness + 0.1).unwrap_or(0.0);
+    let stair_len = stair
+        .map(|s| s.run + 2.0 * (LANDING + DOOR_BESIDE_LANDING) + thickness + 0.1)
+        .unwrap_or(0.0);
 
     let depth = depths[0] + hw + depths[1];
     // Upper floors may be shorter than the ground floor (the rest of the
@@ -117,12 +122,22 @@ pub fn lay_out(
     let floor_lens = |bands: &[[Vec<RoomSpec>; 2]], depths: &[f32; 2]| -> Vec<f32> {
         let need: Vec<f32> = bands
             .iter()
-            .map(|band| band_len(&band[0], depths[0]).max(band_len(&band[1], depths[1])).max(stair_len))
+            .map(|band| {
+                band_len(&band[0], depths[0])
+                    .max(band_len(&band[1], depths[1]))
+                    .max(stair_len)
+            })
             .collect();
         let longest = need.iter().copied().fold(0.0, f32::max);
         need.iter()
             .enumerate()
-            .map(|(k, &n)| if k == 0 || !shrink { longest } else { n.max(cfg.floor_area.min / depth + 0.1) })
+            .map(|(k, &n)| {
+                if k == 0 || !shrink {
+                    longest
+                } else {
+                    n.max(cfg.floor_area.min / depth + 0.1)
+                }
+            })
             .collect()
     };
 
@@ -135,9 +150,13 @@ pub fn lay_out(
             for b in 0..2 {
                 let len = band_len(&band[b], depths[b]);
                 if lens[k] / len > 1.45 && total_rooms < fill_limit {
-                    let fp = FloorProgram { hallway: true, rooms: band.iter().flatten().copied().collect() };
+                    let fp = FloorProgram {
+                        hallway: true,
+                        rooms: band.iter().flatten().copied().collect(),
+                    };
                     let ty = extra_type(rng, &fp, k == 0, floors == 1);
-                    let area = ((lens[k] - len) * depths[b]).clamp(4.0, target_area(rng, ty, false).max(6.0));
+                    let area = ((lens[k] - len) * depths[b])
+                        .clamp(4.0, target_area(rng, ty, false).max(6.0));
                     band[b].push(RoomSpec { ty, area });
                     total_rooms += 1;
                     grew = true;
@@ -153,7 +172,12 @@ pub fn lay_out(
     let mut lens = floor_lens(&bands, &depths);
     // A small room alone in a long band would become a 20 m^2 bathroom or
     // closet: make it a bedroom (or office) instead, keeping one bathroom.
-    let mut baths = bands.iter().flatten().flatten().filter(|r| r.ty == RoomType::Bathroom).count();
+    let mut baths = bands
+        .iter()
+        .flatten()
+        .flatten()
+        .filter(|r| r.ty == RoomType::Bathroom)
+        .count();
     for (k, band) in bands.iter_mut().enumerate() {
         for b in 0..2 {
             let stretch = lens[k] / band_len(&band[b], depths[b]);
@@ -167,7 +191,11 @@ pub fn lay_out(
                     baths -= 1;
                 }
                 RoomType::Laundry | RoomType::Storage => {
-                    room.ty = if k == 0 { RoomType::Office } else { RoomType::Bedroom };
+                    room.ty = if k == 0 {
+                        RoomType::Office
+                    } else {
+                        RoomType::Bedroom
+                    };
                 }
                 _ => {}
             }
@@ -175,14 +203,20 @@ pub fn lay_out(
     }
     lens = floor_lens(&bands, &depths);
     let mut depth = depth;
-    let mut end_w = ends[0].map(|r| snap((r.area / depth).max(0.45 * depth).clamp(3.6, 6.5))).unwrap_or(0.0);
+    let mut end_w = ends[0]
+        .map(|r| snap((r.area / depth).max(0.45 * depth).clamp(3.6, 6.5)))
+        .unwrap_or(0.0);
     if ends.iter().any(Option::is_some) && end_w == 0.0 {
         end_w = snap(3.6);
     }
     let area = (lens[0] + end_w) * depth;
     let (amin, amax) = (cfg.floor_area.min, cfg.floor_area.max);
     if area < amin || area > amax {
-        let target = if area < amin { amin * 1.02 } else { amax * 0.98 };
+        let target = if area < amin {
+            amin * 1.02
+        } else {
+            amax * 0.98
+        };
         let s = (target / area).sqrt();
         depths = [snap(depths[0] * s), snap(depths[1] * s)];
         depth = depths[0] + hw + depths[1];
@@ -203,7 +237,11 @@ pub fn lay_out(
         return None;
     }
     let band_y = [(0.0, depths[0]), (depths[0] + hw, depth)];
-    let hall_x0 = if end_w > 0.0 && end_side_west { end_w } else { 0.0 };
+    let hall_x0 = if end_w > 0.0 && end_side_west {
+        end_w
+    } else {
+        0.0
+    };
     let shortest = lens.iter().copied().fold(f32::INFINITY, f32::min);
     // the stretch of hallway every floor has: where the stairs go
     let hall = hallway.then(|| Rect::new(hall_x0, depths[0], hall_x0 + shortest, depths[0] + hw));
@@ -214,11 +252,21 @@ pub fn lay_out(
         let (hx0, hx1) = (hall_x0, hall_x0 + lens[k]);
         let mut rooms = Vec::new();
         if let Some(end) = ends[k] {
-            let (x0, x1) = if end_side_west { (0.0, end_w) } else { (lens[k], lens[k] + end_w) };
-            rooms.push(PlanRoom { ty: end.ty, rect: Rect::new(x0, 0.0, x1, depth) });
+            let (x0, x1) = if end_side_west {
+                (0.0, end_w)
+            } else {
+                (lens[k], lens[k] + end_w)
+            };
+            rooms.push(PlanRoom {
+                ty: end.ty,
+                rect: Rect::new(x0, 0.0, x1, depth),
+            });
         }
         if hallway {
-            rooms.push(PlanRoom { ty: RoomType::Hallway, rect: Rect::new(hx0, depths[0], hx1, depths[0] + hw) });
+            rooms.push(PlanRoom {
+                ty: RoomType::Hallway,
+                rect: Rect::new(hx0, depths[0], hx1, depths[0] + hw),
+            });
         }
         for b in 0..2 {
             band[b].shuffle(rng);
@@ -228,16 +276,28 @@ pub fn lay_out(
             let mut x = hx0;
             let n = band[b].len();
             for (i, r) in band[b].iter().enumerate() {
-                let next = if i + 1 == n { hx1 } else { snap(x + width_of(r, d) * scale) };
+                let next = if i + 1 == n {
+                    hx1
+                } else {
+                    snap(x + width_of(r, d) * scale)
+                };
                 if next - x < MIN_ROOM_WIDTH - 0.2 {
                     return None;
                 }
-                rooms.push(PlanRoom { ty: r.ty, rect: Rect::new(x, band_y[b].0, next, band_y[b].1) });
+                rooms.push(PlanRoom {
+                    ty: r.ty,
+                    rect: Rect::new(x, band_y[b].0, next, band_y[b].1),
+                });
                 x = next;
             }
         }
         extents.push(if k == 0 { (0.0, width) } else { (hx0, hx1) });
         plan_floors.push(rooms);
     }
-    Some(Plan { extents, depth, hall, floors: plan_floors })
+    Some(Plan {
+        extents,
+        depth,
+        hall,
+        floors: plan_floors,
+    })
 }

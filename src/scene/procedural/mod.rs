@@ -35,7 +35,9 @@ const ATTEMPTS: u64 = 200;
 pub enum GenerateError {
     #[error(transparent)]
     Config(#[from] ConfigError),
-    #[error("no house fits the procedural config for seed {seed} after {attempts} draws (try a wider floor_area or fewer rooms)")]
+    #[error(
+        "no house fits the procedural config for seed {seed} after {attempts} draws (try a wider floor_area or fewer rooms)"
+    )]
     NoFit { seed: u64, attempts: u64 },
 }
 
@@ -45,7 +47,10 @@ pub fn try_generate(seed: u64, cfg: &ProceduralConfig) -> Result<Scene, Generate
     cfg.check()?;
     (0..ATTEMPTS)
         .find_map(|attempt| build::attempt(seed, attempt, cfg))
-        .ok_or(GenerateError::NoFit { seed, attempts: ATTEMPTS })
+        .ok_or(GenerateError::NoFit {
+            seed,
+            attempts: ATTEMPTS,
+        })
 }
 
 /// Generate the house for `seed`. Never fails: if `cfg` is invalid or

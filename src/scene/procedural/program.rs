@@ -84,11 +84,17 @@ pub fn draw_program(rng: &mut ChaCha8Rng, cfg: &ProceduralConfig) -> Vec<FloorPr
         }
         rooms.push(RoomType::Bedroom);
         rooms.push(RoomType::Bathroom);
-        let mut fp = FloorProgram { hallway, rooms: specs(rng, &rooms) };
+        let mut fp = FloorProgram {
+            hallway,
+            rooms: specs(rng, &rooms),
+        };
         while fp.room_count() < total as usize {
             let ty = extra_type(rng, &fp, true, true);
             let first = ty == RoomType::Bedroom && fp.count(RoomType::Bedroom) == 0;
-            fp.rooms.push(RoomSpec { ty, area: target_area(rng, ty, first) });
+            fp.rooms.push(RoomSpec {
+                ty,
+                area: target_area(rng, ty, first),
+            });
         }
         program.push(fp);
         return program;
@@ -99,7 +105,10 @@ pub fn draw_program(rng: &mut ChaCha8Rng, cfg: &ProceduralConfig) -> Vec<FloorPr
         } else {
             vec![RoomType::Bedroom, RoomType::Bathroom]
         };
-        program.push(FloorProgram { hallway: true, rooms: specs(rng, &rooms) });
+        program.push(FloorProgram {
+            hallway: true,
+            rooms: specs(rng, &rooms),
+        });
     }
     let mut count: usize = program.iter().map(|f| f.room_count()).sum();
     while count < total as usize {
@@ -109,8 +118,12 @@ pub fn draw_program(rng: &mut ChaCha8Rng, cfg: &ProceduralConfig) -> Vec<FloorPr
             .min_by(|&a, &b| program[a].area().total_cmp(&program[b].area()))
             .unwrap_or(0);
         let ty = extra_type(rng, &program[k], k == 0, false);
-        let first = ty == RoomType::Bedroom && program.iter().all(|f| f.count(RoomType::Bedroom) == 0);
-        program[k].rooms.push(RoomSpec { ty, area: target_area(rng, ty, first) });
+        let first =
+            ty == RoomType::Bedroom && program.iter().all(|f| f.count(RoomType::Bedroom) == 0);
+        program[k].rooms.push(RoomSpec {
+            ty,
+            area: target_area(rng, ty, first),
+        });
         count += 1;
     }
     program
@@ -123,7 +136,10 @@ fn specs(rng: &mut ChaCha8Rng, types: &[RoomType]) -> Vec<RoomSpec> {
         .map(|&ty| {
             let first = ty == RoomType::Bedroom && !seen_bedroom;
             seen_bedroom |= ty == RoomType::Bedroom;
-            RoomSpec { ty, area: target_area(rng, ty, first) }
+            RoomSpec {
+                ty,
+                area: target_area(rng, ty, first),
+            }
         })
         .collect()
 }

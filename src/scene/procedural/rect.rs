@@ -12,7 +12,12 @@ pub struct Rect {
 
 impl Rect {
     pub fn new(x0: f32, y0: f32, x1: f32, y1: f32) -> Rect {
-        Rect { x0: x0.min(x1), y0: y0.min(y1), x1: x0.max(x1), y1: y0.max(y1) }
+        Rect {
+            x0: x0.min(x1),
+            y0: y0.min(y1),
+            x1: x0.max(x1),
+            y1: y0.max(y1),
+        }
     }
 
     /// The rectangle of size `w x h` centred on `(cx, cy)`.
@@ -38,7 +43,12 @@ impl Rect {
 
     /// Shrunk by `d` on every side (grown for negative `d`).
     pub fn inset(&self, d: f32) -> Rect {
-        Rect { x0: self.x0 + d, y0: self.y0 + d, x1: self.x1 - d, y1: self.y1 - d }
+        Rect {
+            x0: self.x0 + d,
+            y0: self.y0 + d,
+            x1: self.x1 - d,
+            y1: self.y1 - d,
+        }
     }
 
     /// Whether the interiors overlap by more than `tol`.
@@ -48,7 +58,10 @@ impl Rect {
 
     /// Whether `o` lies inside `self` (with `tol` slack).
     pub fn contains(&self, o: &Rect, tol: f32) -> bool {
-        o.x0 >= self.x0 - tol && o.x1 <= self.x1 + tol && o.y0 >= self.y0 - tol && o.y1 <= self.y1 + tol
+        o.x0 >= self.x0 - tol
+            && o.x1 <= self.x1 + tol
+            && o.y0 >= self.y0 - tol
+            && o.y1 <= self.y1 + tol
     }
 
     pub fn contains_point(&self, p: [f32; 2]) -> bool {
@@ -76,7 +89,12 @@ impl Rect {
 
     /// Counter-clockwise corners starting at `(x0, y0)`.
     pub fn polygon(&self) -> Vec<[f32; 2]> {
-        vec![[self.x0, self.y0], [self.x1, self.y0], [self.x1, self.y1], [self.x0, self.y1]]
+        vec![
+            [self.x0, self.y0],
+            [self.x1, self.y0],
+            [self.x1, self.y1],
+            [self.x0, self.y1],
+        ]
     }
 }
 

@@ -12,7 +12,7 @@ use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
 use super::layout::LANDING;
-use super::rect::{snap, Rect};
+use super::rect::{Rect, snap};
 use crate::scene::model::Stair;
 
 /// Extra hallway length at each end of a flight, so that a room beside the
@@ -37,7 +37,12 @@ pub fn draw_dims(rng: &mut ChaCha8Rng, rise: f32) -> StairDims {
     let angle = rng.random_range(31.0f32..36.0).to_radians();
     let run = snap(rise / angle.tan());
     let width = snap(rng.random_range(0.9..1.05));
-    StairDims { width, run, rise, steps }
+    StairDims {
+        width,
+        run,
+        rise,
+        steps,
+    }
 }
 
 /// Which long wall of the hallway a stair stands against.
@@ -104,13 +109,21 @@ pub fn place_stairs(
     let keep_clear = Rect::new(x0 - LANDING - 0.1, hall.y0, x1 + LANDING + 0.1, hall.y1);
     let mut out = Vec::new();
     for lower in 0..floors.saturating_sub(1) {
-        let side = if (lower % 2 == 0) == first_south { HallSide::South } else { HallSide::North };
+        let side = if (lower % 2 == 0) == first_south {
+            HallSide::South
+        } else {
+            HallSide::North
+        };
         let y = match side {
             HallSide::South => hall.y0 + offset,
             HallSide::North => hall.y1 - offset,
         };
         let east = up_east == (lower % 2 == 0);
-        let (bx, yaw) = if east { (x0, 0.0) } else { (x1, std::f32::consts::PI) };
+        let (bx, yaw) = if east {
+            (x0, 0.0)
+        } else {
+            (x1, std::f32::consts::PI)
+        };
         out.push(PlacedStair {
             stair: Stair {
                 id: format!("stair_{lower}"),

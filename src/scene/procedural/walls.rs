@@ -28,13 +28,21 @@ impl Segment {
 
     /// Plan point at position `u` along the segment's axis.
     pub fn point(&self, u: f32) -> [f32; 2] {
-        if self.horizontal { [u, self.c] } else { [self.c, u] }
+        if self.horizontal {
+            [u, self.c]
+        } else {
+            [self.c, u]
+        }
     }
 
     /// Plan point at `u` along the wall, `off` away from the centre line
     /// (positive = towards +y for horizontal walls, +x for vertical ones).
     pub fn offset_point(&self, u: f32, off: f32) -> [f32; 2] {
-        if self.horizontal { [u, self.c + off] } else { [self.c + off, u] }
+        if self.horizontal {
+            [u, self.c + off]
+        } else {
+            [self.c + off, u]
+        }
     }
 }
 
@@ -51,7 +59,14 @@ pub fn segments(rooms: &[PlanRoom], (x0, w): (f32, f32), d: f32) -> Vec<Segment>
                 if (ci - cj).abs() < EPS {
                     let (lo, hi) = (ri.y0.max(rj.y0), ri.y1.min(rj.y1));
                     if hi - lo > EPS {
-                        out.push(Segment { horizontal: false, c: ci, lo, hi, a: i, b: Some(j) });
+                        out.push(Segment {
+                            horizontal: false,
+                            c: ci,
+                            lo,
+                            hi,
+                            a: i,
+                            b: Some(j),
+                        });
                     }
                 }
             }
@@ -59,7 +74,14 @@ pub fn segments(rooms: &[PlanRoom], (x0, w): (f32, f32), d: f32) -> Vec<Segment>
                 if (ci - cj).abs() < EPS {
                     let (lo, hi) = (ri.x0.max(rj.x0), ri.x1.min(rj.x1));
                     if hi - lo > EPS {
-                        out.push(Segment { horizontal: true, c: ci, lo, hi, a: i, b: Some(j) });
+                        out.push(Segment {
+                            horizontal: true,
+                            c: ci,
+                            lo,
+                            hi,
+                            a: i,
+                            b: Some(j),
+                        });
                     }
                 }
             }
@@ -72,7 +94,14 @@ pub fn segments(rooms: &[PlanRoom], (x0, w): (f32, f32), d: f32) -> Vec<Segment>
         ];
         for (on, horizontal, c, lo, hi) in outline {
             if on {
-                out.push(Segment { horizontal, c, lo, hi, a: i, b: None });
+                out.push(Segment {
+                    horizontal,
+                    c,
+                    lo,
+                    hi,
+                    a: i,
+                    b: None,
+                });
             }
         }
     }

@@ -9,8 +9,8 @@
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
-use super::space::{Facing, Frame, Piece, Space};
 use super::super::rect::Rect;
+use super::space::{Facing, Frame, Piece, Space};
 use super::{jitter, wall_spots};
 use crate::scene::category::{Category, RoomType};
 
@@ -35,7 +35,11 @@ impl RoomJob<'_> {
 
     fn size(&mut self, c: Category, frac: f32) -> [f32; 3] {
         let s = c.typical_size();
-        [jitter(self.rng, s[0], frac), jitter(self.rng, s[1], frac), jitter(self.rng, s[2], frac)]
+        [
+            jitter(self.rng, s[0], frac),
+            jitter(self.rng, s[1], frac),
+            jitter(self.rng, s[2], frac),
+        ]
     }
 
     /// Stand a piece against some wall; `front` metres before it stay free.
@@ -116,17 +120,32 @@ fn living_room(job: &mut RoomJob<'_>) -> bool {
 /// A TV against a wall and a sofa facing it, a coffee table between.
 fn tv_and_sofa(job: &mut RoomJob<'_>) -> bool {
     let tv = [jitter(job.rng, 1.2, 0.15), 0.4, jitter(job.rng, 1.1, 0.08)];
-    let sofa = [job.rng.random_range(1.7..2.3f32), jitter(job.rng, 0.9, 0.08), 0.85];
+    let sofa = [
+        job.rng.random_range(1.7..2.3f32),
+        jitter(job.rng, 0.9, 0.08),
+        0.85,
+    ];
     let clear = job.space.clear;
     let frames = wall_spots(job.rng, &clear, tv[0], 4);
     for frame in frames {
         let n = job.space.pieces.len();
-        let tv_piece = Piece::from_back(Category::TvMonitor, "tv_on_stand", tv, frame.facing, frame.back).with_front(0.6);
+        let tv_piece = Piece::from_back(
+            Category::TvMonitor,
+            "tv_on_stand",
+            tv,
+            frame.facing,
+            frame.back,
+        )
+        .with_front(0.6);
         // try to keep the TV aligned with the room's middle
         if !job.space.try_place(vec![tv_piece]) {
             continue;
         }
-        let room_depth = if frame.facing.along_x() { clear.height() } else { clear.width() };
+        let room_depth = if frame.facing.along_x() {
+            clear.height()
+        } else {
+            clear.width()
+        };
         let against_opposite = room_depth - tv[1] - sofa[1];
         let mut gaps = vec![2.4, 2.2, 2.7, 2.0, 3.0, 1.8];
         if (1.7..=3.6).contains(&against_opposite) {
@@ -135,19 +154,29 @@ fn tv_and_sofa(job: &mut RoomJob<'_>) -> bool {
         for gap in gaps {
             let b = tv[1] + gap + sofa[1];
             let back = frame.point(0.0, b);
-            let sofa_piece = Piece::from_back(Category::Sofa, "sofa", sofa, frame.facing.opposite(), back).with_front(0.35);
+            let sofa_piece =
+                Piece::from_back(Category::Sofa, "sofa", sofa, frame.facing.opposite(), back)
+                    .with_front(0.35);
             if job.space.try_place(vec![sofa_piece]) {
                 if gap >= 1.75 {
                     let ct = [jitter(job.rng, 1.0, 0.1), 0.55, 0.45];
                     let ct_back = frame.point(0.0, tv[1] + gap - 0.4);
-                    let table = Piece::from_back(Category::Table, "coffee_table", ct, frame.facing.opposite(), ct_back);
+                    let table = Piece::from_back(
+                        Category::Table,
+                        "coffee_table",
+                        ct,
+                        frame.facing.opposite(),
+                        ct_back,
+                    );
                     job.space.try_place(vec![table]);
                 }
                 // nothing else goes between the TV and the sofa
                 let half = sofa[0].max(tv[0]) * 0.5;
                 let p = frame.point(-half, tv[1]);
                 let q = frame.point(half, tv[1] + gap);
-                job.space.pieces[n].reserve.push(Rect::new(p[0], p[1], q[0], q[1]));
+                job.space.pieces[n]
+                    .reserve
+                    .push(Rect::new(p[0], p[1], q[0], q[1]));
                 return true;
             }
         }
@@ -219,23 +248,52 @@ fn place_run(job: &mut RoomJob<'_>, run: &[RunPiece]) -> bool {
 
 /// A table somewhere in the room with chairs around it facing it; at least
 /// `min_chairs` must fit or nothing is placed.
-fn table_with_chairs(job: &mut RoomJob<'_>, c: Category, size: [f32; 3], min_chairs: usize) -> bool {
+fn table_with_chairs(
+    job: &mut RoomJob<'_>,
+    c: Category,
+    size: [f32; 3],
+    min_chairs: usize,
+) -> bool {
     let clear = job.space.clear;
     let chair = [0.46, 0.46, 0.9];
     for attempt in 0..24 {
-        let facing = if (clear.width() >= clear.height()) == (attempt % 4 != 3) { Facing::PosY } else { Facing::PosX };
-        let (half_w, half_h) = if facing.along_x() { (size[0] * 0.5, size[1] * 0.5) } else { (size[1] * 0.5, size[0] * 0.5) };
+        let facing = if (clear.width() >= clear.height()) == (attempt % 4 != 3) {
+            Facing::PosY
+        } else {
+            Facing::PosX
+        };
+        let (half_w, half_h) = if facing.along_x() {
+            (size[0] * 0.5, size[1] * 0.5)
+        } else {
+            (size[1] * 0.5, size[0] * 0.5)
+        };
         let mx = (clear.width() * 0.5 - half_w - 0.55).max(0.0) * 0.6;
         let my = (clear.height() * 0.5 - half_h - 0.55).max(0.0) * 0.6;
         let cc = clear.center();
         let center = if attempt == 0 {
             cc
         } else {
-            [cc[0] + job.rng.random_range(-mx..=mx), cc[1] + job.rng.random_range(-my..=my)]
+            [
+                cc[0] + job.rng.random_range(-mx..=mx),
+                cc[1] + job.rng.random_range(-my..=my),
+            ]
         };
         let v = facing.vector();
-        let back = [center[0] - v[0] * size[1] * 0.5, center[1] - v[1] * size[1] * 0.5];
-        let table = Piece::from_back(c, if c == Category::DiningTable { "dining_table" } else { "table" }, size, facing, back);
+        let back = [
+            center[0] - v[0] * size[1] * 0.5,
+            center[1] - v[1] * size[1] * 0.5,
+        ];
+        let table = Piece::from_back(
+            c,
+            if c == Category::DiningTable {
+                "dining_table"
+            } else {
+                "table"
+            },
+            size,
+            facing,
+            back,
+        );
         let n = job.space.pieces.len();
         if !job.space.try_place(vec![table.clone()]) {
             continue;
@@ -246,12 +304,24 @@ fn table_with_chairs(job: &mut RoomJob<'_>, c: Category, size: [f32; 3], min_cha
         for k in 0..per_side {
             let a = (k as f32 + 0.5) * size[0] / per_side as f32 - size[0] * 0.5;
             // in front of the table, facing back at it
-            spots.push(Frame { back: f.point(a, size[1] + 0.05 + chair[1]), facing: facing.opposite() });
-            spots.push(Frame { back: f.point(a, -0.05 - chair[1]), facing });
+            spots.push(Frame {
+                back: f.point(a, size[1] + 0.05 + chair[1]),
+                facing: facing.opposite(),
+            });
+            spots.push(Frame {
+                back: f.point(a, -0.05 - chair[1]),
+                facing,
+            });
         }
         let end = size[0] * 0.5 + 0.05 + chair[1];
-        spots.push(Frame { back: f.point(end, size[1] * 0.5), facing: facing.left().opposite() });
-        spots.push(Frame { back: f.point(-end, size[1] * 0.5), facing: facing.left() });
+        spots.push(Frame {
+            back: f.point(end, size[1] * 0.5),
+            facing: facing.left().opposite(),
+        });
+        spots.push(Frame {
+            back: f.point(-end, size[1] * 0.5),
+            facing: facing.left(),
+        });
         let mut chairs = 0;
         for spot in spots {
             let p = Piece::from_back(Category::Chair, "chair", chair, spot.facing, spot.back);
@@ -287,7 +357,12 @@ fn dining_room(job: &mut RoomJob<'_>) -> bool {
     let mut ok = false;
     for len in [1.8, 1.6, 1.4, 1.2] {
         let size = [jitter(job.rng, len, 0.03), jitter(job.rng, 0.9, 0.05), 0.75];
-        if table_with_chairs(job, Category::DiningTable, size, 4.min((len / 0.4) as usize)) {
+        if table_with_chairs(
+            job,
+            Category::DiningTable,
+            size,
+            4.min((len / 0.4) as usize),
+        ) {
             ok = true;
             break;
         }
@@ -297,7 +372,12 @@ fn dining_room(job: &mut RoomJob<'_>) -> bool {
     }
     if job.maybe(0.5) {
         let s = job.size(Category::Cabinet, 0.15);
-        job.on_wall(Category::Cabinet, "sideboard", [s[0] * 1.5, s[1], s[2]], 0.6);
+        job.on_wall(
+            Category::Cabinet,
+            "sideboard",
+            [s[0] * 1.5, s[1], s[2]],
+            0.6,
+        );
     }
     if job.maybe(0.6) {
         job.plant();
@@ -308,16 +388,24 @@ fn dining_room(job: &mut RoomJob<'_>) -> bool {
 fn bedroom(job: &mut RoomJob<'_>) -> bool {
     let clear = job.space.clear;
     let short = clear.width().min(clear.height());
-    let widths: Vec<f32> = [1.8, 1.6, 1.4, 1.0, 0.9].into_iter().filter(|&w| w + 0.6 <= short).collect();
+    let widths: Vec<f32> = [1.8, 1.6, 1.4, 1.0, 0.9]
+        .into_iter()
+        .filter(|&w| w + 0.6 <= short)
+        .collect();
     let start = job.rng.random_range(0..widths.len().clamp(1, 2));
     let mut placed = false;
     'bed: for &w in widths.iter().skip(start) {
         let size = [w, jitter(job.rng, 2.05, 0.02), 0.55];
         for frame in wall_spots(job.rng, &clear, w, 6) {
-            let bed = Piece::from_back(Category::Bed, "bed", size, frame.facing, frame.back).with_front(0.5);
+            let bed = Piece::from_back(Category::Bed, "bed", size, frame.facing, frame.back)
+                .with_front(0.5);
             let (hw, len) = (w * 0.5, size[1]);
             // room to get in: both sides, else one side (bed in a corner)
-            let sides = [vec![(hw, hw + 0.55), (-hw - 0.55, -hw)], vec![(hw, hw + 0.6)], vec![(-hw - 0.6, -hw)]];
+            let sides = [
+                vec![(hw, hw + 0.55), (-hw - 0.55, -hw)],
+                vec![(hw, hw + 0.6)],
+                vec![(-hw - 0.6, -hw)],
+            ];
             for side in sides {
                 let mut b = bed.clone();
                 for (a0, a1) in side {
@@ -329,7 +417,13 @@ fn bedroom(job: &mut RoomJob<'_>) -> bool {
                     for s in [1.0f32, -1.0] {
                         let ns = [0.45, 0.4, 0.55];
                         let back = f.point(s * (hw + 0.05 + ns[0] * 0.5), 0.0);
-                        let p = Piece::from_back(Category::Cabinet, "nightstand", ns, frame.facing, back);
+                        let p = Piece::from_back(
+                            Category::Cabinet,
+                            "nightstand",
+                            ns,
+                            frame.facing,
+                            back,
+                        );
                         job.space.try_place(vec![p]);
                     }
                     placed = true;
@@ -356,13 +450,23 @@ fn bedroom(job: &mut RoomJob<'_>) -> bool {
 }
 
 fn desk_with_chair(job: &mut RoomJob<'_>) -> bool {
-    let desk = [job.rng.random_range(1.0..1.5f32), jitter(job.rng, 0.65, 0.08), 0.75];
+    let desk = [
+        job.rng.random_range(1.0..1.5f32),
+        jitter(job.rng, 0.65, 0.08),
+        0.75,
+    ];
     let chair = [0.5, 0.5, 0.95];
     let clear = job.space.clear;
     for frame in wall_spots(job.rng, &clear, desk[0], 4) {
         let d = Piece::from_back(Category::Desk, "desk", desk, frame.facing, frame.back);
         let back = frame.point(0.0, desk[1] + 0.15 + chair[1]);
-        let mut c = Piece::from_back(Category::Chair, "desk_chair", chair, frame.facing.opposite(), back);
+        let mut c = Piece::from_back(
+            Category::Chair,
+            "desk_chair",
+            chair,
+            frame.facing.opposite(),
+            back,
+        );
         let behind = c.local_rect(-0.3, 0.3, -0.4, 0.0);
         c.reserve.push(behind);
         if job.space.try_place(vec![d, c]) {
@@ -380,13 +484,19 @@ fn bathroom(job: &mut RoomJob<'_>) -> bool {
     let clear = job.space.clear;
     let long = clear.width().max(clear.height());
     let tub = [jitter(job.rng, 1.7, 0.03), 0.75, 0.55];
-    let bathed = long >= tub[0] + 0.05 && job.rng.random_bool(0.6) && job.in_corner(Category::Bathtub, "bathtub", tub);
+    let bathed = long >= tub[0] + 0.05
+        && job.rng.random_bool(0.6)
+        && job.in_corner(Category::Bathtub, "bathtub", tub);
     if !bathed {
         job.in_corner(Category::Shower, "shower", [0.9, 0.9, 2.0]);
     }
     if job.maybe(0.3) {
         let s = job.size(Category::GarbageCan, 0.1);
-        job.in_corner(Category::GarbageCan, "bin", [s[0] * 0.7, s[1] * 0.7, s[2] * 0.7]);
+        job.in_corner(
+            Category::GarbageCan,
+            "bin",
+            [s[0] * 0.7, s[1] * 0.7, s[2] * 0.7],
+        );
     }
     ok
 }

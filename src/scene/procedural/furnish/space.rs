@@ -87,7 +87,10 @@ impl Frame {
     pub fn point(&self, a: f32, b: f32) -> [f32; 2] {
         let v = self.facing.vector();
         let l = self.facing.left().vector();
-        [self.back[0] + l[0] * a + v[0] * b, self.back[1] + l[1] * a + v[1] * b]
+        [
+            self.back[0] + l[0] * a + v[0] * b,
+            self.back[1] + l[1] * a + v[1] * b,
+        ]
     }
 }
 
@@ -120,14 +123,27 @@ impl Piece {
     ) -> Piece {
         let v = facing.vector();
         let center = [back[0] + v[0] * depth * 0.5, back[1] + v[1] * depth * 0.5];
-        Piece { category, along, depth, height, facing, center, lift: 0.0, source_type, reserve: Vec::new() }
+        Piece {
+            category,
+            along,
+            depth,
+            height,
+            facing,
+            center,
+            lift: 0.0,
+            source_type,
+            reserve: Vec::new(),
+        }
     }
 
     /// The piece's local frame, with its origin at the centre of its back.
     pub fn frame(&self) -> Frame {
         let v = self.facing.vector();
         Frame {
-            back: [self.center[0] - v[0] * self.depth * 0.5, self.center[1] - v[1] * self.depth * 0.5],
+            back: [
+                self.center[0] - v[0] * self.depth * 0.5,
+                self.center[1] - v[1] * self.depth * 0.5,
+            ],
             facing: self.facing,
         }
     }
@@ -193,10 +209,23 @@ pub struct Space {
 }
 
 impl Space {
-    pub fn new(clear: Rect, keepout: Vec<Rect>, obstacles: Vec<Rect>, seeds: Vec<[f32; 2]>) -> Space {
+    pub fn new(
+        clear: Rect,
+        keepout: Vec<Rect>,
+        obstacles: Vec<Rect>,
+        seeds: Vec<[f32; 2]>,
+    ) -> Space {
         let nx = (clear.width() / CELL).ceil().max(1.0) as usize;
         let ny = (clear.height() / CELL).ceil().max(1.0) as usize;
-        Space { clear, keepout, obstacles, seeds, pieces: Vec::new(), nx, ny }
+        Space {
+            clear,
+            keepout,
+            obstacles,
+            seeds,
+            pieces: Vec::new(),
+            nx,
+            ny,
+        }
     }
 
     /// Place `group` (pieces that belong together, e.g. a desk and its
@@ -226,7 +255,12 @@ impl Space {
             if !self.clear.contains(&r, 1e-4) {
                 return false;
             }
-            if self.keepout.iter().chain(&self.obstacles).any(|z| z.overlaps(&r, 1e-4)) {
+            if self
+                .keepout
+                .iter()
+                .chain(&self.obstacles)
+                .any(|z| z.overlaps(&r, 1e-4))
+            {
                 return false;
             }
             for q in self.pieces.iter().chain(group[..k].iter()) {
@@ -236,10 +270,17 @@ impl Space {
                 }
             }
             for z in &p.reserve {
-                if !self.clear.contains(z, 1e-4) || self.obstacles.iter().any(|o| o.overlaps(z, 1e-4)) {
+                if !self.clear.contains(z, 1e-4)
+                    || self.obstacles.iter().any(|o| o.overlaps(z, 1e-4))
+                {
                     return false;
                 }
-                if self.pieces.iter().chain(group.iter()).any(|q| q.rect().overlaps(z, 1e-4)) {
+                if self
+                    .pieces
+                    .iter()
+                    .chain(group.iter())
+                    .any(|q| q.rect().overlaps(z, 1e-4))
+                {
                     return false;
                 }
             }
@@ -248,7 +289,10 @@ impl Space {
     }
 
     fn cell_center(&self, i: usize, j: usize) -> [f32; 2] {
-        [self.clear.x0 + (i as f32 + 0.5) * CELL, self.clear.y0 + (j as f32 + 0.5) * CELL]
+        [
+            self.clear.x0 + (i as f32 + 0.5) * CELL,
+            self.clear.y0 + (j as f32 + 0.5) * CELL,
+        ]
     }
 
     /// Whether doors stay connected and every piece reachable.
@@ -261,7 +305,12 @@ impl Space {
                 free[j * nx + i] = inner.contains_point(self.cell_center(i, j));
             }
         }
-        let solids: Vec<Rect> = self.pieces.iter().map(|p| p.rect()).chain(self.obstacles.iter().copied()).collect();
+        let solids: Vec<Rect> = self
+            .pieces
+            .iter()
+            .map(|p| p.rect())
+            .chain(self.obstacles.iter().copied())
+            .collect();
         for s in &solids {
             let g = s.inset(-RADIUS);
             let i0 = (((g.x0 - self.clear.x0) / CELL).floor().max(0.0) as usize).min(nx);
