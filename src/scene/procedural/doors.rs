@@ -31,10 +31,14 @@ pub struct PlacedOpening {
 /// half the wall thickness (room for the frame and the meeting wall).
 const END_MARGIN: f32 = 0.15;
 
-fn pair_weight(a: RoomType, b: RoomType) -> Option<f32> {
+/// How much a door between rooms of types `a` and `b` is avoided (lower is
+/// preferred; `None` = never). `shared_bath`: the floor has one bathroom,
+/// which should then open onto a common room rather than a bedroom.
+fn pair_weight(a: RoomType, b: RoomType, shared_bath: bool) -> Option<f32> {
     use RoomType::*;
     let (a, b) = if a <= b { (a, b) } else { (b, a) };
     let w = match (a, b) {
+        (Bedroom, Bathroom) if shared_bath => 5.0,
         (_, Hallway) | (Hallway, _) => 1.0,
         (LivingRoom, Kitchen) | (LivingRoom, DiningRoom) | (Kitchen, DiningRoom) => 1.3,
         (Kitchen, Laundry) | (Kitchen, Storage) => 2.0,
@@ -68,7 +72,11 @@ fn door_start(
             0..=5 => {
                 // homes put doors near a corner more often than centred
                 let jitter = rng.random_range(0.0..0.3f32).min(hi - lo);
-                if rng.random_bool(0.5) { lo + jitter } else { hi - jitter }
+                if rng.random_bool(0.5) {
+                    lo + jitter
+                } else {
+                    hi - jitter
+                }
             }
             _ => rng.random_range(lo..=hi),
         };
@@ -114,9 +122,10 @@ pub fn place_doors(
     blocked: &dyn Fn(&Segment) -> Vec<(f32, f32)>,
 ) -> Option<Vec<PlacedOpening>> {
     let mut candidates: Vec<(f32, usize)> = Vec::new();
+    let shared_bath = rooms.iter().filter(|r| r.ty == RoomType::Bathroom).count() == 1;
     for (si, s) in segs.iter().enumerate() {
         if let Some(b) = s.b
-            && let Some(w) = pair_weight(rooms[s.a].ty, rooms[b].ty)
+            && let Some(w) = pair_weight(rooms[s.a].ty, rooms[b].ty, shared_bath)
         {
             candidates.push((w + rng.random_range(0.0..0.4), si));
         }
@@ -127,11 +136,26 @@ pub fn place_doors(
     let mut used = vec![false; segs.len()];
     let make_door = |rng: &mut ChaCha8Rng, si: usize, exterior: bool| -> Option<PlacedOpening> {
         let seg = &segs[si];
-        let dw = if exterior { rng.random_range(0.9..1.0f32) } else { rng.random_range(0.8..0.92f32) };
+        let dw = if exterior {
+            rng.random_range(0.9..1.0f32)
+        } else {
+            rng.random_range(0.8..0.92f32)
+        };
         let dw = (dw / 0.05).round() * 0.05;
         let start = door_start(rng, seg, dw, thickness, &blocked(seg))?;
-        let top = if exterior { 2.1 } else { (rng.random_range(2.0..2.1f32) / 0.05).round() * 0.05 };
-        Some(PlacedOpening { segment: si, kind: OpeningKind::Door, u0: start, u1: start + dw, bottom: 0.0, top })
+        let top = if exterior {
+            2.1
+        } else {
+            (rng.random_range(2.0..2.1f32) / 0.05).round() * 0.05
+        };
+        Some(PlacedOpening {
+            segment: si,
+            kind: OpeningKind::Door,
+            u0: start,
+            u1: start + dw,
+            bottom: 0.0,
+            top,
+        })
     };
     for &(_, si) in &candidates {
         let s = &segs[si];
@@ -158,7 +182,9 @@ pub fn place_doors(
         let day = |t: RoomType| matches!(t, LivingRoom | Kitchen | DiningRoom | Hallway);
         let (ta, tb) = (rooms[s.a].ty, rooms[b].ty);
         let extra = day(ta) && day(tb) && !(ta == Hallway && tb == Hallway);
-        if !used[si] && extra && rng.random_bool(0.6)
+        if !used[si]
+            && extra
+            && rng.random_bool(0.6)
             && let Some(door) = make_door(rng, si, false)
         {
             used[si] = true;
@@ -166,7 +192,12 @@ pub fn place_doors(
         }
     }
     if exterior_door {
-        let prefer = [RoomType::Hallway, RoomType::LivingRoom, RoomType::Kitchen, RoomType::DiningRoom];
+        let prefer = [
+            RoomType::Hallway,
+            RoomType::LivingRoom,
+            RoomType::Kitchen,
+            RoomType::DiningRoom,
+        ];
         let mut placed = false;
         for ty in prefer {
             let mut outside: Vec<usize> = (0..segs.len())
@@ -219,7 +250,11 @@ pub fn place_windows(
         }
         let (ww, bottom, top) = match ty {
             RoomType::Bathroom | RoomType::Laundry => (0.6, 1.4, 2.0),
-            _ => (rng.random_range(0.9..1.5f32).min(usable), 0.85, 2.05f32.min(wall_height - 0.3)),
+            _ => (
+                rng.random_range(0.9..1.5f32).min(usable),
+                0.85,
+                2.05f32.min(wall_height - 0.3),
+            ),
         };
         let ww = ((ww / 0.05).round() * 0.05).max(0.6);
         let count = ((usable / (ww + 1.6)).floor() as usize).clamp(1, 3);
@@ -227,9 +262,21 @@ pub fn place_windows(
         for k in 0..count {
             let mid = seg.lo + pitch * (k as f32 + 0.5);
             let (u0, u1) = (mid - ww * 0.5, mid + ww * 0.5);
-            let clash = doors.iter().any(|d| d.segment == si && u0 < d.u1 + 0.3 && d.u0 - 0.3 < u1);
-            if !clash && u0 >= seg.lo + thickness * 0.5 + 0.2 && u1 <= seg.hi - thickness * 0.5 - 0.2 {
-                out.push(PlacedOpening { segment: si, kind: OpeningKind::Window, u0, u1, bottom, top });
+            let clash = doors
+                .iter()
+                .any(|d| d.segment == si && u0 < d.u1 + 0.3 && d.u0 - 0.3 < u1);
+            if !clash
+                && u0 >= seg.lo + thickness * 0.5 + 0.2
+                && u1 <= seg.hi - thickness * 0.5 - 0.2
+            {
+                out.push(PlacedOpening {
+                    segment: si,
+                    kind: OpeningKind::Window,
+                    u0,
+                    u1,
+                    bottom,
+                    top,
+                });
             }
         }
     }
