@@ -43,8 +43,9 @@ mod truth {
     #[test]
     fn point_to_point_geodesic_matches_euclid() {
         let g = gt(&open_room(20.0, 20.0, [10.0, 10.0]));
-        for (a, b) in [([2.0, 2.0], [18.0, 18.0]), ([1.0, 5.0], [19.0, 11.0]), ([3.0, 17.0], [15.0, 2.0])] {
-            let want = ((a[0] - b[0] as f32).powi(2) + (a[1] - b[1] as f32).powi(2)).sqrt();
+        let pairs: [([f32; 2], [f32; 2]); 3] = [([2.0, 2.0], [18.0, 18.0]), ([1.0, 5.0], [19.0, 11.0]), ([3.0, 17.0], [15.0, 2.0])];
+        for (a, b) in pairs {
+            let want = ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt();
             let d = g.geodesic((0, a), (0, b)).expect("connected");
             assert!(rel_err(d, want) < 0.03, "{a:?} -> {b:?}: {d} vs {want}");
             let back = g.geodesic((0, b), (0, a)).unwrap();

@@ -309,7 +309,7 @@ impl NavGraph {
                 (true, _) => (UNREACHED_DIST << DIST_SHIFT) | SPECIAL | PARENT_MASK,
             })
             .collect();
-        debug_assert!(BORDER_CELLS >= 2);
+        const { assert!(BORDER_CELLS >= 2) };
         NavGraph {
             geometry,
             floors: floors.len(),

@@ -209,10 +209,10 @@ impl GroundTruth {
         let layers = self.floors.get(floor)?;
         let g = &self.geometry;
         let nav = layers.navigable();
-        if let Some(i) = g.index_of(p) {
-            if nav[i] {
-                return Some((i, 0.0));
-            }
+        if let Some(i) = g.index_of(p)
+            && nav[i]
+        {
+            return Some((i, 0.0));
         }
         let r = self.config.snap_radius;
         let (c0, r0, c1, r1) = g.cell_box([p[0] - r, p[1] - r], [p[0] + r, p[1] + r])?;
@@ -249,7 +249,6 @@ mod tests {
             let cfg = ProceduralConfig { floors: Some(floors), ..ProceduralConfig::default() };
             let scene = generate(seed, &cfg);
             let gt = GroundTruth::build(&scene, &TruthConfig::default()).unwrap();
-            let n = gt.geometry.len();
             for cat in [Category::Bed, Category::Chair, Category::Toilet, Category::Plant] {
                 let mut sources = Vec::new();
                 for (k, g) in gt.goals.iter().enumerate() {

@@ -185,9 +185,14 @@ fn validate_scene(scene: &Scene) -> Result<(), TruthError> {
         if s.lower_floor >= n || s.upper_floor >= n || s.lower_floor == s.upper_floor {
             return Err(scene_error(scene, item, "lower_floor/upper_floor", format!("must be two different floors below {n}")));
         }
-        if !finite(&s.bottom) || !s.yaw.is_finite() || !(s.width.is_finite() && s.width > 0.0)
-            || !(s.run.is_finite() && s.run > 0.0) || !s.rise.is_finite()
-        {
+        let sane = finite(&s.bottom)
+            && s.yaw.is_finite()
+            && s.width.is_finite()
+            && s.width > 0.0
+            && s.run.is_finite()
+            && s.run > 0.0
+            && s.rise.is_finite();
+        if !sane {
             return Err(scene_error(scene, item, "bottom/yaw/width/run/rise", "must be finite, width and run positive"));
         }
     }
@@ -264,10 +269,10 @@ fn build_floor(scene: &Scene, fi: usize, g: GridGeometry, config: &TruthConfig, 
         // extend their segments themselves (the procedural generator does)
         let mut t = 0.0f32;
         let mut solid = |t0: f32, t1: f32| {
-            if t1 - t0 > 1e-4 {
-                if let Some(r) = segment_rect(along(t0), along(t1), wall.thickness, 0.0, 0.0) {
-                    paint_polygon(&g, &r, &mut walls, true);
-                }
+            if t1 - t0 > 1e-4
+                && let Some(r) = segment_rect(along(t0), along(t1), wall.thickness, 0.0, 0.0)
+            {
+                paint_polygon(&g, &r, &mut walls, true);
             }
         };
         for &(c0, c1) in &cuts {

@@ -70,7 +70,7 @@ pub fn segment_rect(a: [f32; 2], b: [f32; 2], thickness: f32, extend_a: f32, ext
     let dx = b[0] - a[0];
     let dy = b[1] - a[1];
     let len = (dx * dx + dy * dy).sqrt();
-    if !(len > 1e-6) {
+    if len.is_nan() || len <= 1e-6 {
         return None;
     }
     let d = [dx / len, dy / len];
