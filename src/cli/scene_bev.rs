@@ -10,6 +10,11 @@ use crate::truth::bev::{render, BevOptions};
 use crate::truth::{GroundTruth, TruthConfig};
 
 #[derive(Debug, Args)]
+#[command(after_help = "One PNG with every floor side by side: rooms filled by type (dimmed where the floor is too \
+close to a wall or object to stand on), walls dark, door openings amber, stair treads with an UP arrow, stairwells \
+cross-hatched, objects as footprints labelled by category, a legend and a 1 m / 2 m scale bar. With --category the \
+walkable floor becomes a heat map of metres to the nearest instance (colour bar in the legend), floor that cannot \
+reach any instance is striped red, and the goal regions are outlined in white.")]
 pub struct BevArgs {
     /// A native scene JSON file.
     pub scene: PathBuf,

@@ -11,6 +11,11 @@ use crate::scene::{native, Category};
 use crate::truth::{GroundTruth, TruthConfig};
 
 #[derive(Debug, Args)]
+#[command(after_help = "The distance is the shortest walkable path (5 cm grid, agent radius 0.18 m, across floors \
+through stairs, slope length on stairs) to the nearest goal region of the category: the navigable cells within 1 m \
+of an instance's footprint that see it. A start just off the walkable floor snaps to it within 0.1 m. \
+Output fields: scene, category, from {x, y, floor}, navigable, distance (metres or null), floor (of the nearest \
+instance, or null), object (its id, or null), goal_on_floor, goal_floors. Schema: schemas/distance-query.schema.json.")]
 pub struct DistanceArgs {
     /// A native scene JSON file.
     pub scene: PathBuf,
