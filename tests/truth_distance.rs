@@ -119,6 +119,25 @@ mod truth {
     }
 
     #[test]
+    fn a_turned_staircase_gives_the_same_distance() {
+        // the same two-floor house turned by 30 and 117 degrees: the grid is
+        // not aligned with the stair any more, the answer must not change
+        let start = [1.0f32, 3.0];
+        let want = 1.0 + (3.0f32 * 3.0 + 2.5 * 2.5).sqrt() + 1.5;
+        for deg in [30.0f32, 117.0] {
+            let a = deg.to_radians();
+            let s = rotated(two_floors(), a);
+            let g = gt(&s);
+            assert!(g.stair_linked(0), "{deg} degrees");
+            assert!(pigeon::truth::check_scene(&s, &g).is_ok(), "{deg} degrees");
+            let p = [start[0] * a.cos() - start[1] * a.sin(), start[0] * a.sin() + start[1] * a.cos()];
+            let d = g.distance_to(Category::Bed, 0, p).expect("bed reachable");
+            assert!(rel_err(d, want) < 0.03, "{deg} degrees: {d} vs {want}");
+            assert_eq!(g.nearest_goal_floor(Category::Bed, 0, p), Some(1));
+        }
+    }
+
+    #[test]
     fn unreachable_is_none_never_a_number() {
         let g = gt(&two_rooms(false));
         assert_eq!(g.distance_to(Category::Toilet, 0, [2.0, 2.0]), None);
@@ -140,7 +159,15 @@ mod truth {
 
     #[test]
     fn fields_are_cached_and_shared() {
+        fn shareable<T: Send + Sync>(_: &T) {}
         let g = gt(&two_rooms(true));
+        shareable(&g);
+        // concurrent first requests compute each field once
+        let fields: Vec<_> = std::thread::scope(|s| {
+            let hs: Vec<_> = (0..4).map(|_| s.spawn(|| g.distance_field(Category::Toilet))).collect();
+            hs.into_iter().map(|h| h.join().unwrap()).collect()
+        });
+        assert!(fields.windows(2).all(|w| std::sync::Arc::ptr_eq(&w[0], &w[1])));
         let a = g.distance_field(Category::Toilet);
         let b = g.distance_field(Category::Toilet);
         assert!(std::sync::Arc::ptr_eq(&a, &b));

@@ -115,3 +115,29 @@ pub fn two_floors() -> Scene {
     };
     scene("two-floors", vec![f0, f1], vec![stair])
 }
+
+/// The scene turned by `angle` radians about the origin (plans, walls,
+/// objects and stairs alike).
+pub fn rotated(mut s: Scene, angle: f32) -> Scene {
+    let (sn, cs) = angle.sin_cos();
+    let rot = |p: [f32; 2]| [p[0] * cs - p[1] * sn, p[0] * sn + p[1] * cs];
+    for f in &mut s.floors {
+        for r in &mut f.rooms {
+            r.polygon = r.polygon.iter().map(|&p| rot(p)).collect();
+        }
+        for w in &mut f.walls {
+            w.a = rot(w.a);
+            w.b = rot(w.b);
+        }
+        for o in &mut f.objects {
+            let c = rot([o.center[0], o.center[1]]);
+            o.center = [c[0], c[1], o.center[2]];
+            o.yaw += angle;
+        }
+    }
+    for st in &mut s.stairs {
+        st.bottom = rot(st.bottom);
+        st.yaw += angle;
+    }
+    s
+}
