@@ -43,8 +43,9 @@ mod truth {
     #[test]
     fn point_to_point_geodesic_matches_euclid() {
         let g = gt(&open_room(20.0, 20.0, [10.0, 10.0]));
-        for (a, b) in [([2.0, 2.0], [18.0, 18.0]), ([1.0, 5.0], [19.0, 11.0]), ([3.0, 17.0], [15.0, 2.0])] {
-            let want = ((a[0] - b[0] as f32).powi(2) + (a[1] - b[1] as f32).powi(2)).sqrt();
+        let pairs: [([f32; 2], [f32; 2]); 3] = [([2.0, 2.0], [18.0, 18.0]), ([1.0, 5.0], [19.0, 11.0]), ([3.0, 17.0], [15.0, 2.0])];
+        for (a, b) in pairs {
+            let want = ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt();
             let d = g.geodesic((0, a), (0, b)).expect("connected");
             assert!(rel_err(d, want) < 0.03, "{a:?} -> {b:?}: {d} vs {want}");
             let back = g.geodesic((0, b), (0, a)).unwrap();
@@ -118,6 +119,25 @@ mod truth {
     }
 
     #[test]
+    fn a_turned_staircase_gives_the_same_distance() {
+        // the same two-floor house turned by 30 and 117 degrees: the grid is
+        // not aligned with the stair any more, the answer must not change
+        let start = [1.0f32, 3.0];
+        let want = 1.0 + (3.0f32 * 3.0 + 2.5 * 2.5).sqrt() + 1.5;
+        for deg in [30.0f32, 117.0] {
+            let a = deg.to_radians();
+            let s = rotated(two_floors(), a);
+            let g = gt(&s);
+            assert!(g.stair_linked(0), "{deg} degrees");
+            assert!(pigeon::truth::check_scene(&s, &g).is_ok(), "{deg} degrees");
+            let p = [start[0] * a.cos() - start[1] * a.sin(), start[0] * a.sin() + start[1] * a.cos()];
+            let d = g.distance_to(Category::Bed, 0, p).expect("bed reachable");
+            assert!(rel_err(d, want) < 0.03, "{deg} degrees: {d} vs {want}");
+            assert_eq!(g.nearest_goal_floor(Category::Bed, 0, p), Some(1));
+        }
+    }
+
+    #[test]
     fn unreachable_is_none_never_a_number() {
         let g = gt(&two_rooms(false));
         assert_eq!(g.distance_to(Category::Toilet, 0, [2.0, 2.0]), None);
@@ -139,7 +159,15 @@ mod truth {
 
     #[test]
     fn fields_are_cached_and_shared() {
+        fn shareable<T: Send + Sync>(_: &T) {}
         let g = gt(&two_rooms(true));
+        shareable(&g);
+        // concurrent first requests compute each field once
+        let fields: Vec<_> = std::thread::scope(|s| {
+            let hs: Vec<_> = (0..4).map(|_| s.spawn(|| g.distance_field(Category::Toilet))).collect();
+            hs.into_iter().map(|h| h.join().unwrap()).collect()
+        });
+        assert!(fields.windows(2).all(|w| std::sync::Arc::ptr_eq(&w[0], &w[1])));
         let a = g.distance_field(Category::Toilet);
         let b = g.distance_field(Category::Toilet);
         assert!(std::sync::Arc::ptr_eq(&a, &b));
