@@ -41,14 +41,27 @@ def house(tmp_path_factory) -> Path:
 
 
 def walkable_start(house: Path) -> tuple[float, float]:
-    """The centre of the largest room on floor 0 (rooms are convex-ish boxes)."""
+    """A walkable point in the largest room on floor 0: the first point of a
+    grid over the room (centre first) that the CLI itself reports as
+    navigable, since furniture may stand at the room's centre."""
     scene = json.loads(house.read_text("utf-8"))
     def area(poly):
         return abs(sum(a[0] * b[1] - b[0] * a[1] for a, b in zip(poly, poly[1:] + poly[:1]))) / 2
     room = max(scene["floors"][0]["rooms"], key=lambda r: area(r["polygon"]))
     xs = [p[0] for p in room["polygon"]]
     ys = [p[1] for p in room["polygon"]]
-    return (min(xs) + max(xs)) / 2, (min(ys) + max(ys)) / 2
+    cx, cy = (min(xs) + max(xs)) / 2, (min(ys) + max(ys)) / 2
+    candidates = [(cx, cy)] + [
+        (min(xs) + (max(xs) - min(xs)) * i / 8, min(ys) + (max(ys) - min(ys)) * j / 8)
+        for i in range(1, 8)
+        for j in range(1, 8)
+    ]
+    for x, y in candidates:
+        r = run("scene", "distance", str(house), "--category", "chair", "--from", f"{x},{y},0")
+        assert r.returncode == 0, r.stderr
+        if json.loads(r.stdout)["navigable"]:
+            return x, y
+    pytest.fail(f"no walkable point found in room {room['id']} of {house}")
 
 
 def test_reachable_answer_matches_schema(house):
