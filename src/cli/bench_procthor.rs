@@ -22,6 +22,8 @@ use crate::scene::procthor::{self, AssetDb, HouseReader, HouseText};
 use crate::scene::validate;
 use crate::truth::{check_scene, GroundTruth, TruthConfig};
 
+use super::bench_timing::time_sorted_ms;
+
 /// The hand-written fixtures, found from the source tree the binary was built in.
 const DEFAULT_HOUSES: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/datasets/procthor-fixtures/houses.jsonl.gz");
 
@@ -60,7 +62,7 @@ pub fn run(args: &ProcthorBenchArgs) -> anyhow::Result<()> {
 
     let bytes = std::fs::read(&db_path)?;
     let mut assets = AssetDb::from_slice(&bytes, &db_path)?;
-    let times = time(reps, || assets = AssetDb::from_slice(&bytes, &db_path).expect("loaded once already"));
+    let times = time_sorted_ms(reps, || assets = AssetDb::from_slice(&bytes, &db_path).expect("loaded once already"));
     figures.push(figure("asset_db_load".into(), &times, None, format!("{} assets, {} bytes", assets.len(), bytes.len())));
 
     let houses_path = args.houses.clone().unwrap_or_else(|| PathBuf::from(DEFAULT_HOUSES));
@@ -76,7 +78,7 @@ pub fn run(args: &ProcthorBenchArgs) -> anyhow::Result<()> {
         let mut detail = String::new();
         let mut id = String::new();
         let mut stages: Vec<[f64; 4]> = Vec::new();
-        let times = time(reps, || {
+        let times = time_sorted_ms(reps, || {
             let t0 = Instant::now();
             let scene = procthor::import_house_text(&file, single, text, &assets).expect("house imports");
             let t1 = Instant::now();
@@ -128,20 +130,6 @@ pub fn run(args: &ProcthorBenchArgs) -> anyhow::Result<()> {
     }
     println!("{}", serde_json::to_string_pretty(&figures)?);
     Ok(())
-}
-
-/// One warm-up run, then `reps` timed runs; milliseconds, sorted.
-fn time(reps: usize, mut work: impl FnMut()) -> Vec<f64> {
-    work();
-    let mut ms: Vec<f64> = (0..reps)
-        .map(|_| {
-            let t = Instant::now();
-            work();
-            t.elapsed().as_secs_f64() * 1e3
-        })
-        .collect();
-    ms.sort_by(f64::total_cmp);
-    ms
 }
 
 fn figure(name: String, sorted_ms: &[f64], target_ms: Option<f64>, detail: String) -> Figure {

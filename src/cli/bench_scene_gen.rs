@@ -9,7 +9,6 @@
 //! - `native_round_trip`: serialising such a house to native JSON and
 //!   parsing (and validating) it back.
 
-use std::time::Instant;
 
 use clap::Args;
 use serde::Serialize;
@@ -17,6 +16,8 @@ use serde::Serialize;
 use crate::scene::native;
 use crate::scene::procedural::{CountRange, ProceduralConfig, generate};
 use crate::scene::validate;
+
+use super::bench_timing::time_sorted_ms;
 
 #[derive(Debug, Args)]
 pub struct SceneGenBenchArgs {
@@ -47,7 +48,7 @@ pub fn run(args: &SceneGenBenchArgs) -> anyhow::Result<()> {
     let mut figures = Vec::new();
 
     let mut seed = args.seed;
-    let times = time(reps, || {
+    let times = time_sorted_ms(reps, || {
         std::hint::black_box(generate(seed, &cfg));
         seed += 1;
     });
@@ -55,7 +56,7 @@ pub fn run(args: &SceneGenBenchArgs) -> anyhow::Result<()> {
 
     let mut seed = args.seed;
     let mut invalid = 0;
-    let times = time(reps, || {
+    let times = time_sorted_ms(reps, || {
         let scene = generate(seed, &cfg);
         invalid += usize::from(validate(&scene).is_err());
         seed += 1;
@@ -65,7 +66,7 @@ pub fn run(args: &SceneGenBenchArgs) -> anyhow::Result<()> {
 
     let scene = generate(args.seed, &cfg);
     let mut failed = false;
-    let times = time(reps, || {
+    let times = time_sorted_ms(reps, || {
         let text = native::to_string(&scene).map(|t| native::from_str(&t));
         failed |= !matches!(text, Ok(Ok(ref back)) if *back == scene);
     });
@@ -85,20 +86,6 @@ pub fn run(args: &SceneGenBenchArgs) -> anyhow::Result<()> {
     }
     println!("{}", serde_json::to_string_pretty(&figures)?);
     Ok(())
-}
-
-/// One warm-up run, then `reps` timed runs; milliseconds, sorted.
-fn time(reps: usize, mut work: impl FnMut()) -> Vec<f64> {
-    work();
-    let mut ms: Vec<f64> = (0..reps)
-        .map(|_| {
-            let t = Instant::now();
-            work();
-            t.elapsed().as_secs_f64() * 1e3
-        })
-        .collect();
-    ms.sort_by(f64::total_cmp);
-    ms
 }
 
 fn figure(name: &'static str, sorted_ms: &[f64], target_ms: Option<f64>) -> Figure {

@@ -8,6 +8,7 @@ pub mod bench;
 pub mod bench_procthor;
 pub mod bench_render;
 pub mod bench_scene;
+mod bench_timing;
 pub mod bench_scene_gen;
 pub mod episodes;
 pub mod scene;
