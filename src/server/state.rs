@@ -3,7 +3,10 @@
 
 use std::borrow::Cow;
 
+use std::sync::Arc;
+
 use metrics_exporter_prometheus::PrometheusHandle;
+use tokio::sync::Semaphore;
 
 use super::body::parse_value;
 use super::chat_template::ChatTemplate;
@@ -11,6 +14,17 @@ use super::config::ServerConfig;
 use super::error::{ApiError, ErrorCode};
 use super::telemetry::TaskTotals;
 use crate::reward::RewardConfig;
+
+/// Large bodies (at least `parallel_min_bytes`) parsed and scored at once.
+///
+/// One: with several 2,560-item batches in flight on a few cores, letting
+/// them all share the cores makes every one of them finish late together
+/// (processor sharing), while taking them in arrival order, each with all
+/// cores, finishes the first after one service time, the second after two,
+/// and so on. Mean latency is the same in a closed loop, but the tail is
+/// much shorter (measured in docs/benchmarks.md#reward). Bodies are still
+/// received concurrently; only their parse and score waits.
+pub const LARGE_BODIES_AT_ONCE: usize = 1;
 
 /// Shared, read-only (apart from the metrics totals) handler state.
 #[derive(Debug)]
@@ -23,6 +37,10 @@ pub struct AppState {
     pub template: ChatTemplate,
     /// Bodies at least this large are parsed and scored off the async workers, on all cores.
     pub parallel_min_bytes: usize,
+    /// Admits large bodies to parsing and scoring one at a time, first come
+    /// first served (tokio's semaphore is fair), each using all cores; see
+    /// `LARGE_BODIES_AT_ONCE`.
+    pub large_body_gate: Arc<Semaphore>,
     pub totals: TaskTotals,
     pub prometheus: PrometheusHandle,
 }
@@ -35,6 +53,7 @@ impl AppState {
             reward_raw: config.reward.clone(),
             template: config.openrlhf.clone(),
             parallel_min_bytes: config.server.parallel_min_bytes,
+            large_body_gate: Arc::new(Semaphore::new(LARGE_BODIES_AT_ONCE)),
             totals: TaskTotals::default(),
             prometheus,
         })

@@ -16,13 +16,22 @@ use super::state::AppState;
 
 /// Run a parse-and-score closure: inline for small bodies, on tokio's
 /// blocking pool (with the closure told to use all cores) for large ones, so
-/// that a 2,560-item batch never stalls the async workers.
+/// that a 2,560-item batch never stalls the async workers. Large bodies are
+/// taken in arrival order through `AppState::large_body_gate`.
 pub(crate) async fn run_sized<F>(app: Arc<AppState>, body: Bytes, work: F) -> Result<Response, ApiError>
 where
     F: FnOnce(&AppState, &[u8], bool) -> Result<Response, ApiError> + Send + 'static,
 {
     if body.len() >= app.parallel_min_bytes {
-        tokio::task::spawn_blocking(move || work(&app, &body, true))
+        // FIFO admission: one large body at a time, with all cores (see LARGE_BODIES_AT_ONCE).
+        let permit = app.large_body_gate.clone().acquire_owned().await.map_err(|e| {
+            ApiError::new(StatusCode::INTERNAL_SERVER_ERROR, ErrorCode::Internal, format!("scoring gate closed: {e}"))
+        })?;
+        tokio::task::spawn_blocking(move || {
+            let answer = work(&app, &body, true);
+            drop(permit);
+            answer
+        })
             .await
             .map_err(|e| ApiError::new(StatusCode::INTERNAL_SERVER_ERROR, ErrorCode::Internal, format!("scoring task failed: {e}")))?
     } else {
