@@ -34,6 +34,37 @@ pub struct ArenaBatch<'a> {
     pub arena: String,
 }
 
+/// Arenas up to this capacity are kept for the thread's next batch.
+const KEEP_ARENA_BYTES: usize = 16 << 20;
+
+thread_local! {
+    /// The last batch's arena, reused: a fresh 3.6 MB buffer per request
+    /// costs a page fault per 4 KiB page (its pages are zeroed by the kernel
+    /// on first touch) and an munmap when freed.
+    static SPARE_ARENA: std::cell::RefCell<String> = const { std::cell::RefCell::new(String::new()) };
+}
+
+/// An empty arena with room for `len` bytes, the thread's spare if it has one.
+fn take_arena(len: usize) -> String {
+    let mut arena = SPARE_ARENA.with_borrow_mut(std::mem::take);
+    arena.clear();
+    arena.reserve(len);
+    arena
+}
+
+impl Drop for ArenaBatch<'_> {
+    fn drop(&mut self) {
+        let arena = std::mem::take(&mut self.arena);
+        if arena.capacity() > 0 && arena.capacity() <= KEEP_ARENA_BYTES {
+            SPARE_ARENA.with_borrow_mut(|spare| {
+                if arena.capacity() > spare.capacity() {
+                    *spare = arena;
+                }
+            });
+        }
+    }
+}
+
 impl<'a> ArenaBatch<'a> {
     /// The text of a response.
     pub fn text(&'a self, text: &'a Text<'a>) -> &'a str {
@@ -48,7 +79,7 @@ impl<'a> ArenaBatch<'a> {
 /// caller then reports the error with the derived parser).
 pub fn parse_batch(bytes: &[u8]) -> Option<ArenaBatch<'_>> {
     let mut de = serde_json::Deserializer::from_slice(bytes);
-    let mut batch = ArenaBatch { arena: String::with_capacity(bytes.len()), ..Default::default() };
+    let mut batch = ArenaBatch { items: Vec::new(), config: None, arena: take_arena(bytes.len()) };
     BatchSeed { out: &mut batch }.deserialize(&mut de).ok()?;
     de.end().ok()?;
     Some(batch)
