@@ -8,17 +8,8 @@ fn cross(o: [f32; 2], a: [f32; 2], b: [f32; 2]) -> f32 {
     (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
 }
 
-/// Signed area (positive when counter-clockwise).
-pub fn signed_area(poly: &[[f32; 2]]) -> f32 {
-    let n = poly.len();
-    (0..n)
-        .map(|i| {
-            let (a, b) = (poly[i], poly[(i + 1) % n]);
-            a[0] * b[1] - b[0] * a[1]
-        })
-        .sum::<f32>()
-        * 0.5
-}
+/// Signed area (positive when counter-clockwise): the scene's own definition.
+pub use crate::scene::geometry::signed_area;
 
 /// Ear-clipping triangulation of a simple polygon (either orientation). The
 /// triangles are counter-clockwise. Degenerate input yields fewer triangles,
@@ -140,19 +131,10 @@ pub fn bounds(poly: &[[f32; 2]]) -> [[f32; 2]; 2] {
     [lo, hi]
 }
 
-/// Is `p` inside the simple polygon (even-odd rule)?
+/// Is `p` inside the simple polygon (even-odd rule)? The scene's own test,
+/// in this module's argument order.
 pub fn contains(poly: &[[f32; 2]], p: [f32; 2]) -> bool {
-    let n = poly.len();
-    let mut inside = false;
-    let mut j = n.wrapping_sub(1);
-    for i in 0..n {
-        let (a, b) = (poly[i], poly[j]);
-        if (a[1] > p[1]) != (b[1] > p[1]) && p[0] < (b[0] - a[0]) * (p[1] - a[1]) / (b[1] - a[1]) + a[0] {
-            inside = !inside;
-        }
-        j = i;
-    }
-    inside
+    crate::scene::geometry::point_in_polygon(p, poly)
 }
 
 #[cfg(test)]
