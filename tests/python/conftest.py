@@ -19,14 +19,7 @@ from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[2]
-
-
-def pigeon_bin() -> str:
-    path = os.environ.get("PIGEON_BIN", str(ROOT / "target" / "release" / "pigeon"))
-    if not Path(path).is_file():
-        pytest.fail(f"pigeon binary not found at {path} (build with `cargo build --release` or set PIGEON_BIN)")
-    return path
+from pigeon_cli import ROOT, pigeon_bin  # noqa: F401  (ROOT and pigeon_bin are used by the server tests too)
 
 
 def free_port() -> int:

@@ -4,21 +4,14 @@ episode-metrics.schema.json, plus the command-line behaviour users rely on
 (determinism, limits, clear errors, nothing half-written)."""
 
 import json
-import os
 import pathlib
 import subprocess
 
-import jsonschema
 import pytest
 
-ROOT = pathlib.Path(__file__).resolve().parents[2]
-BIN = os.environ.get("PIGEON_BIN", str(ROOT / "target" / "release" / "pigeon"))
+from pigeon_cli import ROOT, pigeon_bin, schema_validator as schema
 
-
-def schema(name):
-    s = json.loads((ROOT / "schemas" / name).read_text())
-    jsonschema.Draft202012Validator.check_schema(s)
-    return jsonschema.Draft202012Validator(s)
+BIN = pigeon_bin()
 
 
 def pigeon(*args, check=True):

@@ -3,21 +3,13 @@ schemas/distance-query.schema.json, with null (never a number) for an
 unreachable goal, and `pigeon scene bev` writes a PNG."""
 
 import json
-import os
 import subprocess
 from pathlib import Path
 
 import jsonschema
 import pytest
 
-ROOT = Path(__file__).resolve().parents[2]
-
-
-def pigeon_bin() -> str:
-    path = os.environ.get("PIGEON_BIN", str(ROOT / "target" / "release" / "pigeon"))
-    if not Path(path).is_file():
-        pytest.fail(f"pigeon binary not found at {path} (build with `cargo build --release` or set PIGEON_BIN)")
-    return path
+from pigeon_cli import ROOT, pigeon_bin
 
 
 def run(*args: str) -> subprocess.CompletedProcess:
