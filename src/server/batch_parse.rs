@@ -1,22 +1,27 @@
-//! The fast path for `POST /v1/rewards` bodies: responses that contain
-//! escapes (nearly all: every newline is one) are unescaped into one shared
-//! arena instead of one heap string each, which saves a malloc and a free per
-//! item on 2,560-item batches. Responses without escapes are borrowed from the
-//! body. Any body this parser refuses is parsed again by the derived
-//! `BatchRequest` to produce the error naming the item and field.
+//! Parsing `POST /v1/rewards` bodies. The scanner of `batch_scan` reads
+//! the common shape first, leaving escaped strings undecoded (see
+//! `json_string`); when it gives up, serde_json parses the body here, with
+//! responses that contain escapes decoded into one shared arena instead of
+//! one heap string each (a malloc and a free saved per item). Any body both
+//! refuse is parsed again by the derived `BatchRequest` to produce the error
+//! naming the item and field.
 
 use std::fmt;
 use std::ops::Range;
 
 use serde::de::{self, DeserializeSeed, Deserializer, IgnoredAny, MapAccess, SeqAccess, Visitor};
 
+use super::batch_scan::scan_batch;
 use super::ground_truth::GroundTruth;
+use super::json_string::{Escaped, JsonStr};
 
-/// A response's text: borrowed from the body, or a range of the arena.
+/// A response's text: borrowed from the body, a range of the arena (serde
+/// path), or the body's string with escapes not yet decoded (scanner).
 #[derive(Debug, Clone)]
 pub enum Text<'a> {
     Body(&'a str),
     Arena(Range<usize>),
+    Escaped(Escaped<'a>),
 }
 
 /// One parsed item.
@@ -66,11 +71,12 @@ impl Drop for ArenaBatch<'_> {
 }
 
 impl<'a> ArenaBatch<'a> {
-    /// The text of a response.
-    pub fn text(&'a self, text: &'a Text<'a>) -> &'a str {
+    /// The text of a response, for scoring.
+    pub fn text(&'a self, text: &'a Text<'a>) -> JsonStr<'a> {
         match text {
-            Text::Body(s) => s,
-            Text::Arena(range) => self.arena.get(range.clone()).unwrap_or(""),
+            Text::Body(s) => JsonStr::Plain(s),
+            Text::Arena(range) => JsonStr::Plain(self.arena.get(range.clone()).unwrap_or("")),
+            Text::Escaped(e) => JsonStr::Escaped(*e),
         }
     }
 }
@@ -78,8 +84,20 @@ impl<'a> ArenaBatch<'a> {
 /// Parse a batch body, or `None` when it is not a well-formed batch (the
 /// caller then reports the error with the derived parser).
 pub fn parse_batch(bytes: &[u8]) -> Option<ArenaBatch<'_>> {
-    let mut de = serde_json::Deserializer::from_slice(bytes);
     let mut batch = ArenaBatch { items: Vec::new(), config: None, arena: take_arena(bytes.len()) };
+    if scan_batch(bytes, &mut batch).is_some() {
+        return Some(batch);
+    }
+    // The scanner was not sure: serde decides, from scratch.
+    batch.items.clear();
+    batch.config = None;
+    batch.arena.clear();
+    parse_with_serde(bytes, batch)
+}
+
+/// The serde path alone, into an empty `batch`.
+fn parse_with_serde<'a>(bytes: &'a [u8], mut batch: ArenaBatch<'a>) -> Option<ArenaBatch<'a>> {
+    let mut de = serde_json::Deserializer::from_slice(bytes);
     BatchSeed { out: &mut batch }.deserialize(&mut de).ok()?;
     de.end().ok()?;
     Some(batch)
@@ -229,7 +247,7 @@ mod tests {
         let batch = parse_batch(body).unwrap();
         assert_eq!(batch.items.len(), 2);
         assert!(matches!(batch.items[0].response, Text::Body("plain")));
-        assert_eq!(batch.text(&batch.items[1].response), "a\nbé");
+        assert_eq!(batch.text(&batch.items[1].response).decoded(), "a\nbé");
         assert!(matches!(batch.items[1].ground_truth, GroundTruth::Document(_)));
         assert_eq!(batch.config.as_ref().unwrap()["format_weight"], 0.2);
     }
@@ -247,5 +265,149 @@ mod tests {
         ] {
             assert!(parse_batch(body).is_none(), "{}", String::from_utf8_lossy(body));
         }
+    }
+
+    /// The items of a batch as plain values, to compare the two paths.
+    fn flat(batch: &ArenaBatch<'_>) -> Vec<(String, GroundTruth<'static>)> {
+        let owned = |g: &GroundTruth<'_>| match g {
+            GroundTruth::Text(t) => GroundTruth::Text(std::borrow::Cow::Owned(t.to_string())),
+            GroundTruth::Escaped(t) => GroundTruth::Text(std::borrow::Cow::Owned(t.decode())),
+            GroundTruth::Document(d) => GroundTruth::Document(d.clone()),
+            GroundTruth::Other(o) => GroundTruth::Other(o),
+        };
+        batch.items.iter().map(|i| (batch.text(&i.response).decoded().into_owned(), owned(&i.ground_truth))).collect()
+    }
+
+    #[test]
+    fn scanner_agrees_with_serde() {
+        let targets = crate::server::workload::load_targets(std::path::Path::new("reward-tests/golden.jsonl")).unwrap();
+        let items = crate::server::workload::items(&targets, 40, 30, 3);
+        let generated = serde_json::to_vec(&serde_json::json!({"items": items, "config": null})).unwrap();
+        let pretty = serde_json::to_vec_pretty(&serde_json::json!({"items": items})).unwrap();
+        let bodies: Vec<&[u8]> = vec![
+            &generated,
+            &pretty,
+            br#" { "items" : [ ] } "#,
+            br#"{"items": [{"response": "a\u00e9\ud83d\ude00\/\b\f\r\t\"", "ground_truth": "{\"v\": 1}", "n": [1, {"x": "y"}]}], "extra": 2.5e3}"#,
+            br#"{"items": [{"ground_truth": 3, "response": "x"}, {"ground_truth": null, "response": ""}, {"ground_truth": {"v": 1}, "response": "\n"}]}"#,
+            br#"{"items": [{"response": "lone \ud800", "ground_truth": "g"}]}"#,
+            br#"{"items": [{"response": "bad \x", "ground_truth": "g"}]}"#,
+            b"{\"items\": [{\"response\": \"raw\ttab\", \"ground_truth\": \"g\"}]}",
+            b"{\"items\": [{\"response\": \"bad \xff\", \"ground_truth\": \"g\"}]}",
+            br#"{"items": [{"response": "a", "ground_truth": "g"},]}"#,
+            br#"{"items": [{"response": "a", "ground_truth": "g"}], "config": {"format_weight": 0.5}, "config": {}}"#,
+            br#"{"ite\u006ds": [{"response": "a", "ground_truth": "g"}]}"#,
+            br#"{"items": [{"response": "unterminated, "ground_truth": "g"}]"#,
+        ];
+        // The realistic bodies must take the fast path.
+        for body in [&generated, &pretty] {
+            assert!(paths_agree(body));
+        }
+        for body in bodies {
+            paths_agree(body);
+        }
+    }
+
+    /// Whether a body the scanner accepts gives what serde gives, and
+    /// `parse_batch` (scanner, then serde) always does; true if the scanner
+    /// accepted it.
+    fn paths_agree(body: &[u8]) -> bool {
+        let text = String::from_utf8_lossy(body);
+        let scanned = {
+            let mut b = ArenaBatch::default();
+            scan_batch(body, &mut b).map(|()| (flat(&b), b.config.clone()))
+        };
+        let serde = parse_with_serde(body, ArenaBatch::default()).map(|b| (flat(&b), b.config.clone()));
+        let accepted = scanned.is_some();
+        if let Some(scanned) = scanned {
+            assert_eq!(Some(scanned), serde, "{text}");
+        }
+        let both = parse_batch(body).map(|b| (flat(&b), b.config.clone()));
+        assert_eq!(both, serde, "{text}");
+        accepted
+    }
+
+    /// Random JSON string contents, heavy in what the scanner must get
+    /// right: quotes, backslashes, escapes of every kind (lone surrogates
+    /// and bad escapes included), raw control bytes and multi-byte text.
+    fn random_string(rng: &mut impl rand::Rng) -> String {
+        const PIECES: &[&str] = &[
+            "a", "Marker 3.", " ", "<answer>", "</think>", "\\n", "\\\"", "\\\\", "\\/", "\\t", "\\r", "\\b",
+            "\\f", "\\u00e9", "\\u20AC", "\\ud83d\\ude00", "\\ud800", "\\udc00x", "\\x", "\\u12", "é", "😀",
+            "\t", "\u{1}", "\"", "\\", "{\\\"v\\\": 1}",
+        ];
+        let n = rng.random_range(0..12);
+        (0..n).map(|_| PIECES[rng.random_range(0..PIECES.len())]).collect()
+    }
+
+    /// A random batch-like body: mostly well-formed, with random keys,
+    /// orders, duplicates, value types and whitespace.
+    fn random_body(rng: &mut impl rand::Rng) -> Vec<u8> {
+        let ws = |rng: &mut dyn rand::RngCore| [" ", "", "\n  ", "\t"][rand::Rng::random_range(rng, 0..4usize)];
+        let mut out = String::from(ws(rng));
+        out.push('{');
+        let mut fields = vec![];
+        let n_items = rng.random_range(0..5);
+        let mut items = vec![];
+        for _ in 0..n_items {
+            let mut keys = vec![];
+            if rng.random_bool(0.95) {
+                keys.push(format!("\"response\":{}\"{}\"", ws(rng), random_string(rng)));
+            }
+            if rng.random_bool(0.95) {
+                let gt = match rng.random_range(0..6) {
+                    0 => "{\"v\": 1, \"task\": \"floor_switch\", \"answer\": \"up\"}".to_string(),
+                    1 => ["null", "3", "[1, {\"a\": 2}]", "true"][rng.random_range(0..4)].to_string(),
+                    _ => format!("\"{}\"", random_string(rng)),
+                };
+                keys.push(format!("\"ground_truth\":{}{gt}", ws(rng)));
+            }
+            for _ in 0..rng.random_range(0..2) {
+                let key = ["response_length", "response", "ground_truth", "r\\u0065sponse", "x"][rng.random_range(0..5)];
+                keys.push(format!("\"{key}\": [\"{}\", 1.5e3]", random_string(rng)));
+            }
+            if rng.random_bool(0.5) {
+                keys.reverse();
+            }
+            items.push(format!("{{{}}}", keys.join(&format!(",{}", ws(rng)))));
+        }
+        fields.push(format!("\"items\":{}[{}]", ws(rng), items.join(",")));
+        if rng.random_bool(0.3) {
+            fields.push(["\"config\": {\"format_weight\": 0.3}", "\"config\": null", "\"extra\": \"x\"", "\"items\": []"][rng.random_range(0..4)].to_string());
+        }
+        if rng.random_bool(0.5) {
+            fields.reverse();
+        }
+        out.push_str(&fields.join(","));
+        out.push('}');
+        out.push_str(ws(rng));
+        let mut bytes = out.into_bytes();
+        // Sometimes damage it: a byte changed, dropped or inserted, or the end cut.
+        if rng.random_bool(0.3) && !bytes.is_empty() {
+            let at = rng.random_range(0..bytes.len());
+            match rng.random_range(0..4) {
+                0 => bytes[at] = [b'"', b'\\', b'{', b']', b',', 0x01, 0xff, b'u'][rng.random_range(0..8)],
+                1 => {
+                    bytes.remove(at);
+                }
+                2 => bytes.insert(at, [b'"', b'\\', b' ', b':'][rng.random_range(0..4)]),
+                _ => bytes.truncate(at),
+            }
+        }
+        bytes
+    }
+
+    #[test]
+    fn scanner_agrees_with_serde_on_generated_bodies() {
+        use rand::SeedableRng;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        let (mut accepted, mut total) = (0, 0);
+        for _ in 0..100_000 {
+            let body = random_body(&mut rng);
+            accepted += usize::from(paths_agree(&body));
+            total += 1;
+        }
+        // The generator must exercise both outcomes, or the test shows little.
+        assert!(accepted > total / 20 && accepted < total * 19 / 20, "scanner accepted {accepted} of {total}");
     }
 }

@@ -6,8 +6,9 @@
 //! `serde_json` parse; only a failing body is parsed a second time with
 //! `serde_path_to_error` to find the item index and field of the error.
 
-use axum::body::Bytes;
+use axum::RequestExt;
 use axum::extract::{FromRequest, Request};
+use http_body_util::BodyExt;
 use axum::http::{StatusCode, header};
 use serde::de::DeserializeOwned;
 use serde::Deserialize;
@@ -16,12 +17,12 @@ use super::error::{ApiError, ErrorCode};
 
 /// The raw bytes of a request whose Content-Type is JSON, within the body limit.
 #[derive(Debug)]
-pub struct JsonBytes(pub Bytes);
+pub struct JsonBytes(pub PooledBody);
 
 impl<S: Send + Sync> FromRequest<S> for JsonBytes {
     type Rejection = ApiError;
 
-    async fn from_request(req: Request, state: &S) -> Result<Self, ApiError> {
+    async fn from_request(req: Request, _state: &S) -> Result<Self, ApiError> {
         if !is_json_content_type(req.headers().get(header::CONTENT_TYPE)) {
             return Err(ApiError::new(
                 StatusCode::UNSUPPORTED_MEDIA_TYPE,
@@ -29,17 +30,109 @@ impl<S: Send + Sync> FromRequest<S> for JsonBytes {
                 "expected Content-Type: application/json",
             ));
         }
-        Bytes::from_request(req, state).await.map(JsonBytes).map_err(|rejection| {
-            if rejection.status() == StatusCode::PAYLOAD_TOO_LARGE {
-                ApiError::new(
-                    StatusCode::PAYLOAD_TOO_LARGE,
-                    ErrorCode::PayloadTooLarge,
-                    "request body exceeds the server's max_body_bytes; split the batch or raise the limit",
-                )
-            } else {
-                ApiError::bad_request(ErrorCode::InvalidJson, format!("could not read the request body: {rejection}"))
+        let declared = req
+            .headers()
+            .get(header::CONTENT_LENGTH)
+            .and_then(|v| v.to_str().ok())
+            .and_then(|v| v.parse::<usize>().ok())
+            .unwrap_or(0);
+        // The DefaultBodyLimit layer's limit, enforced by the body itself.
+        let mut body = req.into_limited_body();
+        let mut buffer = PooledBody::with_capacity(declared);
+        while let Some(frame) = body.frame().await {
+            let frame = frame.map_err(|e| body_error(&e))?;
+            if let Ok(data) = frame.into_data() {
+                buffer.bytes.extend_from_slice(&data);
             }
-        })
+        }
+        Ok(JsonBytes(buffer))
+    }
+}
+
+/// A failed body read: 413 when the body limit was hit, else 400.
+fn body_error(error: &axum::Error) -> ApiError {
+    let mut source: Option<&(dyn std::error::Error + 'static)> = Some(error);
+    while let Some(e) = source {
+        if e.is::<http_body_util::LengthLimitError>() {
+            return ApiError::new(
+                StatusCode::PAYLOAD_TOO_LARGE,
+                ErrorCode::PayloadTooLarge,
+                "request body exceeds the server's max_body_bytes; split the batch or raise the limit",
+            );
+        }
+        source = e.source();
+    }
+    ApiError::bad_request(ErrorCode::InvalidJson, format!("could not read the request body: {error}"))
+}
+
+/// A request body in a buffer that goes back to a process-wide pool when
+/// dropped.
+///
+/// A 2,560-item batch is 3.6 MB: a fresh buffer that size is mapped anew by
+/// the allocator for every request and costs a zeroed page fault per 4 KiB
+/// on first touch (≈ 4 % of the server's CPU in the 8-client benchmark).
+/// Reused buffers are already mapped. Only large bodies use the pool; the
+/// pool keeps at most `POOL_BYTES` in all.
+#[derive(Debug, Default)]
+pub struct PooledBody {
+    bytes: Vec<u8>,
+}
+
+/// Bodies declared at least this large take their buffer from the pool.
+const POOL_MIN_BYTES: usize = 64 << 10;
+/// Buffers larger than this are freed rather than kept.
+const POOL_MAX_BUFFER: usize = 32 << 20;
+/// Total capacity the pool keeps.
+const POOL_BYTES: usize = 96 << 20;
+/// Preallocation is capped so that a lying Content-Length reserves little
+/// (the body limit still stops the read).
+const MAX_PREALLOCATION: usize = 64 << 20;
+
+static POOL: std::sync::Mutex<Vec<Vec<u8>>> = std::sync::Mutex::new(Vec::new());
+
+impl PooledBody {
+    /// An empty body with room for `declared` bytes.
+    fn with_capacity(declared: usize) -> Self {
+        let want = declared.min(MAX_PREALLOCATION);
+        if want < POOL_MIN_BYTES {
+            return Self { bytes: Vec::with_capacity(want) };
+        }
+        let reused = POOL.lock().ok().and_then(|mut pool| {
+            // The smallest buffer that fits, else none (growing one would copy).
+            let best = (0..pool.len()).filter(|&i| pool[i].capacity() >= want).min_by_key(|&i| pool[i].capacity())?;
+            Some(pool.swap_remove(best))
+        });
+        Self { bytes: reused.unwrap_or_else(|| Vec::with_capacity(want)) }
+    }
+}
+
+impl std::ops::Deref for PooledBody {
+    type Target = [u8];
+    fn deref(&self) -> &[u8] {
+        &self.bytes
+    }
+}
+
+impl From<Vec<u8>> for PooledBody {
+    fn from(bytes: Vec<u8>) -> Self {
+        Self { bytes }
+    }
+}
+
+impl Drop for PooledBody {
+    fn drop(&mut self) {
+        let capacity = self.bytes.capacity();
+        if !(POOL_MIN_BYTES..=POOL_MAX_BUFFER).contains(&capacity) {
+            return;
+        }
+        if let Ok(mut pool) = POOL.lock() {
+            let kept: usize = pool.iter().map(Vec::capacity).sum();
+            if kept + capacity <= POOL_BYTES {
+                let mut bytes = std::mem::take(&mut self.bytes);
+                bytes.clear();
+                pool.push(bytes);
+            }
+        }
     }
 }
 

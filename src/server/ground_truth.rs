@@ -11,6 +11,7 @@ use std::fmt;
 
 use serde::de::{self, Deserialize, Deserializer, IgnoredAny, MapAccess, SeqAccess, Visitor};
 
+use super::json_string::Escaped;
 use crate::reward::{Answer, AnswerError, parse_answer};
 
 /// One ground truth of a request.
@@ -18,6 +19,10 @@ use crate::reward::{Answer, AnswerError, parse_answer};
 pub enum GroundTruth<'a> {
     /// The answer JSON as text.
     Text(Cow<'a, str>),
+    /// The answer JSON as a JSON string with its escapes not yet decoded
+    /// (the batch scanner's form; decoded once per distinct ground truth,
+    /// and compared undecoded to find the n rollouts of one prompt).
+    Escaped(Escaped<'a>),
     /// The answer document already decoded.
     Document(serde_json::Value),
     /// Any other JSON type (kept so the error can name the item; the type found).
@@ -38,6 +43,7 @@ impl GroundTruth<'_> {
     pub fn parse(&self) -> Result<Answer, GroundTruthError> {
         match self {
             GroundTruth::Text(text) => parse_answer(text).map_err(GroundTruthError::Answer),
+            GroundTruth::Escaped(text) => parse_answer(&text.decode()).map_err(GroundTruthError::Answer),
             GroundTruth::Document(doc) => parse_answer(&doc.to_string()).map_err(GroundTruthError::Answer),
             GroundTruth::Other(found) => Err(GroundTruthError::NotAnswer(found)),
         }

@@ -7,12 +7,14 @@
 
 pub mod admission;
 pub mod batch_parse;
+mod batch_scan;
 pub mod bench;
 pub mod body;
 pub mod chat_template;
 pub mod config;
 pub mod error;
 pub mod ground_truth;
+pub mod json_string;
 pub mod load;
 pub mod routes;
 pub mod scoring;

@@ -11,13 +11,15 @@ use rayon::prelude::*;
 
 use super::error::{ApiError, ErrorCode};
 use super::ground_truth::{GroundTruth, GroundTruthError};
+use super::json_string::JsonStr;
 use super::telemetry::TaskTotals;
 use crate::reward::{Answer, RewardConfig, Score, score};
 
 /// One pair to score, borrowed from the request.
 #[derive(Debug, Clone, Copy)]
 pub struct Pair<'r, 'a> {
-    pub response: &'r str,
+    /// Decoded by the worker that scores it, when it has escapes.
+    pub response: JsonStr<'r>,
     pub ground_truth: &'r GroundTruth<'a>,
 }
 
@@ -75,6 +77,7 @@ fn score_chunk(pairs: &[Pair<'_, '_>], offset: usize, config: &RewardConfig) -> 
     let mut scores = Vec::with_capacity(pairs.len());
     let mut by_task: Vec<(&'static str, (u64, f64))> = Vec::new();
     let mut previous: Option<(&GroundTruth, Answer)> = None;
+    let mut decoded = String::new();
     for (i, pair) in pairs.iter().enumerate() {
         let reuse = matches!(&previous, Some((gt, _)) if *gt == pair.ground_truth);
         if !reuse {
@@ -82,7 +85,15 @@ fn score_chunk(pairs: &[Pair<'_, '_>], offset: usize, config: &RewardConfig) -> 
             previous = Some((pair.ground_truth, answer));
         }
         let Some((_, answer)) = &previous else { continue };
-        let s = score(pair.response, answer, config);
+        let response = match pair.response {
+            JsonStr::Plain(text) => text,
+            JsonStr::Escaped(text) => {
+                decoded.clear();
+                text.decode_into(&mut decoded);
+                &decoded
+            }
+        };
+        let s = score(response, answer, config);
         let task = answer.task().as_str();
         match by_task.iter_mut().find(|(t, _)| *t == task) {
             Some((_, (n, sum))) => {

@@ -6,11 +6,11 @@ pub mod rewards;
 
 use std::sync::Arc;
 
-use axum::body::Bytes;
 use axum::http::{HeaderValue, StatusCode, header};
 use axum::response::{IntoResponse, Response};
 use serde::Serialize;
 
+use super::body::PooledBody;
 use super::error::{ApiError, ErrorCode};
 use super::state::AppState;
 
@@ -18,7 +18,7 @@ use super::state::AppState;
 /// blocking pool (with the closure told to use all cores) for large ones, so
 /// that a 2,560-item batch never stalls the async workers. Large bodies are
 /// taken in arrival order through `AppState::large_body_gate`.
-pub(crate) async fn run_sized<F>(app: Arc<AppState>, body: Bytes, work: F) -> Result<Response, ApiError>
+pub(crate) async fn run_sized<F>(app: Arc<AppState>, body: PooledBody, work: F) -> Result<Response, ApiError>
 where
     F: FnOnce(&AppState, &[u8], bool) -> Result<Response, ApiError> + Send + 'static,
 {

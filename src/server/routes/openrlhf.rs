@@ -16,6 +16,7 @@ use super::{json_response, run_sized};
 use crate::server::body::{JsonBytes, parse};
 use crate::server::error::{ApiError, ErrorCode};
 use crate::server::ground_truth::GroundTruth;
+use crate::server::json_string::JsonStr;
 use crate::server::scoring::{Origin, Pair, score_pairs};
 use crate::server::state::AppState;
 
@@ -79,7 +80,7 @@ pub async fn get_reward(State(app): State<Arc<AppState>>, JsonBytes(body): JsonB
         let pairs: Vec<Pair> = responses
             .iter()
             .zip(&request.labels)
-            .map(|(response, label)| Pair { response, ground_truth: label })
+            .map(|(response, label)| Pair { response: JsonStr::Plain(response), ground_truth: label })
             .collect();
         let origin = Origin { field: "labels", indexed: true };
         let scores = score_pairs(&pairs, &app.reward, origin, parallel, &app.totals)?;

@@ -13,6 +13,7 @@ use crate::server::body::{JsonBytes, parse};
 use crate::server::batch_parse::parse_batch;
 use crate::server::error::{ApiError, ErrorCode};
 use crate::server::ground_truth::GroundTruth;
+use crate::server::json_string::JsonStr;
 use crate::server::scoring::{Origin, Pair, score_pairs};
 use crate::server::state::AppState;
 
@@ -82,7 +83,7 @@ pub async fn reward(State(app): State<Arc<AppState>>, JsonBytes(body): JsonBytes
     run_sized(app, body, |app, bytes, _parallel| {
         let request: SingleRequest = parse(bytes, &[])?;
         let config = app.request_config(request.config.as_ref())?;
-        let pair = [Pair { response: &request.response, ground_truth: &request.ground_truth }];
+        let pair = [Pair { response: JsonStr::Plain(&request.response), ground_truth: &request.ground_truth }];
         let origin = Origin { field: "ground_truth", indexed: false };
         let mut results = score_pairs(&pair, &config, origin, false, &app.totals)?;
         match results.pop() {
