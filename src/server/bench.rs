@@ -47,9 +47,14 @@ pub struct RewardBenchArgs {
     /// Concurrent clients in the latency phase.
     #[arg(long, default_value_t = 8)]
     pub latency_clients: usize,
-    /// Batches each latency client sends.
-    #[arg(long, default_value_t = 25)]
+    /// Batches each latency client sends and times.
+    #[arg(long, default_value_t = 50)]
     pub latency_rounds: usize,
+    /// Batches each latency client sends first, untimed: opening its
+    /// connection and letting the clients fall into their steady rotation
+    /// (they all start at the same instant).
+    #[arg(long, default_value_t = 2)]
+    pub warmup_rounds: usize,
     /// The pure-Python reference scorer to compare with.
     #[arg(long, default_value = "integrations/reference/pigeon_reference.py")]
     pub reference: PathBuf,
@@ -216,7 +221,11 @@ async fn run_speed(args: &RewardBenchArgs, targets: &[workload::Target], base: &
     let mut tasks = Vec::new();
     for c in 0..clients {
         let (client, url, bodies, rounds, bar) = (client.clone(), url.clone(), bodies.clone(), args.latency_rounds, bar.clone());
+        let warmup = args.warmup_rounds;
         tasks.push(tokio::spawn(async move {
+            for r in 0..warmup {
+                post_batch(&client, &url, &bodies[(c + r) % bodies.len()]).await?;
+            }
             let mut samples = Vec::with_capacity(rounds);
             for r in 0..rounds {
                 let t = Instant::now();

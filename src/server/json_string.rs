@@ -130,17 +130,39 @@ fn hex4(digits: &[u8]) -> Option<u32> {
 ///
 /// Runs between escapes are short (a response has a newline every ~70
 /// bytes, a ground truth an escaped quote every few), too short for
-/// `memchr2`'s set-up to pay off, so this tests 8 bytes at a time in a
-/// `u64` (SWAR, safe and portable): a byte of `x ^ splat(c)` is zero where
-/// `x` has `c`, and `(v - 0x01..) & !v & 0x80..` sets the top bit of the
-/// lowest zero byte of `v` exactly (borrows only create false positives
-/// above it), so the lowest set bit of the two tests ORed is the answer.
+/// `memchr2`'s set-up to pay off, so this tests 16 bytes at a time with
+/// SSE2 (part of every x86_64 CPU), inline; elsewhere 8 at a time in a `u64`.
 fn find_quote_or_backslash(b: &[u8]) -> Option<usize> {
-    const ONES: u64 = 0x0101_0101_0101_0101;
-    const HIGHS: u64 = 0x8080_8080_8080_8080;
-    const QUOTES: u64 = ONES * b'"' as u64;
-    const BACKSLASHES: u64 = ONES * b'\\' as u64;
-    let zero_bytes = |v: u64| v.wrapping_sub(ONES) & !v & HIGHS;
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::{__m128i, _mm_cmpeq_epi8, _mm_loadu_si128, _mm_movemask_epi8, _mm_or_si128, _mm_set1_epi8};
+        let mut chunks = b.chunks_exact(16);
+        let mut offset = 0;
+        for chunk in &mut chunks {
+            // SAFETY: SSE2 is in the x86_64 baseline, and the unaligned load
+            // reads exactly the 16 bytes of `chunk`.
+            let mask = unsafe {
+                let v = _mm_loadu_si128(chunk.as_ptr().cast::<__m128i>());
+                let quote = _mm_cmpeq_epi8(v, _mm_set1_epi8(b'"' as i8));
+                let backslash = _mm_cmpeq_epi8(v, _mm_set1_epi8(b'\\' as i8));
+                _mm_movemask_epi8(_mm_or_si128(quote, backslash))
+            };
+            if mask != 0 {
+                return Some(offset + mask.trailing_zeros() as usize);
+            }
+            offset += 16;
+        }
+        find_in_words(chunks.remainder()).map(|p| offset + p)
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    find_in_words(b)
+}
+
+/// [`find_quote_or_backslash`] 8 bytes at a time in a `u64` (SWAR): a byte
+/// of `x ^ splat(c)` is zero where `x` has `c`, and [`zero_bytes`] marks
+/// the lowest zero byte exactly (borrows only create false positives above
+/// it), so the lowest set bit of the two tests ORed is the answer.
+fn find_in_words(b: &[u8]) -> Option<usize> {
     let mut chunks = b.chunks_exact(8);
     let mut offset = 0;
     for chunk in &mut chunks {
@@ -152,6 +174,16 @@ fn find_quote_or_backslash(b: &[u8]) -> Option<usize> {
         offset += 8;
     }
     chunks.remainder().iter().position(|&c| c == b'"' || c == b'\\').map(|p| offset + p)
+}
+
+const ONES: u64 = 0x0101_0101_0101_0101;
+const HIGHS: u64 = 0x8080_8080_8080_8080;
+const QUOTES: u64 = ONES * b'"' as u64;
+const BACKSLASHES: u64 = ONES * b'\\' as u64;
+
+/// The top bit of each zero byte of `v`, exact for the lowest one.
+fn zero_bytes(v: u64) -> u64 {
+    v.wrapping_sub(ONES) & !v & HIGHS
 }
 
 /// Whether `b` holds a control byte (which JSON forbids raw in a string).
