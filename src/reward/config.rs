@@ -43,10 +43,13 @@ pub struct ConfigError {
     pub message: String,
 }
 
+/// EasyR1's format weight, the default.
+pub const DEFAULT_FORMAT_WEIGHT: f64 = 0.1;
+
 impl Default for RewardConfig {
     fn default() -> Self {
         RewardConfig {
-            format_weight: 0.1,
+            format_weight: DEFAULT_FORMAT_WEIGHT,
             think_tag: "think".to_string(),
             answer_tag: "answer".to_string(),
             selection_mode: SelectionMode::Soft,

@@ -56,7 +56,7 @@ pub fn score(response: &str, answer: &Answer, cfg: &RewardConfig) -> Score {
     let accuracy = clamp_unit(accuracy, 0.0);
     let format = if structure.format_ok { 1.0 } else { 0.0 };
     // A config that skipped validation must still give scores in [0, 1].
-    let w = clamp_unit(cfg.format_weight, RewardConfig::default().format_weight);
+    let w = clamp_unit(cfg.format_weight, config::DEFAULT_FORMAT_WEIGHT);
     Score {
         overall: (1.0 - w) * accuracy + w * format,
         accuracy,

@@ -57,7 +57,8 @@ pub(crate) fn read_structure<'a>(response: &'a str, think: &str, answer: &str) -
     let mut fallback_close: Option<usize> = None;
 
     let mut pos = 0usize;
-    while let Some(off) = response[pos..].find('<') {
+    // memchr's SIMD search: a response is ~1.4 KB with a handful of `<`.
+    while let Some(off) = memchr::memchr(b'<', &bytes[pos..]) {
         let start = pos + off;
         let Some((tag, end)) = tag_at(bytes, start, think.as_bytes(), answer.as_bytes()) else {
             pos = start + 1;
