@@ -298,6 +298,10 @@ mod tests {
             br#"{"items": [{"response": "a", "ground_truth": "g"}], "config": {"format_weight": 0.5}, "config": {}}"#,
             br#"{"ite\u006ds": [{"response": "a", "ground_truth": "g"}]}"#,
             br#"{"items": [{"response": "unterminated, "ground_truth": "g"}]"#,
+            // A ground truth that starts like the last one and is followed by junk
+            // that would read as the rest of the item after the last one's length.
+            br#"{"items": [{"response": "r", "ground_truth": "ab"}, {"ground_truth": "abX,"response": "r"}]}"#,
+            br#"{"items": [{"response": "r", "ground_truth": "a\b"}, {"ground_truth": "a\b", "response": "r"}]}"#,
         ];
         // The realistic bodies must take the fast path.
         for body in [&generated, &pretty] {
@@ -349,6 +353,7 @@ mod tests {
         let mut fields = vec![];
         let n_items = rng.random_range(0..5);
         let mut items = vec![];
+        let mut last_gt = String::new();
         for _ in 0..n_items {
             let mut keys = vec![];
             if rng.random_bool(0.95) {
@@ -358,8 +363,22 @@ mod tests {
                 let gt = match rng.random_range(0..6) {
                     0 => "{\"v\": 1, \"task\": \"floor_switch\", \"answer\": \"up\"}".to_string(),
                     1 => ["null", "3", "[1, {\"a\": 2}]", "true"][rng.random_range(0..4)].to_string(),
+                    // The same string as the last item's (n rollouts), or one
+                    // that starts the same and goes on or stops short.
+                    2 | 3 => match rng.random_range(0..3) {
+                        0 => last_gt.clone(),
+                        1 => format!("{}{}\"", last_gt.trim_end_matches('"'), random_string(rng)),
+                        _ => {
+                            let chars: Vec<char> = last_gt.chars().collect();
+                            let keep = chars.len().saturating_sub(2).max(1);
+                            format!("{}\"", chars[..keep.min(chars.len())].iter().collect::<String>())
+                        }
+                    },
                     _ => format!("\"{}\"", random_string(rng)),
                 };
+                if gt.starts_with('"') {
+                    last_gt = gt.clone();
+                }
                 keys.push(format!("\"ground_truth\":{}{gt}", ws(rng)));
             }
             for _ in 0..rng.random_range(0..2) {

@@ -15,15 +15,14 @@ use serde::de::IgnoredAny;
 
 use super::batch_parse::{ArenaBatch, ArenaItem, Text};
 use super::ground_truth::GroundTruth;
-use super::json_string::{JsonStr, has_control, scan_string};
+use super::json_string::{JsonStr, scan_string};
 
 /// Fill `out` (empty) from `b`, or `None` to let serde decide.
 pub fn scan_batch<'a>(b: &'a [u8], out: &mut ArenaBatch<'a>) -> Option<()> {
     // One pass over the whole body instead of one per string: invalid UTF-8
-    // anywhere is an error for serde too, and a body without control bytes
-    // (compact JSON) has none inside its strings.
+    // anywhere is an error for serde too.
     let text = std::str::from_utf8(b).ok()?;
-    let mut s = Scanner { b, text, pos: 0, check_controls: has_control(b) };
+    let mut s = Scanner { b, text, pos: 0, last_ground_truth: None };
     s.expect(b'{')?;
     let (mut items, mut config) = (false, false);
     if !s.eat(b'}') {
@@ -57,8 +56,8 @@ struct Scanner<'a> {
     /// The same bytes, checked UTF-8.
     text: &'a str,
     pos: usize,
-    /// The body has control bytes, so each string run must be checked.
-    check_controls: bool,
+    /// The last string ground truth: its contents as written, and its value.
+    last_ground_truth: Option<(&'a str, GroundTruth<'a>)>,
 }
 
 impl<'a> Scanner<'a> {
@@ -85,9 +84,33 @@ impl<'a> Scanner<'a> {
 
     /// The rest of a string whose opening quote was taken.
     fn string(&mut self) -> Option<JsonStr<'a>> {
-        let (s, end) = scan_string(self.text, self.pos, self.check_controls)?;
+        let (s, end) = scan_string(self.text, self.pos)?;
         self.pos = end;
         Some(s)
+    }
+
+    /// The rest of a string ground truth whose opening quote was taken.
+    ///
+    /// GRPO sends the n rollouts of a prompt one after another with the
+    /// same ground truth, so one equal to the last, byte for byte up to a
+    /// closing quote, is taken without scanning its escapes again. The
+    /// contents were a whole valid string, which cannot end inside an
+    /// escape, so that quote closes this string too.
+    fn string_ground_truth(&mut self) -> Option<GroundTruth<'a>> {
+        if let Some((raw, value)) = &self.last_ground_truth {
+            let end = self.pos + raw.len();
+            if self.b.get(end) == Some(&b'"') && self.b.get(self.pos..end) == Some(raw.as_bytes()) {
+                self.pos = end + 1;
+                return Some(value.clone());
+            }
+        }
+        let start = self.pos;
+        let value = match self.string()? {
+            JsonStr::Plain(text) => GroundTruth::Text(Cow::Borrowed(text)),
+            JsonStr::Escaped(text) => GroundTruth::Escaped(text),
+        };
+        self.last_ground_truth = Some((self.text.get(start..self.pos - 1)?, value.clone()));
+        Some(value)
     }
 
     /// An object key without escapes and its colon.
@@ -138,10 +161,7 @@ impl<'a> Scanner<'a> {
                     }
                     "ground_truth" if ground_truth.is_none() => {
                         ground_truth = Some(if self.eat(b'"') {
-                            match self.string()? {
-                                JsonStr::Plain(text) => GroundTruth::Text(Cow::Borrowed(text)),
-                                JsonStr::Escaped(text) => GroundTruth::Escaped(text),
-                            }
+                            self.string_ground_truth()?
                         } else {
                             self.value::<GroundTruth<'a>>()?
                         });

@@ -42,7 +42,7 @@ impl<'a> Escaped<'a> {
     pub fn decode_into(&self, out: &mut String) {
         let b = self.0.as_bytes();
         let mut pos = 0;
-        while let Some(off) = find_quote_or_backslash(&b[pos..]) {
+        while let Some(off) = find_special(&b[pos..]) {
             out.push_str(self.0.get(pos..pos + off).unwrap_or(""));
             let Some((c, len)) = escape_at(&b[pos + off + 1..]) else {
                 // Unreachable for a scanned string; stop rather than guess.
@@ -64,26 +64,27 @@ impl<'a> Escaped<'a> {
 
 /// Scan the string whose opening quote is at `text[start - 1]`: its
 /// contents and the index just past its closing quote, or `None` if it is
-/// not a valid JSON string (bad or lone-surrogate escape, unterminated, or a
-/// raw control byte when `check_controls`; `text` is already valid UTF-8).
-pub fn scan_string(text: &str, start: usize, check_controls: bool) -> Option<(JsonStr<'_>, usize)> {
+/// not a valid JSON string (a bad or lone-surrogate escape, a raw control
+/// byte, or no end; `text` is already valid UTF-8).
+pub fn scan_string(text: &str, start: usize) -> Option<(JsonStr<'_>, usize)> {
     let b = text.as_bytes();
     let mut pos = start;
     let mut escaped = false;
     loop {
-        let off = find_quote_or_backslash(b.get(pos..)?)?;
-        if check_controls && has_control(&b[pos..pos + off]) {
-            return None;
+        pos += find_special(b.get(pos..)?)?;
+        match b[pos] {
+            b'"' => {
+                let contents = text.get(start..pos)?;
+                let s = if escaped { JsonStr::Escaped(Escaped(contents)) } else { JsonStr::Plain(contents) };
+                return Some((s, pos + 1));
+            }
+            b'\\' => {
+                escaped = true;
+                let (_, len) = escape_at(&b[pos + 1..])?;
+                pos += 1 + len;
+            }
+            _ => return None,
         }
-        pos += off;
-        if b[pos] == b'"' {
-            let contents = text.get(start..pos)?;
-            let s = if escaped { JsonStr::Escaped(Escaped(contents)) } else { JsonStr::Plain(contents) };
-            return Some((s, pos + 1));
-        }
-        escaped = true;
-        let (_, len) = escape_at(&b[pos + 1..])?;
-        pos += 1 + len;
     }
 }
 
@@ -126,16 +127,19 @@ fn hex4(digits: &[u8]) -> Option<u32> {
     digits.iter().try_fold(0, |code, &d| Some(code * 16 + (d as char).to_digit(16)?))
 }
 
-/// The first `"` or `\\` in `b`.
+/// The first byte of `b` that ends a run of plain string text: `"`, `\\`
+/// or a control byte (below 0x20, which JSON forbids raw in a string).
 ///
 /// Runs between escapes are short (a response has a newline every ~70
 /// bytes, a ground truth an escaped quote every few), too short for
 /// `memchr2`'s set-up to pay off, so this tests 16 bytes at a time with
 /// SSE2 (part of every x86_64 CPU), inline; elsewhere 8 at a time in a `u64`.
-fn find_quote_or_backslash(b: &[u8]) -> Option<usize> {
+fn find_special(b: &[u8]) -> Option<usize> {
     #[cfg(target_arch = "x86_64")]
     {
-        use std::arch::x86_64::{__m128i, _mm_cmpeq_epi8, _mm_loadu_si128, _mm_movemask_epi8, _mm_or_si128, _mm_set1_epi8};
+        use std::arch::x86_64::{
+            __m128i, _mm_cmpeq_epi8, _mm_loadu_si128, _mm_max_epu8, _mm_movemask_epi8, _mm_or_si128, _mm_set1_epi8,
+        };
         let mut chunks = b.chunks_exact(16);
         let mut offset = 0;
         for chunk in &mut chunks {
@@ -145,7 +149,9 @@ fn find_quote_or_backslash(b: &[u8]) -> Option<usize> {
                 let v = _mm_loadu_si128(chunk.as_ptr().cast::<__m128i>());
                 let quote = _mm_cmpeq_epi8(v, _mm_set1_epi8(b'"' as i8));
                 let backslash = _mm_cmpeq_epi8(v, _mm_set1_epi8(b'\\' as i8));
-                _mm_movemask_epi8(_mm_or_si128(quote, backslash))
+                // x < 0x20 unsigned  <=>  max(x, 0x1f) == 0x1f
+                let control = _mm_cmpeq_epi8(_mm_max_epu8(v, _mm_set1_epi8(0x1f)), _mm_set1_epi8(0x1f));
+                _mm_movemask_epi8(_mm_or_si128(_mm_or_si128(quote, backslash), control))
             };
             if mask != 0 {
                 return Some(offset + mask.trailing_zeros() as usize);
@@ -158,22 +164,27 @@ fn find_quote_or_backslash(b: &[u8]) -> Option<usize> {
     find_in_words(b)
 }
 
-/// [`find_quote_or_backslash`] 8 bytes at a time in a `u64` (SWAR): a byte
-/// of `x ^ splat(c)` is zero where `x` has `c`, and [`zero_bytes`] marks
-/// the lowest zero byte exactly (borrows only create false positives above
-/// it), so the lowest set bit of the two tests ORed is the answer.
+/// [`find_special`] 8 bytes at a time in a `u64` (SWAR): `(v - splat(n)) &
+/// !v & 0x80..` marks the lowest byte of `v` below `n` exactly (n <= 0x80;
+/// borrows only create false positives above it), and a byte of `x ^
+/// splat(c)` is zero where `x` has `c`; the lowest mark of the three tests
+/// ORed is the answer.
 fn find_in_words(b: &[u8]) -> Option<usize> {
     let mut chunks = b.chunks_exact(8);
     let mut offset = 0;
     for chunk in &mut chunks {
         let x = u64::from_le_bytes(chunk.try_into().unwrap_or([0; 8]));
-        let found = zero_bytes(x ^ QUOTES) | zero_bytes(x ^ BACKSLASHES);
+        let found = below(x ^ QUOTES, 1) | below(x ^ BACKSLASHES, 1) | below(x, 0x20);
         if found != 0 {
             return Some(offset + (found.trailing_zeros() / 8) as usize);
         }
         offset += 8;
     }
-    chunks.remainder().iter().position(|&c| c == b'"' || c == b'\\').map(|p| offset + p)
+    chunks.remainder().iter().position(|&c| is_special(c)).map(|p| offset + p)
+}
+
+fn is_special(c: u8) -> bool {
+    c == b'"' || c == b'\\' || c < 0x20
 }
 
 const ONES: u64 = 0x0101_0101_0101_0101;
@@ -181,15 +192,9 @@ const HIGHS: u64 = 0x8080_8080_8080_8080;
 const QUOTES: u64 = ONES * b'"' as u64;
 const BACKSLASHES: u64 = ONES * b'\\' as u64;
 
-/// The top bit of each zero byte of `v`, exact for the lowest one.
-fn zero_bytes(v: u64) -> u64 {
-    v.wrapping_sub(ONES) & !v & HIGHS
-}
-
-/// Whether `b` holds a control byte (which JSON forbids raw in a string).
-pub fn has_control(b: &[u8]) -> bool {
-    // A fold per chunk rather than `any` so that the compiler vectorizes it.
-    b.chunks(4096).any(|chunk| chunk.iter().fold(false, |found, &x| found | (x < 0x20)))
+/// The top bit of each byte of `v` below `n`, exact for the lowest one.
+fn below(v: u64, n: u8) -> u64 {
+    v.wrapping_sub(ONES * n as u64) & !v & HIGHS
 }
 
 #[cfg(test)]
@@ -197,27 +202,36 @@ mod tests {
     use super::*;
 
     fn scan(body: &str) -> Option<(JsonStr<'_>, usize)> {
-        scan_string(body, 1, true)
+        scan_string(body, 1)
     }
 
     #[test]
-    fn finds_every_position_of_quote_and_backslash() {
-        for len in 0..40 {
-            for at in 0..len {
-                for c in [b'"', b'\\'] {
-                    let mut b = vec![b'a'; len];
-                    b[at] = c;
-                    assert_eq!(find_quote_or_backslash(&b), Some(at), "len {len} at {at}");
-                    // Bytes that differ from the targets by one bit or a borrow.
-                    b[at] = c ^ 1;
-                    assert_eq!(find_quote_or_backslash(&b), None);
+    fn finders_agree_with_a_byte_by_byte_search() {
+        // Every byte value at every position of short runs, over fillers
+        // next to the boundaries (0x1f/0x20, 0x21/0x23, 0x5b/0x5d, 0x7f/0x80, 0xff).
+        for filler in [b'a', 0x20, 0x21, 0x23, 0x5b, 0x5d, 0x7f, 0x80, 0xff] {
+            for len in 0..40 {
+                for at in 0..len {
+                    for c in 0..=255u8 {
+                        let mut b = vec![filler; len];
+                        b[at] = c;
+                        let want = b.iter().position(|&x| is_special(x));
+                        assert_eq!(find_special(&b), want, "filler {filler:#x} len {len} at {at} byte {c:#x}");
+                        assert_eq!(find_in_words(&b), want, "filler {filler:#x} len {len} at {at} byte {c:#x}");
+                    }
                 }
             }
         }
-        let mut b = vec![0x21u8, 0x23, 0x5b, 0x5d, 0x00, 0xff, 0x80, 0x22];
-        assert_eq!(find_quote_or_backslash(&b), Some(7));
-        b[7] = 0x01;
-        assert_eq!(find_quote_or_backslash(&b), None);
+    }
+
+    #[test]
+    fn finders_take_the_first_of_several() {
+        let b = b"abcdefghij\\klmnop\"\x01";
+        assert_eq!(find_special(b), Some(10));
+        assert_eq!(find_in_words(b), Some(10));
+        let b = b"0123456789abcdef0123\x1f\"";
+        assert_eq!(find_special(b), Some(20));
+        assert_eq!(find_in_words(b), Some(20));
     }
 
     #[test]

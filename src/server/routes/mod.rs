@@ -41,7 +41,14 @@ where
 
 /// A 200 JSON response.
 pub(crate) fn json_response<T: Serialize>(value: &T) -> Result<Response, ApiError> {
-    let bytes = serde_json::to_vec(value).map_err(|e| {
+    json_response_sized(value, 128)
+}
+
+/// A 200 JSON response written into a buffer of `capacity` bytes (a good
+/// guess saves the regrowing copies of a 2,560-score answer).
+pub(crate) fn json_response_sized<T: Serialize>(value: &T, capacity: usize) -> Result<Response, ApiError> {
+    let mut bytes = Vec::with_capacity(capacity);
+    serde_json::to_writer(&mut bytes, value).map_err(|e| {
         ApiError::new(StatusCode::INTERNAL_SERVER_ERROR, ErrorCode::Internal, format!("could not encode the answer: {e}"))
     })?;
     let mut response = (StatusCode::OK, bytes).into_response();

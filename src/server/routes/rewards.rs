@@ -7,7 +7,7 @@ use axum::extract::State;
 use axum::response::Response;
 use serde::{Deserialize, Serialize};
 
-use super::{json_response, run_sized};
+use super::{json_response, json_response_sized, run_sized};
 use crate::reward::Score;
 use crate::server::body::{JsonBytes, parse};
 use crate::server::batch_parse::parse_batch;
@@ -73,7 +73,9 @@ pub async fn rewards(State(app): State<Arc<AppState>>, JsonBytes(body): JsonByte
             .collect();
         let origin = Origin { field: "ground_truth", indexed: true };
         let results = score_pairs(&pairs, &config, origin, parallel, &app.totals)?;
-        json_response(&BatchResponse { results })
+        // {"overall":0.0,"accuracy":0.0,"format":1.0} is 44 bytes; longer numbers are rarer.
+        let capacity = 16 + results.len() * 64;
+        json_response_sized(&BatchResponse { results }, capacity)
     })
     .await
 }
