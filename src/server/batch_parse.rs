@@ -239,6 +239,7 @@ impl<'de> Visitor<'de> for TextSeed<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::server::batch_scan::{could_start_item, scan_halves};
 
     #[test]
     fn borrowed_and_arena_texts_resolve() {
@@ -328,6 +329,16 @@ mod tests {
         }
         let both = parse_batch(body).map(|b| (flat(&b), b.config.clone()));
         assert_eq!(both, serde, "{text}");
+        // Cut in two at every place that looks like an item's start (large
+        // bodies are): whatever the halves accept is what serde accepts.
+        if let Ok(utf8) = std::str::from_utf8(body) {
+            for at in (0..body.len()).filter(|&at| body[at] == b'{' && could_start_item(body, at)) {
+                let mut b = ArenaBatch::default();
+                if scan_halves(utf8, at, &mut b).is_some() {
+                    assert_eq!(Some((flat(&b), b.config.clone())), serde, "cut at {at}: {text}");
+                }
+            }
+        }
         accepted
     }
 
@@ -338,7 +349,7 @@ mod tests {
         const PIECES: &[&str] = &[
             "a", "Marker 3.", " ", "<answer>", "</think>", "\\n", "\\\"", "\\\\", "\\/", "\\t", "\\r", "\\b",
             "\\f", "\\u00e9", "\\u20AC", "\\ud83d\\ude00", "\\ud800", "\\udc00x", "\\x", "\\u12", "é", "😀",
-            "\t", "\u{1}", "\"", "\\", "{\\\"v\\\": 1}",
+            "\t", "\u{1}", "\"", "\\", "{\\\"v\\\": 1}", "},{", "}, {",
         ];
         let n = rng.random_range(0..12);
         (0..n).map(|_| PIECES[rng.random_range(0..PIECES.len())]).collect()
@@ -391,12 +402,13 @@ mod tests {
             items.push(format!("{{{}}}", keys.join(&format!(",{}", ws(rng)))));
         }
         fields.push(format!("\"items\":{}[{}]", ws(rng), items.join(",")));
-        if rng.random_bool(0.3) {
-            fields.push(["\"config\": {\"format_weight\": 0.3}", "\"config\": null", "\"extra\": \"x\"", "\"items\": []"][rng.random_range(0..4)].to_string());
+        for _ in 0..rng.random_range(0..3) {
+            let field = ["\"config\": {\"format_weight\": 0.3}", "\"config\": null", "\"extra\": \"x\"", "\"items\": []"];
+            fields.push(field[rng.random_range(0..4)].to_string());
         }
-        if rng.random_bool(0.5) {
-            fields.reverse();
-        }
+        // The item list first, last or in between.
+        let turn = rng.random_range(0..fields.len());
+        fields.rotate_left(turn);
         out.push_str(&fields.join(","));
         out.push('}');
         out.push_str(ws(rng));

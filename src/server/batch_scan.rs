@@ -17,38 +17,99 @@ use super::batch_parse::{ArenaBatch, ArenaItem, Text};
 use super::ground_truth::GroundTruth;
 use super::json_string::{JsonStr, scan_string};
 
+/// Bodies at least this large are scanned in two halves at once.
+const SPLIT_MIN_BYTES: usize = 1 << 20;
+
 /// Fill `out` (empty) from `b`, or `None` to let serde decide.
 pub fn scan_batch<'a>(b: &'a [u8], out: &mut ArenaBatch<'a>) -> Option<()> {
     // One pass over the whole body instead of one per string: invalid UTF-8
     // anywhere is an error for serde too.
     let text = std::str::from_utf8(b).ok()?;
-    let mut s = Scanner { b, text, pos: 0, last_ground_truth: None };
-    s.expect(b'{')?;
-    let (mut items, mut config) = (false, false);
-    if !s.eat(b'}') {
-        loop {
-            match s.key()? {
-                "items" if !items => {
-                    items = true;
-                    s.items(out)?;
-                }
-                "config" if !config => {
-                    config = true;
-                    out.config = s.value::<Option<serde_json::Value>>()?;
-                }
-                "items" | "config" => return None,
-                _ => {
-                    s.value::<IgnoredAny>()?;
-                }
+    if b.len() >= SPLIT_MIN_BYTES && rayon::current_num_threads() > 1 {
+        if let Some(at) = split_point(b) {
+            if scan_halves(text, at, out).is_some() {
+                return Some(());
             }
-            if !s.eat(b',') {
-                s.expect(b'}')?;
-                break;
-            }
+            out.items.clear();
+            out.config = None;
         }
     }
-    s.skip_ws();
-    (items && s.pos == b.len()).then_some(())
+    let mut s = Scanner::at(text, 0);
+    let mut keys = s.header(&mut out.config)?;
+    match s.items_until(&mut out.items, None)? {
+        ItemsEnd::Closed => s.tail(&mut keys, &mut out.config),
+        ItemsEnd::Landed => None,
+    }
+}
+
+/// Scan the halves of `text` before and after `at` (the `{` of an item)
+/// on two threads. The first half must end exactly at `at` between two
+/// items; then the two scans are the one scan of the whole body cut in
+/// two, in the same state at the cut, and their items joined are its items.
+/// `None` if the cut was not between items (it falls inside a string when
+/// a response ends with `},{`), or anything else fails.
+pub(super) fn scan_halves<'a>(text: &'a str, at: usize, out: &mut ArenaBatch<'a>) -> Option<()> {
+    let (first, second) = rayon::join(
+        || {
+            let mut s = Scanner::at(text, 0);
+            let mut config = None;
+            let keys = s.header(&mut config)?;
+            let mut items = Vec::new();
+            matches!(s.items_until(&mut items, Some(at))?, ItemsEnd::Landed).then_some((keys, config, items))
+        },
+        || {
+            let mut s = Scanner::at(text, at);
+            let mut items = Vec::new();
+            matches!(s.items_until(&mut items, None)?, ItemsEnd::Closed).then_some(())?;
+            let (mut keys, mut config) = (Keys { items: true, config: false }, None);
+            s.tail(&mut keys, &mut config)?;
+            Some((keys, config, items))
+        },
+    );
+    let ((head_keys, head_config, head_items), (tail_keys, tail_config, tail_items)) = (first?, second?);
+    if head_keys.config && tail_keys.config {
+        return None;
+    }
+    out.config = head_config.or(tail_config);
+    out.items = head_items;
+    out.items.extend(tail_items);
+    Some(())
+}
+
+/// Where to cut a body in two: the first `{` after the middle that follows
+/// `}` and `,` (whitespace allowed around them), an item's start unless the
+/// three bytes end a string, which `scan_halves` finds out.
+fn split_point(b: &[u8]) -> Option<usize> {
+    let mut from = b.len() / 2;
+    loop {
+        let at = from + b.get(from..)?.iter().position(|&c| c == b'{')?;
+        if could_start_item(b, at) {
+            return Some(at);
+        }
+        from = at + 1;
+    }
+}
+
+/// Whether `b[at]`, a `{`, follows `}` and `,` (whitespace allowed).
+pub(super) fn could_start_item(b: &[u8], at: usize) -> bool {
+    let mut before = b[..at].iter().rev().filter(|c| !matches!(c, b' ' | b'\n' | b'\t' | b'\r'));
+    before.next() == Some(&b',') && before.next() == Some(&b'}')
+}
+
+/// Top-level keys met so far.
+#[derive(Debug, Clone, Copy)]
+struct Keys {
+    items: bool,
+    config: bool,
+}
+
+/// How a run of items stopped.
+#[derive(Debug, PartialEq, Eq)]
+enum ItemsEnd {
+    /// At the closing `]`, taken.
+    Closed,
+    /// At the requested position, between items.
+    Landed,
 }
 
 struct Scanner<'a> {
@@ -61,6 +122,10 @@ struct Scanner<'a> {
 }
 
 impl<'a> Scanner<'a> {
+    fn at(text: &'a str, pos: usize) -> Self {
+        Scanner { b: text.as_bytes(), text, pos, last_ground_truth: None }
+    }
+
     fn skip_ws(&mut self) {
         while let Some(b' ' | b'\n' | b'\t' | b'\r') = self.b.get(self.pos) {
             self.pos += 1;
@@ -131,18 +196,72 @@ impl<'a> Scanner<'a> {
         Some(value)
     }
 
-    fn items(&mut self, out: &mut ArenaBatch<'a>) -> Option<()> {
-        self.expect(b'[')?;
-        if self.eat(b']') {
-            return Some(());
-        }
+    /// The top-level object up to and including `"items": [`, reading
+    /// the keys before it.
+    fn header(&mut self, config: &mut Option<serde_json::Value>) -> Option<Keys> {
+        self.expect(b'{')?;
+        let mut keys = Keys { items: false, config: false };
         loop {
-            let item = self.item()?;
-            out.items.push(item);
-            if !self.eat(b',') {
-                return self.expect(b']');
+            if self.key_value(&mut keys, config)? {
+                return Some(keys);
+            }
+            self.expect(b',')?;
+        }
+    }
+
+    /// One top-level key and its value; true (with the value not read) for
+    /// `items`, whose list follows.
+    fn key_value(&mut self, keys: &mut Keys, config: &mut Option<serde_json::Value>) -> Option<bool> {
+        match self.key()? {
+            "items" if !keys.items => {
+                keys.items = true;
+                self.expect(b'[')?;
+                return Some(true);
+            }
+            "config" if !keys.config => {
+                keys.config = true;
+                *config = self.value::<Option<serde_json::Value>>()?;
+            }
+            "items" | "config" => return None,
+            _ => {
+                self.value::<IgnoredAny>()?;
             }
         }
+        Some(false)
+    }
+
+    /// Items after the `[` (or a `,`) until the closing `]`, or until the
+    /// next item would start at `stop`.
+    fn items_until(&mut self, out: &mut Vec<ArenaItem<'a>>, stop: Option<usize>) -> Option<ItemsEnd> {
+        if self.pos != stop.unwrap_or(usize::MAX) && self.eat(b']') {
+            return Some(ItemsEnd::Closed);
+        }
+        loop {
+            out.push(self.item()?);
+            if !self.eat(b',') {
+                self.expect(b']')?;
+                return Some(ItemsEnd::Closed);
+            }
+            if let Some(stop) = stop {
+                self.skip_ws();
+                if self.pos >= stop {
+                    return (self.pos == stop).then_some(ItemsEnd::Landed);
+                }
+            }
+        }
+    }
+
+    /// The top-level object after its item list: the other keys, the
+    /// closing brace, and nothing after it but whitespace.
+    fn tail(&mut self, keys: &mut Keys, config: &mut Option<serde_json::Value>) -> Option<()> {
+        while self.eat(b',') {
+            if self.key_value(keys, config)? {
+                return None;
+            }
+        }
+        self.expect(b'}')?;
+        self.skip_ws();
+        (self.pos == self.b.len()).then_some(())
     }
 
     fn item(&mut self) -> Option<ArenaItem<'a>> {
