@@ -429,6 +429,25 @@ mod tests {
     }
 
     #[test]
+    fn a_large_realistic_body_is_cut_in_two_and_agrees() {
+        let targets = crate::server::workload::load_targets(std::path::Path::new("reward-tests/golden.jsonl")).unwrap();
+        let items = crate::server::workload::items(&targets, 2560, 230, 5);
+        for body in [
+            serde_json::to_vec(&serde_json::json!({"items": items})).unwrap(),
+            serde_json::to_vec_pretty(&serde_json::json!({"config": {"format_weight": 0.2}, "items": items, "n": 1})).unwrap(),
+        ] {
+            let text = std::str::from_utf8(&body).unwrap();
+            let at = (body.len() / 2..body.len()).find(|&at| body[at] == b'{' && could_start_item(&body, at)).unwrap();
+            let mut halves = ArenaBatch::default();
+            assert!(scan_halves(text, at, &mut halves).is_some());
+            let serde = parse_with_serde(&body, ArenaBatch::default()).unwrap();
+            assert_eq!(flat(&halves), flat(&serde));
+            assert_eq!(halves.config, serde.config);
+            assert_eq!(flat(&parse_batch(&body).unwrap()), flat(&serde));
+        }
+    }
+
+    #[test]
     fn scanner_agrees_with_serde_on_generated_bodies() {
         use rand::SeedableRng;
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
