@@ -54,7 +54,7 @@ pub struct ExtraLogs {
 
 /// Score OpenRLHF queries.
 pub async fn get_reward(State(app): State<Arc<AppState>>, JsonBytes(body): JsonBytes) -> Result<Response, ApiError> {
-    run_sized(app, body, |app, bytes, parallel| {
+    run_sized(app, body, |app, bytes, mut turn| {
         let request: GetRewardRequest = parse(bytes, &["query", "prompts", "labels"])?;
         let n = request.query.len();
         if request.labels.len() != n {
@@ -83,7 +83,9 @@ pub async fn get_reward(State(app): State<Arc<AppState>>, JsonBytes(body): JsonB
             .map(|(response, label)| Pair { response: JsonStr::Plain(response), ground_truth: label })
             .collect();
         let origin = Origin { field: "labels", indexed: true };
-        let scores = score_pairs(&pairs, &app.reward, origin, parallel, &app.totals)?;
+        let scores = score_pairs(&pairs, &app.reward, origin, turn.parallel(), &app.totals);
+        turn.end();
+        let scores = scores?;
         let rewards: Vec<f64> = scores.iter().map(|s| s.overall).collect();
         json_response(&GetRewardResponse {
             scores: rewards.clone(),

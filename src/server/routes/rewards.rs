@@ -59,7 +59,7 @@ pub struct BatchResponse {
 
 /// Score a batch.
 pub async fn rewards(State(app): State<Arc<AppState>>, JsonBytes(body): JsonBytes) -> Result<Response, ApiError> {
-    run_sized(app, body, |app, bytes, parallel| {
+    run_sized(app, body, |app, bytes, mut turn| {
         // Fast path; a body it refuses is parsed by the derived BatchRequest for the error.
         let Some(batch) = parse_batch(bytes) else {
             parse::<BatchRequest>(bytes, &["items"])?;
@@ -72,7 +72,9 @@ pub async fn rewards(State(app): State<Arc<AppState>>, JsonBytes(body): JsonByte
             .map(|item| Pair { response: batch.text(&item.response), ground_truth: &item.ground_truth })
             .collect();
         let origin = Origin { field: "ground_truth", indexed: true };
-        let results = score_pairs(&pairs, &config, origin, parallel, &app.totals)?;
+        let results = score_pairs(&pairs, &config, origin, turn.parallel(), &app.totals);
+        turn.end();
+        let results = results?;
         // {"overall":0.0,"accuracy":0.0,"format":1.0} is 44 bytes; longer numbers are rarer.
         let capacity = 16 + results.len() * 64;
         json_response_sized(&BatchResponse { results }, capacity)
@@ -82,7 +84,7 @@ pub async fn rewards(State(app): State<Arc<AppState>>, JsonBytes(body): JsonByte
 
 /// Score one item.
 pub async fn reward(State(app): State<Arc<AppState>>, JsonBytes(body): JsonBytes) -> Result<Response, ApiError> {
-    run_sized(app, body, |app, bytes, _parallel| {
+    run_sized(app, body, |app, bytes, _turn| {
         let request: SingleRequest = parse(bytes, &[])?;
         let config = app.request_config(request.config.as_ref())?;
         let pair = [Pair { response: JsonStr::Plain(&request.response), ground_truth: &request.ground_truth }];
