@@ -42,14 +42,15 @@ impl<'a> Escaped<'a> {
     pub fn decode_into(&self, out: &mut String) {
         let b = self.0.as_bytes();
         let mut pos = 0;
-        while let Some(off) = find_special(&b[pos..]) {
-            out.push_str(self.0.get(pos..pos + off).unwrap_or(""));
-            let Some((c, len)) = escape_at(&b[pos + off + 1..]) else {
+        let mut specials = Specials::new(b, 0);
+        while let Some(at) = specials.next_from(pos) {
+            out.push_str(self.0.get(pos..at).unwrap_or(""));
+            let Some((c, len)) = escape_at(&b[at + 1..]) else {
                 // Unreachable for a scanned string; stop rather than guess.
                 return;
             };
             out.push(c);
-            pos += off + 1 + len;
+            pos = at + 1 + len;
         }
         out.push_str(self.0.get(pos..).unwrap_or(""));
     }
@@ -70,8 +71,9 @@ pub fn scan_string(text: &str, start: usize) -> Option<(JsonStr<'_>, usize)> {
     let b = text.as_bytes();
     let mut pos = start;
     let mut escaped = false;
+    let mut specials = Specials::new(b, start);
     loop {
-        pos += find_special(b.get(pos..)?)?;
+        pos = specials.next_from(pos)?;
         match b[pos] {
             b'"' => {
                 let contents = text.get(start..pos)?;
@@ -127,74 +129,78 @@ fn hex4(digits: &[u8]) -> Option<u32> {
     digits.iter().try_fold(0, |code, &d| Some(code * 16 + (d as char).to_digit(16)?))
 }
 
-/// The first byte of `b` that ends a run of plain string text: `"`, `\\`
-/// or a control byte (below 0x20, which JSON forbids raw in a string).
-///
-/// Runs between escapes are short (a response has a newline every ~70
-/// bytes, a ground truth an escaped quote every few), too short for
-/// `memchr2`'s set-up to pay off, so this tests 16 bytes at a time with
-/// SSE2 (part of every x86_64 CPU), inline; elsewhere 8 at a time in a `u64`.
-fn find_special(b: &[u8]) -> Option<usize> {
-    #[cfg(target_arch = "x86_64")]
-    {
-        use std::arch::x86_64::{
-            __m128i, _mm_cmpeq_epi8, _mm_loadu_si128, _mm_max_epu8, _mm_movemask_epi8, _mm_or_si128, _mm_set1_epi8,
-        };
-        let mut chunks = b.chunks_exact(16);
-        let mut offset = 0;
-        for chunk in &mut chunks {
-            // SAFETY: SSE2 is in the x86_64 baseline, and the unaligned load
-            // reads exactly the 16 bytes of `chunk`.
-            let mask = unsafe {
-                let v = _mm_loadu_si128(chunk.as_ptr().cast::<__m128i>());
-                let quote = _mm_cmpeq_epi8(v, _mm_set1_epi8(b'"' as i8));
-                let backslash = _mm_cmpeq_epi8(v, _mm_set1_epi8(b'\\' as i8));
-                // x < 0x20 unsigned  <=>  max(x, 0x1f) == 0x1f
-                let control = _mm_cmpeq_epi8(_mm_max_epu8(v, _mm_set1_epi8(0x1f)), _mm_set1_epi8(0x1f));
-                _mm_movemask_epi8(_mm_or_si128(_mm_or_si128(quote, backslash), control))
-            };
-            if mask != 0 {
-                return Some(offset + mask.trailing_zeros() as usize);
+/// The special bytes of `b` ([`is_special`]) from a position on, one
+/// 64-byte block's bitmask at a time, made 16 bytes at a time with SSE2
+/// (part of every x86_64 CPU; byte by byte elsewhere). Runs between escapes
+/// are short (a response has a newline every ~70 bytes, a ground truth an
+/// escaped quote every few), too short for `memchr2`'s set-up to pay off;
+/// with a bitmask, escapes close together cost a bit test each rather than
+/// a new search.
+struct Specials<'a> {
+    b: &'a [u8],
+    /// Start of the block `mask` describes.
+    base: usize,
+    /// Bit i set when `b[base + i]` is special.
+    mask: u64,
+}
+
+impl<'a> Specials<'a> {
+    fn new(b: &'a [u8], pos: usize) -> Self {
+        Specials { b, base: pos, mask: block_mask(b, pos) }
+    }
+
+    /// The first special byte at or after `pos`.
+    fn next_from(&mut self, mut pos: usize) -> Option<usize> {
+        loop {
+            if pos < self.base || pos >= self.base + 64 {
+                self.base = pos;
+                self.mask = block_mask(self.b, pos);
             }
-            offset += 16;
+            let left = self.mask & (u64::MAX << (pos - self.base));
+            if left != 0 {
+                return Some(self.base + left.trailing_zeros() as usize);
+            }
+            pos = self.base + 64;
+            if pos >= self.b.len() {
+                return None;
+            }
         }
-        find_in_words(chunks.remainder()).map(|p| offset + p)
     }
-    #[cfg(not(target_arch = "x86_64"))]
-    find_in_words(b)
 }
 
-/// [`find_special`] 8 bytes at a time in a `u64` (SWAR): `(v - splat(n)) &
-/// !v & 0x80..` marks the lowest byte of `v` below `n` exactly (n <= 0x80;
-/// borrows only create false positives above it), and a byte of `x ^
-/// splat(c)` is zero where `x` has `c`; the lowest mark of the three tests
-/// ORed is the answer.
-fn find_in_words(b: &[u8]) -> Option<usize> {
-    let mut chunks = b.chunks_exact(8);
-    let mut offset = 0;
-    for chunk in &mut chunks {
-        let x = u64::from_le_bytes(chunk.try_into().unwrap_or([0; 8]));
-        let found = below(x ^ QUOTES, 1) | below(x ^ BACKSLASHES, 1) | below(x, 0x20);
-        if found != 0 {
-            return Some(offset + (found.trailing_zeros() / 8) as usize);
+/// Bit i set when `b[at + i]` is special, for the 64 bytes from `at` (bytes
+/// past the end are not).
+fn block_mask(b: &[u8], at: usize) -> u64 {
+    match b.get(at..at + 64) {
+        #[cfg(target_arch = "x86_64")]
+        Some(block) => {
+            use std::arch::x86_64::{
+                __m128i, _mm_cmpeq_epi8, _mm_loadu_si128, _mm_max_epu8, _mm_movemask_epi8, _mm_or_si128, _mm_set1_epi8,
+            };
+            let mut mask = 0u64;
+            for (i, chunk) in block.chunks_exact(16).enumerate() {
+                // SAFETY: SSE2 is in the x86_64 baseline, and the unaligned
+                // load reads exactly the 16 bytes of `chunk`.
+                let bits = unsafe {
+                    let v = _mm_loadu_si128(chunk.as_ptr().cast::<__m128i>());
+                    let quote = _mm_cmpeq_epi8(v, _mm_set1_epi8(b'"' as i8));
+                    let backslash = _mm_cmpeq_epi8(v, _mm_set1_epi8(b'\\' as i8));
+                    // x < 0x20 (unsigned) exactly when max(x, 0x1f) == 0x1f.
+                    let control = _mm_cmpeq_epi8(_mm_max_epu8(v, _mm_set1_epi8(0x1f)), _mm_set1_epi8(0x1f));
+                    _mm_movemask_epi8(_mm_or_si128(_mm_or_si128(quote, backslash), control))
+                };
+                mask |= u64::from(bits as u16) << (16 * i);
+            }
+            mask
         }
-        offset += 8;
+        _ => b.get(at..).unwrap_or(&[]).iter().take(64).enumerate().fold(0, |m, (i, &c)| m | (u64::from(is_special(c)) << i)),
     }
-    chunks.remainder().iter().position(|&c| is_special(c)).map(|p| offset + p)
 }
 
+/// Whether `c` ends a run of plain string text: `"`, `\\` or a control
+/// byte (below 0x20, which JSON forbids raw in a string).
 fn is_special(c: u8) -> bool {
     c == b'"' || c == b'\\' || c < 0x20
-}
-
-const ONES: u64 = 0x0101_0101_0101_0101;
-const HIGHS: u64 = 0x8080_8080_8080_8080;
-const QUOTES: u64 = ONES * b'"' as u64;
-const BACKSLASHES: u64 = ONES * b'\\' as u64;
-
-/// The top bit of each byte of `v` below `n`, exact for the lowest one.
-fn below(v: u64, n: u8) -> u64 {
-    v.wrapping_sub(ONES * n as u64) & !v & HIGHS
 }
 
 #[cfg(test)]
@@ -205,19 +211,34 @@ mod tests {
         scan_string(body, 1)
     }
 
+    /// Every special byte from `pos` on, by `Specials`, asked from each answer on.
+    fn all_from(b: &[u8], pos: usize) -> Vec<usize> {
+        let mut specials = Specials::new(b, pos);
+        let mut found = vec![];
+        let mut at = pos;
+        while let Some(next) = specials.next_from(at) {
+            found.push(next);
+            at = next + 1;
+        }
+        found
+    }
+
     #[test]
-    fn finders_agree_with_a_byte_by_byte_search() {
-        // Every byte value at every position of short runs, over fillers
-        // next to the boundaries (0x1f/0x20, 0x21/0x23, 0x5b/0x5d, 0x7f/0x80, 0xff).
+    fn specials_agree_with_a_byte_by_byte_search() {
+        // Every byte value at every position of runs up to two blocks and a
+        // bit, over fillers next to the boundaries (0x1f/0x20, 0x21/0x23,
+        // 0x5b/0x5d, 0x7f/0x80, 0xff), from several starting points.
         for filler in [b'a', 0x20, 0x21, 0x23, 0x5b, 0x5d, 0x7f, 0x80, 0xff] {
-            for len in 0..40 {
+            for len in (0..20).chain([63, 64, 65, 127, 128, 129, 140]) {
                 for at in 0..len {
                     for c in 0..=255u8 {
                         let mut b = vec![filler; len];
                         b[at] = c;
-                        let want = b.iter().position(|&x| is_special(x));
-                        assert_eq!(find_special(&b), want, "filler {filler:#x} len {len} at {at} byte {c:#x}");
-                        assert_eq!(find_in_words(&b), want, "filler {filler:#x} len {len} at {at} byte {c:#x}");
+                        for from in [0, 1, at.saturating_sub(1), at, (at + 1).min(len)] {
+                            // (`all_from` asks in increasing order; going back is asked below.)
+                            let want: Vec<usize> = (from..len).filter(|&i| is_special(b[i])).collect();
+                            assert_eq!(all_from(&b, from), want, "filler {filler:#x} len {len} at {at} byte {c:#x} from {from}");
+                        }
                     }
                 }
             }
@@ -225,13 +246,18 @@ mod tests {
     }
 
     #[test]
-    fn finders_take_the_first_of_several() {
-        let b = b"abcdefghij\\klmnop\"\x01";
-        assert_eq!(find_special(b), Some(10));
-        assert_eq!(find_in_words(b), Some(10));
-        let b = b"0123456789abcdef0123\x1f\"";
-        assert_eq!(find_special(b), Some(20));
-        assert_eq!(find_in_words(b), Some(20));
+    fn specials_find_runs_of_many() {
+        let mut b = vec![b'x'; 300];
+        for i in (0..300).step_by(7) {
+            b[i] = [b'"', b'\\', 0x01][i % 3];
+        }
+        let want: Vec<usize> = (0..300).filter(|&i| is_special(b[i])).collect();
+        assert_eq!(all_from(&b, 0), want);
+        assert_eq!(all_from(&b, 150), want.iter().copied().filter(|&i| i >= 150).collect::<Vec<_>>());
+        // Asked for an earlier position than the block it is on.
+        let mut specials = Specials::new(&b, 200);
+        assert_eq!(specials.next_from(200), Some(203));
+        assert_eq!(specials.next_from(1), Some(7));
     }
 
     #[test]
