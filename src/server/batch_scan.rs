@@ -1,6 +1,6 @@
 //! A hand-written scanner for the common shape of a `POST /v1/rewards` body,
 //! tried before the serde path in `batch_parse`. It finds string ends and
-//! escapes 8 bytes at a time and checks escapes without decoding them
+//! escapes with SIMD bitmasks and checks escapes without decoding them
 //! (`json_string`), where serde_json steps through every string byte by byte
 //! and copies it. Whatever it is not sure of (an escaped key, a lone
 //! surrogate, a control character, a duplicate key, anything malformed)

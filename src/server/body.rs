@@ -113,12 +113,6 @@ impl std::ops::Deref for PooledBody {
     }
 }
 
-impl From<Vec<u8>> for PooledBody {
-    fn from(bytes: Vec<u8>) -> Self {
-        Self { bytes }
-    }
-}
-
 impl Drop for PooledBody {
     fn drop(&mut self) {
         let capacity = self.bytes.capacity();

@@ -33,11 +33,6 @@ impl<'a> JsonStr<'a> {
 }
 
 impl<'a> Escaped<'a> {
-    /// The string as written, escapes included.
-    pub fn raw(&self) -> &'a str {
-        self.0
-    }
-
     /// Append the decoded text to `out`.
     pub fn decode_into(&self, out: &mut String) {
         let b = self.0.as_bytes();
