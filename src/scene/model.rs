@@ -139,6 +139,12 @@ pub struct Object {
 }
 
 impl Object {
+    /// Centre, size and yaw in one list: the numbers that must all be finite.
+    pub fn numbers(&self) -> [f32; 7] {
+        let ([x, y, z], [sx, sy, sz]) = (self.center, self.size);
+        [x, y, z, sx, sy, sz, self.yaw]
+    }
+
     /// The four plan corners of the footprint, counter-clockwise.
     pub fn footprint(&self) -> [[f32; 2]; 4] {
         let (s, c) = self.yaw.sin_cos();

@@ -188,16 +188,7 @@ fn check_finite(scene: &Scene, origin: &str) -> Result<(), SceneError> {
             }
         }
         for (oi, o) in floor.objects.iter().enumerate() {
-            let v = [
-                o.center[0],
-                o.center[1],
-                o.center[2],
-                o.size[0],
-                o.size[1],
-                o.size[2],
-                o.yaw,
-            ];
-            check(&|| format!("floors[{fi}].objects[{oi}]"), &v)?;
+            check(&|| format!("floors[{fi}].objects[{oi}]"), &o.numbers())?;
         }
     }
     for (si, s) in scene.stairs.iter().enumerate() {

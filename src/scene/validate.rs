@@ -269,16 +269,7 @@ impl Checker {
         ids: &mut HashSet<String>,
     ) {
         self.unique(item, &o.id, ids, "object");
-        let nums = [
-            o.center[0],
-            o.center[1],
-            o.center[2],
-            o.size[0],
-            o.size[1],
-            o.size[2],
-            o.yaw,
-        ];
-        if nums.iter().any(|v| !v.is_finite()) {
+        if o.numbers().iter().any(|v| !v.is_finite()) {
             self.push(item, "center/size/yaw", "holds a number that is not finite");
             return;
         }

@@ -141,15 +141,9 @@ impl MeshBuilder {
     /// A triangle whose normal is turned to agree with `facing`. Degenerate
     /// triangles are dropped.
     pub fn triangle(&mut self, p: [Vec3; 3], facing: Vec3, base: [u8; 3], instance: u32) {
-        let n = (p[1] - p[0]).cross(p[2] - p[0]);
-        let len = n.length();
-        if len < 1e-10 {
+        let Some(n) = unit_facing((p[1] - p[0]).cross(p[2] - p[0]), facing) else {
             return;
-        }
-        let mut n = n / len;
-        if n.dot(facing) < 0.0 {
-            n = -n;
-        }
+        };
         let v = [self.vertex(p[0]), self.vertex(p[1]), self.vertex(p[2])];
         self.mesh.triangles.push(Triangle {
             v,
@@ -172,14 +166,9 @@ impl MeshBuilder {
             let (a, b) = (p[i], p[(i + 1) % p.len()]);
             n += Vec3::new((a.y - b.y) * (a.z + b.z), (a.z - b.z) * (a.x + b.x), (a.x - b.x) * (a.y + b.y));
         }
-        let len = n.length();
-        if len < 1e-10 {
+        let Some(n) = unit_facing(n, facing) else {
             return;
-        }
-        let mut n = n / len;
-        if n.dot(facing) < 0.0 {
-            n = -n;
-        }
+        };
         let centre = p.iter().copied().sum::<Vec3>() / p.len() as f32;
         let offset = n.dot(centre);
         let colour = palette::shade(base, n);
@@ -302,3 +291,15 @@ impl MeshBuilder {
         }
     }
 }
+
+/// `n` made a unit vector turned to agree with `facing`, or `None` for a
+/// degenerate (near-zero) normal.
+fn unit_facing(n: Vec3, facing: Vec3) -> Option<Vec3> {
+    let len = n.length();
+    if len < 1e-10 {
+        return None;
+    }
+    let n = n / len;
+    Some(if n.dot(facing) < 0.0 { -n } else { n })
+}
+
