@@ -84,14 +84,15 @@ impl<'a> ArenaBatch<'a> {
 /// Parse a batch body, or `None` when it is not a well-formed batch (the
 /// caller then reports the error with the derived parser).
 pub fn parse_batch(bytes: &[u8]) -> Option<ArenaBatch<'_>> {
-    let mut batch = ArenaBatch { items: Vec::new(), config: None, arena: take_arena(bytes.len()) };
+    // The scanner borrows everything from the body; only serde needs the arena.
+    let mut batch = ArenaBatch::default();
     if scan_batch(bytes, &mut batch).is_some() {
         return Some(batch);
     }
     // The scanner was not sure: serde decides, from scratch.
     batch.items.clear();
     batch.config = None;
-    batch.arena.clear();
+    batch.arena = take_arena(bytes.len());
     parse_with_serde(bytes, batch)
 }
 
