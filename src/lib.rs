@@ -8,6 +8,6 @@
 pub mod cli;
 pub mod reward;
 pub mod scene;
+pub mod server;
 pub mod sim;
 pub mod truth;
-pub mod server;

@@ -22,7 +22,11 @@ fn import(houses: &str, out: &Path, extra: &[&str]) -> (bool, serde_json::Value,
         .expect("run pigeon");
     let stdout = String::from_utf8(output.stdout).unwrap();
     let summary = serde_json::from_str(&stdout).unwrap_or_else(|e| panic!("summary is not JSON ({e}): {stdout}"));
-    (output.status.success(), summary, String::from_utf8(output.stderr).unwrap())
+    (
+        output.status.success(),
+        summary,
+        String::from_utf8(output.stderr).unwrap(),
+    )
 }
 
 fn files(dir: &Path) -> Vec<String> {
@@ -58,7 +62,10 @@ fn procthor_import_stops_at_the_first_bad_house_without_keep_going() {
     let out = tempfile::tempdir().unwrap();
     let (ok, summary, stderr) = import("broken/mixed.jsonl.gz", out.path(), &[]);
     assert!(!ok);
-    assert!(stderr.contains("mixed.jsonl.gz") && stderr.contains("house #1") && stderr.contains("objects[2].assetId"), "{stderr}");
+    assert!(
+        stderr.contains("mixed.jsonl.gz") && stderr.contains("house #1") && stderr.contains("objects[2].assetId"),
+        "{stderr}"
+    );
     assert!(stderr.contains("--keep-going"), "{stderr}");
     // the house before it was written; nothing for the bad one, no temporary files
     assert_eq!(files(out.path()), ["mixed-0.json"]);
@@ -73,11 +80,23 @@ fn procthor_import_keep_going_loads_the_good_houses_and_lists_the_bad() {
     assert!(stderr.contains("3 of 6 houses failed"), "{stderr}");
     assert_eq!(files(out.path()), ["mixed-0.json", "mixed-2.json", "mixed-4.json"]);
     let errors = summary["errors"].as_array().unwrap();
-    let where_: Vec<_> = errors.iter().map(|e| (e["house_index"].as_u64().unwrap(), e["field"].as_str().unwrap().to_string())).collect();
+    let where_: Vec<_> = errors
+        .iter()
+        .map(|e| {
+            (
+                e["house_index"].as_u64().unwrap(),
+                e["field"].as_str().unwrap().to_string(),
+            )
+        })
+        .collect();
     assert_eq!(where_[0], (1, "objects[2].assetId".to_string()));
     assert_eq!(where_[1], (3, "doors[0].wall0".to_string()));
     assert_eq!(where_[2].0, 5);
-    assert!(errors[2]["message"].as_str().unwrap().contains("EOF"), "{}", errors[2]["message"]);
+    assert!(
+        errors[2]["message"].as_str().unwrap().contains("EOF"),
+        "{}",
+        errors[2]["message"]
+    );
 }
 
 #[test]
@@ -96,5 +115,8 @@ fn procthor_import_without_an_asset_database_says_how_to_get_one() {
         .unwrap();
     assert!(!output.status.success());
     let stderr = String::from_utf8(output.stderr).unwrap();
-    assert!(stderr.contains("pip install --no-deps procthor==0.0.1.dev2") && stderr.contains("--asset-db"), "{stderr}");
+    assert!(
+        stderr.contains("pip install --no-deps procthor==0.0.1.dev2") && stderr.contains("--asset-db"),
+        "{stderr}"
+    );
 }

@@ -4,7 +4,7 @@
 use std::path::Path;
 
 use pigeon::scene::procthor::{self, AssetDb, HouseText, ImportError};
-use serde_json::{json, Value};
+use serde_json::{Value, json};
 
 fn fixtures() -> &'static Path {
     Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/datasets/procthor-fixtures"))
@@ -17,13 +17,18 @@ fn house() -> Value {
 /// Import `h` as line 7 of `variants.jsonl.gz`; the error's field and message.
 fn error_of(h: &Value) -> (String, String) {
     let db = AssetDb::load(&fixtures().join("test-asset-database.json")).unwrap();
-    let text = HouseText { index: 7, text: h.to_string() };
+    let text = HouseText {
+        index: 7,
+        text: h.to_string(),
+    };
     match procthor::import_house_text("variants.jsonl.gz", false, &text, &db) {
         Ok(_) => panic!("imported"),
         Err(e @ ImportError::House { .. }) => {
             let msg = e.to_string();
             assert!(msg.starts_with("variants.jsonl.gz: house #7 ('variants-7'): "), "{msg}");
-            let ImportError::House { field, .. } = e else { unreachable!() };
+            let ImportError::House { field, .. } = e else {
+                unreachable!()
+            };
             (field, msg)
         }
         Err(e) => panic!("not a house error: {e}"),
@@ -107,8 +112,13 @@ fn procthor_error_a_house_without_rooms() {
 #[test]
 fn procthor_error_not_json_at_all() {
     let db = AssetDb::load(&fixtures().join("test-asset-database.json")).unwrap();
-    let text = HouseText { index: 2, text: "{\"rooms\": [".into() };
-    let err = procthor::import_house_text("x.jsonl.gz", false, &text, &db).unwrap_err().to_string();
+    let text = HouseText {
+        index: 2,
+        text: "{\"rooms\": [".into(),
+    };
+    let err = procthor::import_house_text("x.jsonl.gz", false, &text, &db)
+        .unwrap_err()
+        .to_string();
     assert!(err.starts_with("x.jsonl.gz: house #2 ('x-2'): "), "{err}");
 }
 
@@ -117,7 +127,10 @@ fn procthor_error_a_missing_file_names_it() {
     let db = AssetDb::load(&fixtures().join("test-asset-database.json")).unwrap();
     let err = procthor::import_file(&fixtures().join("no-such-houses.jsonl.gz"), &db).unwrap_err();
     assert!(!err.is_house_error());
-    assert!(err.to_string().contains("no-such-houses.jsonl.gz: cannot open"), "{err}");
+    assert!(
+        err.to_string().contains("no-such-houses.jsonl.gz: cannot open"),
+        "{err}"
+    );
 }
 
 #[test]
@@ -130,7 +143,11 @@ fn procthor_error_a_truncated_gzip_is_a_file_error_after_the_whole_houses() {
     let reader = procthor::HouseReader::open(&cut).unwrap();
     let items: Vec<_> = reader.collect();
     // the first houses decompress whole; then the stream ends early
-    assert!(items.iter().take(2).all(|r| r.is_ok()), "{:?}", items.iter().map(|r| r.is_ok()).collect::<Vec<_>>());
+    assert!(
+        items.iter().take(2).all(|r| r.is_ok()),
+        "{:?}",
+        items.iter().map(|r| r.is_ok()).collect::<Vec<_>>()
+    );
     let err = items.last().unwrap().as_ref().unwrap_err();
     assert!(!err.is_house_error(), "{err}");
     assert!(err.to_string().contains("cut.jsonl.gz: read failed"), "{err}");

@@ -48,7 +48,10 @@ fn close(a: f32, b: f32) -> bool {
 
 fn centroid(poly: &[[f32; 2]]) -> [f32; 2] {
     let n = poly.len() as f32;
-    [poly.iter().map(|p| p[0]).sum::<f32>() / n, poly.iter().map(|p| p[1]).sum::<f32>() / n]
+    [
+        poly.iter().map(|p| p[0]).sum::<f32>() / n,
+        poly.iter().map(|p| p[1]).sum::<f32>() / n,
+    ]
 }
 
 /// Centre of every opening of `kind`, as a plan point on its wall.
@@ -66,7 +69,9 @@ fn opening_centres(scene: &Scene, kind: OpeningKind) -> Vec<[f32; 2]> {
 }
 
 fn has_point(points: &[[f32; 2]], p: [f32; 2]) -> bool {
-    points.iter().any(|q| (q[0] - p[0]).abs() < 1e-3 && (q[1] - p[1]).abs() < 1e-3)
+    points
+        .iter()
+        .any(|q| (q[0] - p[0]).abs() < 1e-3 && (q[1] - p[1]).abs() < 1e-3)
 }
 
 #[test]
@@ -74,7 +79,11 @@ fn procthor_points_land_at_x_z_y_and_the_plan_is_not_mirrored() {
     let s = import_one("four_rooms.json");
     // ProcTHOR position (x, y up, z) = (5.6, 0.45, 3.4) becomes (X, Y, Z) = (5.6, 3.4, 0.45)
     let sofa = object(&s, "Sofa|3|0");
-    assert!(close(sofa.center[0], 5.6) && close(sofa.center[1], 3.4) && close(sofa.center[2], 0.45), "{:?}", sofa.center);
+    assert!(
+        close(sofa.center[0], 5.6) && close(sofa.center[1], 3.4) && close(sofa.center[2], 0.45),
+        "{:?}",
+        sofa.center
+    );
     let room = |ty: RoomType| {
         let r = s.floors[0].rooms.iter().find(|r| r.room_type == ty).unwrap();
         centroid(&r.polygon)
@@ -193,7 +202,12 @@ fn procthor_both_faces_of_a_wall_become_one_wall() {
         assert!(close(a.height, 2.8));
         for b in &walls[i + 1..] {
             let same = |p: [f32; 2], q: [f32; 2]| close(p[0], q[0]) && close(p[1], q[1]);
-            assert!(!((same(a.a, b.a) && same(a.b, b.b)) || (same(a.a, b.b) && same(a.b, b.a))), "{} and {} coincide", a.id, b.id);
+            assert!(
+                !((same(a.a, b.a) && same(a.b, b.b)) || (same(a.a, b.b) && same(a.b, b.a))),
+                "{} and {} coincide",
+                a.id,
+                b.id
+            );
         }
     }
     assert!(close(s.floors[0].ceiling_height, 2.8));
@@ -237,10 +251,26 @@ fn import_error(name: &str) -> String {
 #[test]
 fn procthor_a_bad_house_names_the_file_the_house_and_the_field() {
     let cases = [
-        ("broken/missing_position.json", "objects[1].children[0]", "missing field `position`"),
-        ("broken/unknown_asset.json", "objects[2].assetId", "unknown assetId 'Houseplant_999'"),
-        ("broken/two_vertex_room.json", "rooms[0].floorPolygon", "2 distinct vertices"),
-        ("broken/unknown_wall.json", "doors[0].wall0", "unknown wall 'wall|1|9.00|9.00|9.00|9.99'"),
+        (
+            "broken/missing_position.json",
+            "objects[1].children[0]",
+            "missing field `position`",
+        ),
+        (
+            "broken/unknown_asset.json",
+            "objects[2].assetId",
+            "unknown assetId 'Houseplant_999'",
+        ),
+        (
+            "broken/two_vertex_room.json",
+            "rooms[0].floorPolygon",
+            "2 distinct vertices",
+        ),
+        (
+            "broken/unknown_wall.json",
+            "doors[0].wall0",
+            "unknown wall 'wall|1|9.00|9.00|9.00|9.99'",
+        ),
     ];
     for (file, field, what) in cases {
         let msg = import_error(file);
@@ -252,7 +282,10 @@ fn procthor_a_bad_house_names_the_file_the_house_and_the_field() {
     }
     // in a .jsonl.gz the house is its line
     let msg = import_error("broken/mixed.jsonl.gz");
-    assert!(msg.contains("house #1 ('mixed-1')") && msg.contains("objects[2].assetId"), "{msg}");
+    assert!(
+        msg.contains("house #1 ('mixed-1')") && msg.contains("objects[2].assetId"),
+        "{msg}"
+    );
 }
 
 #[test]
@@ -279,7 +312,7 @@ fn procthor_the_good_houses_of_a_mixed_file_still_load_one_by_one() {
 
 #[test]
 fn procthor_fixture_houses_are_valid_and_fully_reachable() {
-    use pigeon::truth::{check_scene, GroundTruth, TruthConfig};
+    use pigeon::truth::{GroundTruth, TruthConfig, check_scene};
     for scene in procthor::import_file(&fixtures().join("houses.jsonl.gz"), &assets()).unwrap() {
         pigeon::scene::validate(&scene).unwrap_or_else(|e| panic!("{}: {e}", scene.id));
         let gt = GroundTruth::build(&scene, &TruthConfig::default()).unwrap();

@@ -6,7 +6,7 @@ mod render_common;
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
-use pigeon::sim::render::{instance_pixel_counts_into, viewpoints, Camera, Layers, Renderer, SceneMesh};
+use pigeon::sim::render::{Camera, Layers, Renderer, SceneMesh, instance_pixel_counts_into, viewpoints};
 
 struct Counting;
 
@@ -37,7 +37,14 @@ fn render_warmed_renderer_allocates_nothing_per_frame() {
     for (camera, layers) in [
         (Camera::default(), Layers::ALL),
         (Camera::default(), Layers::RGB_DEPTH),
-        (Camera { width: 160, height: 120, ..Camera::default() }, Layers::DEPTH),
+        (
+            Camera {
+                width: 160,
+                height: 120,
+                ..Camera::default()
+            },
+            Layers::DEPTH,
+        ),
     ] {
         let mut renderer = Renderer::new(&camera);
         let mut counts = Vec::new();
@@ -52,7 +59,13 @@ fn render_warmed_renderer_allocates_nothing_per_frame() {
             instance_pixel_counts_into(frame.instance, &mut counts);
         }
         let allocations = ALLOCATIONS.load(Ordering::Relaxed) - before;
-        eprintln!("{layers:?} {}x{}: {allocations} allocations in {frames} frames", camera.width, camera.height);
-        assert_eq!(allocations, 0, "{layers:?}: {allocations} allocations in {frames} warmed frames");
+        eprintln!(
+            "{layers:?} {}x{}: {allocations} allocations in {frames} frames",
+            camera.width, camera.height
+        );
+        assert_eq!(
+            allocations, 0,
+            "{layers:?}: {allocations} allocations in {frames} warmed frames"
+        );
     }
 }

@@ -7,9 +7,7 @@ use parry3d::math::Vector;
 use parry3d::query::Ray;
 use parry3d::shape::{CompositeShapeRef, TriMesh};
 use pigeon::scene::{Category, Floor, Object, Scene, SceneSource, ShapeKind};
-use pigeon::sim::render::{
-    instance_pixel_counts, viewpoints, Camera, Layers, Pose, Renderer, SceneMesh,
-};
+use pigeon::sim::render::{Camera, Layers, Pose, Renderer, SceneMesh, instance_pixel_counts, viewpoints};
 
 /// The scene's triangles as a parry mesh, with each triangle's instance id.
 fn reference(mesh: &SceneMesh) -> (TriMesh, Vec<u32>) {
@@ -34,7 +32,13 @@ struct Agreement {
 
 /// Compare one frame pixel by pixel: same instance id and depth within 1 cm
 /// (both "no surface" counts as agreement).
-fn compare(camera: &Camera, renderer: &mut Renderer, mesh: &SceneMesh, oracle: &(TriMesh, Vec<u32>), pose: &Pose) -> Agreement {
+fn compare(
+    camera: &Camera,
+    renderer: &mut Renderer,
+    mesh: &SceneMesh,
+    oracle: &(TriMesh, Vec<u32>),
+    pose: &Pose,
+) -> Agreement {
     let frame = renderer.render(mesh, pose, Layers::ALL);
     let mut agree = 0;
     for row in 0..camera.height {
@@ -51,7 +55,10 @@ fn compare(camera: &Camera, renderer: &mut Renderer, mesh: &SceneMesh, oracle: &
             agree += ok as usize;
         }
     }
-    Agreement { pixels: (camera.width * camera.height) as usize, agree }
+    Agreement {
+        pixels: (camera.width * camera.height) as usize,
+        agree,
+    }
 }
 
 fn check_poses(scene: &Scene, camera: &Camera, poses: &[Pose], min_per_pose: f64) {
@@ -62,7 +69,11 @@ fn check_poses(scene: &Scene, camera: &Camera, poses: &[Pose], min_per_pose: f64
     for (i, pose) in poses.iter().enumerate() {
         let a = compare(camera, &mut renderer, &mesh, &oracle, pose);
         let frac = a.agree as f64 / a.pixels as f64;
-        assert!(frac >= min_per_pose, "pose {i} {pose:?}: only {:.3}% of pixels agree", frac * 100.0);
+        assert!(
+            frac >= min_per_pose,
+            "pose {i} {pose:?}: only {:.3}% of pixels agree",
+            frac * 100.0
+        );
         pixels += a.pixels;
         agree += a.agree;
     }
@@ -82,7 +93,11 @@ fn render_hand_house_matches_ray_casts_over_50_poses() {
     let poses = viewpoints(&scene, 50, 11);
     assert_eq!(poses.len(), 50);
     assert!(poses.iter().any(|p| p.floor == 1) && poses.iter().any(|p| p.floor == 0));
-    let camera = Camera { width: 320, height: 240, ..Camera::default() };
+    let camera = Camera {
+        width: 320,
+        height: 240,
+        ..Camera::default()
+    };
     check_poses(&scene, &camera, &poses, 0.98);
 }
 
@@ -109,7 +124,13 @@ fn box_scene(object: Object) -> Scene {
         format_version: 1,
         id: "box".into(),
         source: SceneSource::Native,
-        floors: vec![Floor { elevation: 0.0, ceiling_height: 2.5, rooms: vec![], walls: vec![], objects: vec![object] }],
+        floors: vec![Floor {
+            elevation: 0.0,
+            ceiling_height: 2.5,
+            rooms: vec![],
+            walls: vec![],
+            objects: vec![object],
+        }],
         stairs: vec![],
     }
 }
@@ -129,7 +150,14 @@ fn render_a_box_fills_exactly_its_analytic_image_region() {
     };
     let scene = box_scene(object);
     let camera = Camera::default();
-    let pose = Pose { x: 0.0, y: 0.0, floor: 0, z: 0.0, yaw: 0.0, pitch: 0.0 };
+    let pose = Pose {
+        x: 0.0,
+        y: 0.0,
+        floor: 0,
+        z: 0.0,
+        yaw: 0.0,
+        pitch: 0.0,
+    };
     let mesh = SceneMesh::build(&scene);
     let mut renderer = Renderer::new(&camera);
     let frame = renderer.render(&mesh, &pose, Layers::ALL);
@@ -148,7 +176,11 @@ fn render_a_box_fills_exactly_its_analytic_image_region() {
             if inside {
                 expected += 1;
                 assert_eq!(frame.instance[k], 1, "pixel ({col}, {row}) should see the box");
-                assert!((frame.depth[k] - 2.9).abs() < 1e-4, "depth {} at ({col}, {row})", frame.depth[k]);
+                assert!(
+                    (frame.depth[k] - 2.9).abs() < 1e-4,
+                    "depth {} at ({col}, {row})",
+                    frame.depth[k]
+                );
             } else {
                 assert_eq!(frame.instance[k], 0, "pixel ({col}, {row}) should miss the box");
                 assert!(frame.depth[k].is_infinite());
@@ -179,7 +211,10 @@ fn render_instance_counts_equal_counting_the_id_buffer() {
             assert_eq!(n as usize, frame.instance.iter().filter(|&&x| x == id).count());
         }
         let structure = frame.instance.iter().filter(|&&x| x == 0).count();
-        assert_eq!(counts.values().map(|&n| n as usize).sum::<usize>() + structure, frame.instance.len());
+        assert_eq!(
+            counts.values().map(|&n| n as usize).sum::<usize>() + structure,
+            frame.instance.len()
+        );
         seen += counts.len();
     }
     assert!(seen > 10, "the viewpoints should see objects");
@@ -189,7 +224,11 @@ fn render_instance_counts_equal_counting_the_id_buffer() {
 fn render_depth_only_frames_equal_the_depth_of_full_frames() {
     let scene = render_common::hand_house();
     let mesh = SceneMesh::build(&scene);
-    let camera = Camera { width: 160, height: 120, ..Camera::default() };
+    let camera = Camera {
+        width: 160,
+        height: 120,
+        ..Camera::default()
+    };
     let mut a = Renderer::new(&camera);
     let mut b = Renderer::new(&camera);
     for pose in viewpoints(&scene, 8, 9) {
@@ -197,15 +236,28 @@ fn render_depth_only_frames_equal_the_depth_of_full_frames() {
         let depth = b.render(&mesh, &pose, Layers::DEPTH);
         assert!(depth.rgb.is_empty() && depth.instance.is_empty());
         assert_eq!(full.depth.len(), depth.depth.len());
-        assert!(full.depth.iter().zip(depth.depth).all(|(x, y)| x.to_bits() == y.to_bits()));
+        assert!(
+            full.depth
+                .iter()
+                .zip(depth.depth)
+                .all(|(x, y)| x.to_bits() == y.to_bits())
+        );
     }
 }
 
 #[test]
 fn render_procedural_houses_match_ray_casts_over_50_poses() {
-    use pigeon::scene::procedural::{generate, CountRange, ProceduralConfig};
-    let cfg = ProceduralConfig { floors: Some(2), rooms: CountRange { min: 10, max: 10 }, ..ProceduralConfig::default() };
-    let camera = Camera { width: 320, height: 240, ..Camera::default() };
+    use pigeon::scene::procedural::{CountRange, ProceduralConfig, generate};
+    let cfg = ProceduralConfig {
+        floors: Some(2),
+        rooms: CountRange { min: 10, max: 10 },
+        ..ProceduralConfig::default()
+    };
+    let camera = Camera {
+        width: 320,
+        height: 240,
+        ..Camera::default()
+    };
     for seed in [1u64, 2] {
         let scene = generate(seed, &cfg);
         let poses = viewpoints(&scene, 25, seed + 100);

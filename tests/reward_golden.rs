@@ -11,10 +11,7 @@ fn golden_cases() -> Vec<Value> {
     let text = std::fs::read_to_string(path).expect("reward-tests/golden.jsonl is readable");
     text.lines()
         .enumerate()
-        .map(|(i, line)| {
-            serde_json::from_str(line)
-                .unwrap_or_else(|e| panic!("golden.jsonl line {}: {e}", i + 1))
-        })
+        .map(|(i, line)| serde_json::from_str(line).unwrap_or_else(|e| panic!("golden.jsonl line {}: {e}", i + 1)))
         .collect()
 }
 
@@ -26,9 +23,7 @@ fn reward_golden_vectors() {
     for case in &cases {
         let name = case["name"].as_str().expect("name");
         let response = case["response"].as_str().expect("response");
-        let ground_truth = case["ground_truth"]
-            .as_str()
-            .expect("ground_truth is a string");
+        let ground_truth = case["ground_truth"].as_str().expect("ground_truth is a string");
         let cfg: RewardConfig = match case.get("config") {
             Some(c) => serde_json::from_value(c.clone()).expect("config"),
             None => RewardConfig::default(),
@@ -85,10 +80,7 @@ fn reward_golden_covers_every_task_and_mode() {
         "floor_switch",
         "stagnation_ban",
     ] {
-        assert!(
-            tasks.iter().any(|t| t == task),
-            "no golden case for task {task}"
-        );
+        assert!(tasks.iter().any(|t| t == task), "no golden case for task {task}");
     }
     for mode in ["binary", "random"] {
         assert!(
@@ -96,11 +88,5 @@ fn reward_golden_covers_every_task_and_mode() {
             "no golden case for selection_mode {mode}"
         );
     }
-    assert!(
-        cases
-            .iter()
-            .filter(|c| c.get("expected_error").is_some())
-            .count()
-            >= 20
-    );
+    assert!(cases.iter().filter(|c| c.get("expected_error").is_some()).count() >= 20);
 }

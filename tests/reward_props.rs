@@ -5,9 +5,7 @@
 //! panic, every score must be finite and within [0, 1], and a rejected
 //! target must name a field.
 
-use pigeon::reward::{
-    Answer, Confirmation, RewardConfig, Selection, SelectionMode, Target, parse_answer, score,
-};
+use pigeon::reward::{Answer, Confirmation, RewardConfig, Selection, SelectionMode, Target, parse_answer, score};
 use rand::{Rng, RngCore, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -93,9 +91,7 @@ fn targets() -> Vec<Answer> {
         Answer::new(Target::ObjectConfirm(Confirmation::new(500, 10_000))),
         Answer::new(Target::ObjectConfirm(Confirmation::new(50, 10_000))),
         Answer::new(Target::ObjectConfirm(Confirmation::new(0, 10_000))),
-        Answer::new(Target::FloorSwitch {
-            should_switch: true,
-        }),
+        Answer::new(Target::FloorSwitch { should_switch: true }),
         Answer::new(Target::StagnationBan { should_ban: false }),
     ]
 }
@@ -168,11 +164,7 @@ fn response(rng: &mut ChaCha8Rng, big: bool) -> String {
 
 fn check(s: &pigeon::reward::Score, cfg: &RewardConfig, what: &dyn Fn() -> String) {
     let in_unit = |x: f64| x.is_finite() && (0.0..=1.0).contains(&x);
-    assert!(
-        in_unit(s.overall) && in_unit(s.accuracy),
-        "{s:?} for {}",
-        what()
-    );
+    assert!(in_unit(s.overall) && in_unit(s.accuracy), "{s:?} for {}", what());
     assert!(s.format == 0.0 || s.format == 1.0, "{s:?} for {}", what());
     let w = cfg.format_weight;
     assert!(
@@ -266,10 +258,7 @@ fn mutate(rng: &mut ChaCha8Rng, doc: &str) -> String {
                     s.replace_range(colon..end, TOKENS[rng.random_range(0..TOKENS.len())]);
                 }
             }
-            _ => s.insert(
-                at,
-                char::from_u32(rng.random_range(0..0x800)).unwrap_or('?'),
-            ),
+            _ => s.insert(at, char::from_u32(rng.random_range(0..0x800)).unwrap_or('?')),
         }
     }
     s
@@ -286,11 +275,7 @@ fn reward_engine_survives_60k_malformed_targets() {
             Ok(answer) => {
                 // Whatever parses also passes validation and serialises back to itself.
                 answer.validate().expect("a parsed answer is valid");
-                assert_eq!(
-                    parse_answer(&answer.to_json()).as_ref(),
-                    Ok(&answer),
-                    "{doc}"
-                );
+                assert_eq!(parse_answer(&answer.to_json()).as_ref(), Ok(&answer), "{doc}");
                 let text = response(&mut rng, false);
                 check(&score(&text, &answer, &cfg), &cfg, &|| doc.clone());
                 accepted += 1;
@@ -302,10 +287,7 @@ fn reward_engine_survives_60k_malformed_targets() {
             }
         }
     }
-    assert!(
-        rejected > 30_000,
-        "mutations too gentle: {rejected} rejected"
-    );
+    assert!(rejected > 30_000, "mutations too gentle: {rejected} rejected");
     assert!(accepted > 500, "mutations too harsh: {accepted} accepted");
 }
 
@@ -370,18 +352,12 @@ fn reward_engine_survives_unvalidated_targets_and_configs() {
             let text = response(&mut rng, false);
             for s in &odd {
                 let s = score(&text, &Answer::new(Target::FrontierSelect(s.clone())), cfg);
-                assert!(
-                    s.overall.is_finite() && (0.0..=1.0).contains(&s.overall),
-                    "{s:?}"
-                );
+                assert!(s.overall.is_finite() && (0.0..=1.0).contains(&s.overall), "{s:?}");
                 assert!((0.0..=1.0).contains(&s.accuracy), "{s:?}");
             }
             for c in &confirmations {
                 let s = score(&text, &Answer::new(Target::ObjectConfirm(c.clone())), cfg);
-                assert!(
-                    s.overall.is_finite() && (0.0..=1.0).contains(&s.overall),
-                    "{s:?}"
-                );
+                assert!(s.overall.is_finite() && (0.0..=1.0).contains(&s.overall), "{s:?}");
             }
         }
     }
@@ -409,9 +385,7 @@ fn reward_engine_survives_adversarial_megabytes() {
     let cfg = RewardConfig::default();
     for answer in targets() {
         for text in &texts {
-            check(&score(text, &answer, &cfg), &cfg, &|| {
-                text[..40].to_string()
-            });
+            check(&score(text, &answer, &cfg), &cfg, &|| text[..40].to_string());
         }
     }
 }

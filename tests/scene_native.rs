@@ -9,12 +9,7 @@ use pigeon::scene::{Category, Scene, SceneError};
 use proptest::prelude::*;
 
 fn fixture(name: &str) -> Scene {
-    load(
-        &Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("datasets/scenes")
-            .join(name),
-    )
-    .unwrap()
+    load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("datasets/scenes").join(name)).unwrap()
 }
 
 #[test]
@@ -67,11 +62,7 @@ proptest! {
 fn scene_fixtures_load_and_round_trip() {
     for name in ["two-room-house.json", "two-floor-house.json"] {
         let scene = fixture(name);
-        assert_eq!(
-            from_str(&to_string(&scene).unwrap()).unwrap(),
-            scene,
-            "{name}"
-        );
+        assert_eq!(from_str(&to_string(&scene).unwrap()).unwrap(), scene, "{name}");
     }
     let two = fixture("two-floor-house.json");
     assert_eq!(two.floors.len(), 2);
@@ -95,10 +86,7 @@ fn scene_save_writes_atomically_and_loads_back() {
     let mut bad = scene.clone();
     bad.floors[0].rooms[0].polygon.truncate(2);
     let err = save(&bad, &path).unwrap_err().to_string();
-    assert!(
-        err.contains("house.json") && err.contains("polygon"),
-        "{err}"
-    );
+    assert!(err.contains("house.json") && err.contains("polygon"), "{err}");
     assert_eq!(load(&path).unwrap(), scene);
 }
 
@@ -142,9 +130,7 @@ fn scene_errors_name_the_file_and_field() {
     let err = parse_error("{\"format_version\": 1,").to_string();
     assert!(err.starts_with("bad.json:"), "{err}");
 
-    let err = load(Path::new("/nonexistent/house.json"))
-        .unwrap_err()
-        .to_string();
+    let err = load(Path::new("/nonexistent/house.json")).unwrap_err().to_string();
     assert!(err.contains("/nonexistent/house.json"), "{err}");
 }
 
@@ -155,22 +141,13 @@ fn scene_validation_names_item_and_field() {
         let mut s = base.clone();
         f(&mut s);
         let err = pigeon::scene::validate(&s).unwrap_err();
-        err.issues
-            .iter()
-            .map(|i| i.to_string())
-            .collect::<Vec<_>>()
-            .join("\n")
+        err.issues.iter().map(|i| i.to_string()).collect::<Vec<_>>().join("\n")
     };
     let e = problem(&|s| s.floors[0].rooms[1].id = "f0_hall".into());
-    assert!(
-        e.contains("floors[0].rooms[1] (f0_hall): field `id`"),
-        "{e}"
-    );
+    assert!(e.contains("floors[0].rooms[1] (f0_hall): field `id`"), "{e}");
     let e = problem(&|s| s.floors[0].rooms[0].polygon.reverse());
     assert!(e.contains("clockwise"), "{e}");
-    let e = problem(&|s| {
-        s.floors[0].rooms[0].polygon = vec![[0.0, 0.0], [2.0, 2.0], [2.0, 0.0], [0.0, 1.0]]
-    });
+    let e = problem(&|s| s.floors[0].rooms[0].polygon = vec![[0.0, 0.0], [2.0, 2.0], [2.0, 0.0], [0.0, 1.0]]);
     assert!(e.contains("self-intersecting"), "{e}");
     let e = problem(&|s| s.floors[0].rooms[0].polygon = vec![[0.0, 0.0], [1.0, 0.0], [2.0, 0.0]]);
     assert!(e.contains("degenerate"), "{e}");
@@ -186,10 +163,7 @@ fn scene_validation_names_item_and_field() {
     let e = problem(&|s| s.stairs[0].rise = 2.0);
     assert!(e.contains("field `rise`"), "{e}");
     let e = problem(&|s| s.floors[0].objects[0].center[0] = 20.0);
-    assert!(
-        e.contains("floors[0].objects[0] (f0_tv): field `center`"),
-        "{e}"
-    );
+    assert!(e.contains("floors[0].objects[0] (f0_tv): field `center`"), "{e}");
     let e = problem(&|s| {
         s.floors[0].objects[0].center[0] = 2.0;
         s.floors[0].objects[0].center[1] = 3.6;
@@ -203,10 +177,8 @@ fn scene_validation_names_item_and_field() {
 
 #[test]
 fn scene_schema_enums_match_the_category_table() {
-    let text = std::fs::read_to_string(
-        Path::new(env!("CARGO_MANIFEST_DIR")).join("schemas/scene.schema.json"),
-    )
-    .unwrap();
+    let text =
+        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("schemas/scene.schema.json")).unwrap();
     let schema: serde_json::Value = serde_json::from_str(&text).unwrap();
     let names = |def: &str| -> Vec<String> {
         schema["$defs"][def]["enum"]
@@ -228,8 +200,5 @@ fn scene_schema_enums_match_the_category_table() {
         .collect();
     assert_eq!(names("room_type"), rooms);
     let version = &schema["properties"]["format_version"]["maximum"];
-    assert_eq!(
-        version.as_u64(),
-        Some(u64::from(pigeon::scene::SCENE_FORMAT_VERSION))
-    );
+    assert_eq!(version.as_u64(), Some(u64::from(pigeon::scene::SCENE_FORMAT_VERSION)));
 }

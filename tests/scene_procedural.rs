@@ -17,11 +17,7 @@ fn check_house(scene: &Scene) -> Result<(), String> {
         return Err(format!("{rooms} rooms"));
     }
     if !(1..=3).contains(&scene.floors.len()) || scene.stairs.len() + 1 != scene.floors.len() {
-        return Err(format!(
-            "{} floors, {} stairs",
-            scene.floors.len(),
-            scene.stairs.len()
-        ));
+        return Err(format!("{} floors, {} stairs", scene.floors.len(), scene.stairs.len()));
     }
     for (k, floor) in scene.floors.iter().enumerate() {
         let area: f32 = floor
@@ -34,10 +30,7 @@ fn check_house(scene: &Scene) -> Result<(), String> {
         }
         for w in &floor.walls {
             if !(0.0999..=0.1501).contains(&w.thickness) || !(2.5999..=2.8001).contains(&w.height) {
-                return Err(format!(
-                    "wall {} thickness {} height {}",
-                    w.id, w.thickness, w.height
-                ));
+                return Err(format!("wall {} thickness {} height {}", w.id, w.thickness, w.height));
             }
             for o in &w.openings {
                 if o.kind == pigeon::scene::OpeningKind::Door {
@@ -51,15 +44,9 @@ fn check_house(scene: &Scene) -> Result<(), String> {
         for r in &floor.rooms {
             let xs: Vec<f32> = r.polygon.iter().map(|p| p[0]).collect();
             let ys: Vec<f32> = r.polygon.iter().map(|p| p[1]).collect();
-            let w = xs.iter().cloned().fold(f32::MIN, f32::max)
-                - xs.iter().cloned().fold(f32::MAX, f32::min);
-            let h = ys.iter().cloned().fold(f32::MIN, f32::max)
-                - ys.iter().cloned().fold(f32::MAX, f32::min);
-            let min_w = if r.room_type == RoomType::Hallway {
-                1.65
-            } else {
-                2.19
-            };
+            let w = xs.iter().cloned().fold(f32::MIN, f32::max) - xs.iter().cloned().fold(f32::MAX, f32::min);
+            let h = ys.iter().cloned().fold(f32::MIN, f32::max) - ys.iter().cloned().fold(f32::MAX, f32::min);
+            let min_w = if r.room_type == RoomType::Hallway { 1.65 } else { 2.19 };
             if w.min(h) < min_w {
                 return Err(format!("room {} is {w:.2} x {h:.2}", r.id));
             }
@@ -76,14 +63,8 @@ fn check_house(scene: &Scene) -> Result<(), String> {
     for s in &scene.stairs {
         let step = s.rise / s.steps as f32;
         let slope = (s.rise / s.run).atan().to_degrees();
-        if !(0.15..=0.18).contains(&step)
-            || !(30.0..=37.0).contains(&slope)
-            || !(0.9..=1.1).contains(&s.width)
-        {
-            return Err(format!(
-                "stair {}: step {step}, slope {slope}, width {}",
-                s.id, s.width
-            ));
+        if !(0.15..=0.18).contains(&step) || !(30.0..=37.0).contains(&slope) || !(0.9..=1.1).contains(&s.width) {
+            return Err(format!("stair {}: step {step}, slope {slope}, width {}", s.id, s.width));
         }
     }
     Ok(())
@@ -117,28 +98,18 @@ fn scene_hm3d_goals_are_in_every_house_with_four_rooms() {
             let s = generate(seed, &cfg);
             let cats: HashSet<Category> = s.objects().map(|(_, o)| o.category).collect();
             let rooms = s.floors.iter().map(|f| f.rooms.len()).sum();
-            let chairs = s
-                .objects()
-                .filter(|(_, o)| o.category == Category::Chair)
-                .count();
+            let chairs = s.objects().filter(|(_, o)| o.category == Category::Chair).count();
             (rooms, HM3D_GOALS.iter().all(|c| cats.contains(c)), chairs)
         })
         .collect();
     for (seed, (rooms, all, chairs)) in results.iter().enumerate() {
         if *rooms >= 4 {
-            assert!(
-                all,
-                "seed {seed}: a {rooms}-room house misses an HM3D goal category"
-            );
+            assert!(all, "seed {seed}: a {rooms}-room house misses an HM3D goal category");
         }
         assert!(*chairs >= 2, "seed {seed}: only {chairs} chairs");
     }
     let share = results.iter().filter(|r| r.1).count() as f64 / results.len() as f64;
-    assert!(
-        share >= 0.9,
-        "only {:.1} % of houses hold all six goals",
-        share * 100.0
-    );
+    assert!(share >= 0.9, "only {:.1} % of houses hold all six goals", share * 100.0);
 }
 
 #[test]
@@ -169,9 +140,7 @@ fn scene_floors_option_is_obeyed() {
 
 #[test]
 fn scene_config_parses_from_toml_and_rejects_bad_values() {
-    let cfg =
-        ProceduralConfig::from_toml("floors = 2\nrooms = { min = 6, max = 9 }\nclutter = 0.2\n")
-            .unwrap();
+    let cfg = ProceduralConfig::from_toml("floors = 2\nrooms = { min = 6, max = 9 }\nclutter = 0.2\n").unwrap();
     assert_eq!(cfg.floors, Some(2));
     assert_eq!((cfg.rooms.min, cfg.rooms.max), (6, 9));
     for seed in 0..20 {

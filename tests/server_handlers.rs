@@ -36,7 +36,10 @@ async fn post(app: &Router, path: &str, body: &Value) -> (StatusCode, Value) {
 
 fn golden() -> Vec<Value> {
     let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/reward-tests/golden.jsonl")).unwrap();
-    text.lines().filter(|l| !l.trim().is_empty()).map(|l| serde_json::from_str(l).unwrap()).collect()
+    text.lines()
+        .filter(|l| !l.trim().is_empty())
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect()
 }
 
 fn assert_close(got: &Value, want: &Value, what: &str) {
@@ -44,7 +47,11 @@ fn assert_close(got: &Value, want: &Value, what: &str) {
         let (g, w) = (got[key].as_f64().unwrap(), want[key].as_f64().unwrap());
         assert!((g - w).abs() < 1e-9, "{what}: {key} = {g}, expected {w}");
     }
-    assert_eq!(got.as_object().unwrap().len(), 3, "{what}: exactly three keys, got {got}");
+    assert_eq!(
+        got.as_object().unwrap().len(),
+        3,
+        "{what}: exactly three keys, got {got}"
+    );
 }
 
 #[tokio::test]
@@ -61,7 +68,11 @@ async fn server_golden_vectors_through_the_single_endpoint() {
             assert_eq!(status, StatusCode::BAD_REQUEST, "{name}: {got}");
             assert_eq!(got["code"], "invalid_ground_truth", "{name}");
             let field = err["field"].as_str().unwrap();
-            let want = if field == "$" { "ground_truth".to_string() } else { format!("ground_truth.{field}") };
+            let want = if field == "$" {
+                "ground_truth".to_string()
+            } else {
+                format!("ground_truth.{field}")
+            };
             assert_eq!(got["field"], want.as_str(), "{name}: {got}");
             assert_eq!(got["item"], Value::Null, "{name}");
         } else {
@@ -74,8 +85,10 @@ async fn server_golden_vectors_through_the_single_endpoint() {
 #[tokio::test]
 async fn server_golden_batch_keeps_input_order_and_accepts_object_ground_truths() {
     let app = app();
-    let cases: Vec<Value> =
-        golden().into_iter().filter(|c| c.get("expected").is_some() && c.get("config").is_none()).collect();
+    let cases: Vec<Value> = golden()
+        .into_iter()
+        .filter(|c| c.get("expected").is_some() && c.get("config").is_none())
+        .collect();
     assert!(cases.len() >= 40);
     // Reversed, with every other ground truth sent as a decoded object.
     let items: Vec<Value> = cases
@@ -84,7 +97,11 @@ async fn server_golden_batch_keeps_input_order_and_accepts_object_ground_truths(
         .enumerate()
         .map(|(i, c)| {
             let gt = c["ground_truth"].as_str().unwrap();
-            let gt = if i % 2 == 0 { serde_json::from_str::<Value>(gt).unwrap() } else { json!(gt) };
+            let gt = if i % 2 == 0 {
+                serde_json::from_str::<Value>(gt).unwrap()
+            } else {
+                json!(gt)
+            };
             json!({"response": c["response"], "ground_truth": gt, "response_length": 12})
         })
         .collect();
@@ -113,14 +130,21 @@ async fn server_batch_config_overrides_the_format_weight() {
     let body = json!({"items": [{"response": "<think>x</think><answer>0</answer>", "ground_truth": gt}], "config": {"format_weight": 0.5}});
     let (status, got) = post(&app, "/v1/rewards", &body).await;
     assert_eq!(status, StatusCode::OK, "{got}");
-    assert_eq!(got["results"][0], json!({"overall": 0.5, "accuracy": 0.0, "format": 1.0}));
+    assert_eq!(
+        got["results"][0],
+        json!({"overall": 0.5, "accuracy": 0.0, "format": 1.0})
+    );
 }
 
 /// (code, item, field) of an error body.
 type ErrorParts<'a> = (&'a str, Option<u64>, Option<&'a str>);
 
 fn error_of(got: &Value) -> ErrorParts<'_> {
-    (got["code"].as_str().unwrap(), got["item"].as_u64(), got["field"].as_str())
+    (
+        got["code"].as_str().unwrap(),
+        got["item"].as_u64(),
+        got["field"].as_str(),
+    )
 }
 
 #[tokio::test]
@@ -129,18 +153,78 @@ async fn server_bad_requests_are_4xx_naming_item_and_field() {
     let gt = r#"{"v":1,"task":"floor_switch","should_switch":true}"#;
     let ok = json!({"response": "r", "ground_truth": gt});
     let cases: Vec<(&str, Value, StatusCode, ErrorParts)> = vec![
-        ("/v1/rewards", json!({"items": [ok, {"ground_truth": gt}]}), StatusCode::BAD_REQUEST, ("missing_field", Some(1), Some("response"))),
-        ("/v1/rewards", json!({"items": [ok, ok, {"response": 3, "ground_truth": gt}]}), StatusCode::BAD_REQUEST, ("invalid_field", Some(2), Some("response"))),
-        ("/v1/rewards", json!({"items": [ok, {"response": "r", "ground_truth": "{\"v\":1,\"task\":\"fly\"}"}]}), StatusCode::BAD_REQUEST, ("invalid_ground_truth", Some(1), Some("ground_truth.task"))),
-        ("/v1/rewards", json!({"items": [{"response": "r", "ground_truth": 5}]}), StatusCode::BAD_REQUEST, ("invalid_ground_truth", Some(0), Some("ground_truth"))),
-        ("/v1/rewards", json!({"items": [ok], "config": {"format_weight": 2}}), StatusCode::BAD_REQUEST, ("invalid_config", None, Some("config.format_weight"))),
-        ("/v1/rewards", json!({"items": [ok], "config": {"format_wieght": 0.2}}), StatusCode::BAD_REQUEST, ("invalid_config", None, Some("config.format_wieght"))),
-        ("/v1/rewards", json!({"item": []}), StatusCode::BAD_REQUEST, ("missing_field", None, Some("items"))),
-        ("/v1/reward", json!({"response": "r"}), StatusCode::BAD_REQUEST, ("missing_field", None, Some("ground_truth"))),
-        ("/v1/reward", json!({"response": "r", "ground_truth": "{\"v\":9,\"task\":\"floor_switch\"}"}), StatusCode::BAD_REQUEST, ("invalid_ground_truth", None, Some("ground_truth.v"))),
-        ("/get_reward", json!({"query": ["a", "b"], "labels": [gt]}), StatusCode::BAD_REQUEST, ("length_mismatch", None, Some("labels"))),
-        ("/get_reward", json!({"query": ["a"], "labels": [""]}), StatusCode::BAD_REQUEST, ("invalid_ground_truth", Some(0), Some("labels"))),
-        ("/get_reward", json!({"query": ["a", 7], "labels": [gt, gt]}), StatusCode::BAD_REQUEST, ("invalid_field", Some(1), Some("query"))),
+        (
+            "/v1/rewards",
+            json!({"items": [ok, {"ground_truth": gt}]}),
+            StatusCode::BAD_REQUEST,
+            ("missing_field", Some(1), Some("response")),
+        ),
+        (
+            "/v1/rewards",
+            json!({"items": [ok, ok, {"response": 3, "ground_truth": gt}]}),
+            StatusCode::BAD_REQUEST,
+            ("invalid_field", Some(2), Some("response")),
+        ),
+        (
+            "/v1/rewards",
+            json!({"items": [ok, {"response": "r", "ground_truth": "{\"v\":1,\"task\":\"fly\"}"}]}),
+            StatusCode::BAD_REQUEST,
+            ("invalid_ground_truth", Some(1), Some("ground_truth.task")),
+        ),
+        (
+            "/v1/rewards",
+            json!({"items": [{"response": "r", "ground_truth": 5}]}),
+            StatusCode::BAD_REQUEST,
+            ("invalid_ground_truth", Some(0), Some("ground_truth")),
+        ),
+        (
+            "/v1/rewards",
+            json!({"items": [ok], "config": {"format_weight": 2}}),
+            StatusCode::BAD_REQUEST,
+            ("invalid_config", None, Some("config.format_weight")),
+        ),
+        (
+            "/v1/rewards",
+            json!({"items": [ok], "config": {"format_wieght": 0.2}}),
+            StatusCode::BAD_REQUEST,
+            ("invalid_config", None, Some("config.format_wieght")),
+        ),
+        (
+            "/v1/rewards",
+            json!({"item": []}),
+            StatusCode::BAD_REQUEST,
+            ("missing_field", None, Some("items")),
+        ),
+        (
+            "/v1/reward",
+            json!({"response": "r"}),
+            StatusCode::BAD_REQUEST,
+            ("missing_field", None, Some("ground_truth")),
+        ),
+        (
+            "/v1/reward",
+            json!({"response": "r", "ground_truth": "{\"v\":9,\"task\":\"floor_switch\"}"}),
+            StatusCode::BAD_REQUEST,
+            ("invalid_ground_truth", None, Some("ground_truth.v")),
+        ),
+        (
+            "/get_reward",
+            json!({"query": ["a", "b"], "labels": [gt]}),
+            StatusCode::BAD_REQUEST,
+            ("length_mismatch", None, Some("labels")),
+        ),
+        (
+            "/get_reward",
+            json!({"query": ["a"], "labels": [""]}),
+            StatusCode::BAD_REQUEST,
+            ("invalid_ground_truth", Some(0), Some("labels")),
+        ),
+        (
+            "/get_reward",
+            json!({"query": ["a", 7], "labels": [gt, gt]}),
+            StatusCode::BAD_REQUEST,
+            ("invalid_field", Some(1), Some("query")),
+        ),
     ];
     for (path, body, status, want) in cases {
         let (got_status, got) = post(&app, path, &body).await;
@@ -149,14 +233,27 @@ async fn server_bad_requests_are_4xx_naming_item_and_field() {
         assert!(!got["message"].as_str().unwrap().is_empty());
     }
     let (status, got) = call(&app, "/v1/rewards", Some("application/json"), "{\"items\": [").await;
-    assert_eq!((status, error_of(&got)), (StatusCode::BAD_REQUEST, ("invalid_json", None, None)));
+    assert_eq!(
+        (status, error_of(&got)),
+        (StatusCode::BAD_REQUEST, ("invalid_json", None, None))
+    );
     let (status, got) = call(&app, "/v1/rewards", Some("text/plain"), "{}").await;
-    assert_eq!((status, error_of(&got).0), (StatusCode::UNSUPPORTED_MEDIA_TYPE, "unsupported_media_type"));
+    assert_eq!(
+        (status, error_of(&got).0),
+        (StatusCode::UNSUPPORTED_MEDIA_TYPE, "unsupported_media_type")
+    );
     let (status, got) = call(&app, "/v1/rewards", None, "{}").await;
-    assert_eq!((status, error_of(&got).0), (StatusCode::UNSUPPORTED_MEDIA_TYPE, "unsupported_media_type"));
+    assert_eq!(
+        (status, error_of(&got).0),
+        (StatusCode::UNSUPPORTED_MEDIA_TYPE, "unsupported_media_type")
+    );
     let (status, got) = post(&app, "/nowhere", &json!({})).await;
     assert_eq!((status, error_of(&got).0), (StatusCode::NOT_FOUND, "not_found"));
-    let resp = app.clone().oneshot(Request::get("/v1/rewards").body(Body::empty()).unwrap()).await.unwrap();
+    let resp = app
+        .clone()
+        .oneshot(Request::get("/v1/rewards").body(Body::empty()).unwrap())
+        .await
+        .unwrap();
     assert_eq!(resp.status(), StatusCode::METHOD_NOT_ALLOWED);
 }
 
@@ -164,7 +261,13 @@ async fn server_bad_requests_are_4xx_naming_item_and_field() {
 async fn server_unreadable_responses_score_zero_not_error() {
     let app = app();
     let gt = r#"{"v":1,"task":"frontier_select","candidates":[1,2],"distances":[1.0,2.0]}"#;
-    for response in ["", "\u{0}\u{fffd}\u{1b}[31m", "<answer>", "</think></think><answer><answer>", &"x".repeat(1 << 20)] {
+    for response in [
+        "",
+        "\u{0}\u{fffd}\u{1b}[31m",
+        "<answer>",
+        "</think></think><answer><answer>",
+        &"x".repeat(1 << 20),
+    ] {
         let (status, got) = post(&app, "/v1/reward", &json!({"response": response, "ground_truth": gt})).await;
         assert_eq!(status, StatusCode::OK, "{got}");
         assert_eq!(got["format"], 0.0);
@@ -176,7 +279,10 @@ async fn server_empty_lists_answer_200_with_empty_lists() {
     let app = app();
     let (status, got) = post(&app, "/get_reward", &json!({"query": [], "prompts": [], "labels": []})).await;
     assert_eq!(status, StatusCode::OK);
-    assert_eq!(got, json!({"rewards": [], "scores": [], "extra_logs": {"accuracy": [], "format": []}}));
+    assert_eq!(
+        got,
+        json!({"rewards": [], "scores": [], "extra_logs": {"accuracy": [], "format": []}})
+    );
     let (status, got) = post(&app, "/v1/rewards", &json!({"items": []})).await;
     assert_eq!((status, got), (StatusCode::OK, json!({"results": []})));
 }
@@ -197,9 +303,22 @@ async fn server_admission_queues_then_refuses_with_retry_after() {
     use axum::routing::get;
     let admission = server::Admission::new(1, 1, 7);
     let app: Router = Router::new()
-        .route("/slow", get(|| async { tokio::time::sleep(Duration::from_millis(300)).await; "done" }))
-        .route_layer(axum::middleware::from_fn_with_state(admission, server::admission::admit));
-    let send = |app: Router| async move { app.oneshot(Request::get("/slow").body(Body::empty()).unwrap()).await.unwrap() };
+        .route(
+            "/slow",
+            get(|| async {
+                tokio::time::sleep(Duration::from_millis(300)).await;
+                "done"
+            }),
+        )
+        .route_layer(axum::middleware::from_fn_with_state(
+            admission,
+            server::admission::admit,
+        ));
+    let send = |app: Router| async move {
+        app.oneshot(Request::get("/slow").body(Body::empty()).unwrap())
+            .await
+            .unwrap()
+    };
     let first = tokio::spawn(send(app.clone()));
     tokio::time::sleep(Duration::from_millis(50)).await;
     let queued = tokio::spawn(send(app.clone()));
@@ -219,29 +338,86 @@ async fn server_metrics_count_requests_items_and_mean_reward_per_task() {
     let gt = r#"{"v":1,"task":"stagnation_ban","should_ban":true}"#;
     let body = json!({"items": [{"response": "<think>a</think><answer>1</answer>", "ground_truth": gt}]});
     assert_eq!(post(&app, "/v1/rewards", &body).await.0, StatusCode::OK);
-    let resp = app.clone().oneshot(Request::get("/metrics").body(Body::empty()).unwrap()).await.unwrap();
+    let resp = app
+        .clone()
+        .oneshot(Request::get("/metrics").body(Body::empty()).unwrap())
+        .await
+        .unwrap();
     let text = String::from_utf8(to_bytes(resp.into_body(), usize::MAX).await.unwrap().to_vec()).unwrap();
-    assert!(text.contains("pigeon_http_requests_total{route=\"/v1/rewards\",status=\"200\"}"), "{text}");
-    assert!(text.contains("pigeon_http_request_duration_seconds_bucket{route=\"/v1/rewards\""), "{text}");
-    assert!(text.contains("pigeon_items_scored_total{task=\"stagnation_ban\"}"), "{text}");
-    assert!(text.contains("pigeon_reward_overall_mean{task=\"stagnation_ban\"} 1"), "{text}");
+    assert!(
+        text.contains("pigeon_http_requests_total{route=\"/v1/rewards\",status=\"200\"}"),
+        "{text}"
+    );
+    assert!(
+        text.contains("pigeon_http_request_duration_seconds_bucket{route=\"/v1/rewards\""),
+        "{text}"
+    );
+    assert!(
+        text.contains("pigeon_items_scored_total{task=\"stagnation_ban\"}"),
+        "{text}"
+    );
+    assert!(
+        text.contains("pigeon_reward_overall_mean{task=\"stagnation_ban\"} 1"),
+        "{text}"
+    );
 }
 
 // ---------------------------------------------------------------------------
 // Robustness: generated responses and malformed bodies.
 
 const FRAGMENTS: &[&str] = &[
-    "<think>", "</think>", "<answer>", "</answer>", "<ANSWER>", "< answer >", "Marker 3.", "marker", "0", "1", "2",
-    "-1", "99999999999999999999", "3.5", "True", "false", "Unconfirmed", "Outdoor", "yes", "no", "\n", " ", "\t",
-    "\u{0}", "\u{feff}", "\u{202e}", "é", "中文", "🙂", "\\", "\"", "<|im_end|>", "<|im_start|>assistant\n", "<", ">",
-    "</", "<answer>2</answer>", "<think></think>", "NaN", "inf", "1e308", "０", "٣",
+    "<think>",
+    "</think>",
+    "<answer>",
+    "</answer>",
+    "<ANSWER>",
+    "< answer >",
+    "Marker 3.",
+    "marker",
+    "0",
+    "1",
+    "2",
+    "-1",
+    "99999999999999999999",
+    "3.5",
+    "True",
+    "false",
+    "Unconfirmed",
+    "Outdoor",
+    "yes",
+    "no",
+    "\n",
+    " ",
+    "\t",
+    "\u{0}",
+    "\u{feff}",
+    "\u{202e}",
+    "é",
+    "中文",
+    "🙂",
+    "\\",
+    "\"",
+    "<|im_end|>",
+    "<|im_start|>assistant\n",
+    "<",
+    ">",
+    "</",
+    "<answer>2</answer>",
+    "<think></think>",
+    "NaN",
+    "inf",
+    "1e308",
+    "０",
+    "٣",
 ];
 
 fn random_response(rng: &mut ChaCha8Rng) -> String {
     let mut s = String::new();
     match rng.random_range(0..20u32) {
         0 => s.push_str(&"<think>".repeat(rng.random_range(1..2000))),
-        1 => s.extend((0..rng.random_range(0..5000)).map(|_| char::from_u32(rng.random_range(0..0x11000)).unwrap_or('?'))),
+        1 => s.extend(
+            (0..rng.random_range(0..5000)).map(|_| char::from_u32(rng.random_range(0..0x11000)).unwrap_or('?')),
+        ),
         2 => s.push_str(&"a".repeat(rng.random_range(0..200_000))),
         _ => {
             for _ in 0..rng.random_range(0..40) {
@@ -304,7 +480,9 @@ async fn server_generated_responses_and_malformed_bodies_never_5xx() {
     // 1) 100,000+ generated responses through all three endpoints.
     while responses < 100_000 {
         let n = rng.random_range(1..400);
-        let items: Vec<(String, Value)> = (0..n).map(|_| (random_response(&mut rng), random_ground_truth(&mut rng))).collect();
+        let items: Vec<(String, Value)> = (0..n)
+            .map(|_| (random_response(&mut rng), random_ground_truth(&mut rng)))
+            .collect();
         responses += n;
         let (status, got) = match rng.random_range(0..3u32) {
             0 => {
@@ -312,9 +490,17 @@ async fn server_generated_responses_and_malformed_bodies_never_5xx() {
                 post(&app, "/v1/rewards", &body).await
             }
             1 => {
-                let queries: Vec<String> = items.iter().map(|(r, _)| format!("<|im_start|>user\nq<|im_end|>\n<|im_start|>assistant\n{r}<|im_end|>")).collect();
+                let queries: Vec<String> = items
+                    .iter()
+                    .map(|(r, _)| format!("<|im_start|>user\nq<|im_end|>\n<|im_start|>assistant\n{r}<|im_end|>"))
+                    .collect();
                 let labels: Vec<&Value> = items.iter().map(|(_, g)| g).collect();
-                post(&app, "/get_reward", &json!({"query": queries, "prompts": vec!["q"; n], "labels": labels})).await
+                post(
+                    &app,
+                    "/get_reward",
+                    &json!({"query": queries, "prompts": vec!["q"; n], "labels": labels}),
+                )
+                .await
             }
             _ => {
                 let (r, g) = &items[0];
@@ -326,13 +512,25 @@ async fn server_generated_responses_and_malformed_bodies_never_5xx() {
         let numbers: Vec<f64> = match (got.get("results"), got.get("rewards")) {
             (Some(results), _) => {
                 assert_eq!(results.as_array().unwrap().len(), n);
-                results.as_array().unwrap().iter().flat_map(|r| ["overall", "accuracy", "format"].map(|k| r[k].as_f64().unwrap())).collect()
+                results
+                    .as_array()
+                    .unwrap()
+                    .iter()
+                    .flat_map(|r| ["overall", "accuracy", "format"].map(|k| r[k].as_f64().unwrap()))
+                    .collect()
             }
             (None, Some(rewards)) => {
                 assert_eq!(rewards.as_array().unwrap().len(), n);
-                rewards.as_array().unwrap().iter().map(|r| r.as_f64().unwrap()).collect()
+                rewards
+                    .as_array()
+                    .unwrap()
+                    .iter()
+                    .map(|r| r.as_f64().unwrap())
+                    .collect()
             }
-            _ => ["overall", "accuracy", "format"].map(|k| got[k].as_f64().unwrap()).to_vec(),
+            _ => ["overall", "accuracy", "format"]
+                .map(|k| got[k].as_f64().unwrap())
+                .to_vec(),
         };
         assert!(numbers.iter().all(|x| (0.0..=1.0).contains(x)), "{got}");
     }
@@ -342,12 +540,24 @@ async fn server_generated_responses_and_malformed_bodies_never_5xx() {
     for _ in 0..20_000 {
         let body = malformed_body(&mut rng, &valid);
         let path = paths[rng.random_range(0..paths.len())];
-        let ct = ["application/json", "application/json; charset=utf-8", "text/plain", "application/x-www-form-urlencoded"][rng.random_range(0..4)];
-        let ct = if rng.random_range(0..10u32) == 0 { None } else { Some(ct) };
+        let ct = [
+            "application/json",
+            "application/json; charset=utf-8",
+            "text/plain",
+            "application/x-www-form-urlencoded",
+        ][rng.random_range(0..4)];
+        let ct = if rng.random_range(0..10u32) == 0 {
+            None
+        } else {
+            Some(ct)
+        };
         let (status, got) = call(&app, path, ct, body).await;
         assert!(status.as_u16() < 500, "{path}: {status} {got}");
         if !status.is_success() {
-            assert!(got["code"].is_string() && got["message"].is_string(), "{path}: {status} {got}");
+            assert!(
+                got["code"].is_string() && got["message"].is_string(),
+                "{path}: {status} {got}"
+            );
             assert!(got.get("item").is_some() && got.get("field").is_some(), "{got}");
         }
         *statuses.entry(status.as_u16()).or_insert(0) += 1;

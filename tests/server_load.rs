@@ -11,7 +11,10 @@ use pigeon::server::{self, ServerConfig, load, workload};
 
 #[test]
 fn server_two_hundred_connections_for_thirty_seconds_without_a_failure() {
-    let seconds: f64 = std::env::var("PIGEON_LOAD_SECS").ok().and_then(|s| s.parse().ok()).unwrap_or(30.0);
+    let seconds: f64 = std::env::var("PIGEON_LOAD_SECS")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(30.0);
     let golden = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(workload::GOLDEN_PATH);
     let targets = workload::load_targets(&golden).unwrap();
     let shots = Arc::new(load_shots(&targets, 230, 11).unwrap());
@@ -21,7 +24,11 @@ fn server_two_hundred_connections_for_thirty_seconds_without_a_failure() {
     let base = format!("http://{}", listener.local_addr().unwrap());
     let (stop, stopped) = tokio::sync::oneshot::channel::<()>();
     let server_thread = std::thread::spawn(move || {
-        let rt = tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build().unwrap();
+        let rt = tokio::runtime::Builder::new_multi_thread()
+            .worker_threads(2)
+            .enable_all()
+            .build()
+            .unwrap();
         rt.block_on(async move {
             let listener = tokio::net::TcpListener::from_std(listener).unwrap();
             server::serve(listener, &ServerConfig::default(), async move {
@@ -31,9 +38,19 @@ fn server_two_hundred_connections_for_thirty_seconds_without_a_failure() {
         })
     });
 
-    let rt = tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build().unwrap();
+    let rt = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+        .unwrap();
     let report = rt
-        .block_on(load::hold(&base, shots, 200, Duration::from_secs_f64(seconds), 2_000_000))
+        .block_on(load::hold(
+            &base,
+            shots,
+            200,
+            Duration::from_secs_f64(seconds),
+            2_000_000,
+        ))
         .unwrap();
     stop.send(()).unwrap();
     server_thread.join().unwrap().unwrap();
@@ -46,7 +63,17 @@ fn server_two_hundred_connections_for_thirty_seconds_without_a_failure() {
         total as f64 / report.elapsed.as_secs_f64(),
         report.failed
     );
-    assert_eq!(report.failures(), 0, "failed requests {:?}; first: {:?}", report.failed, report.first_failure);
+    assert_eq!(
+        report.failures(),
+        0,
+        "failed requests {:?}; first: {:?}",
+        report.failed,
+        report.first_failure
+    );
     assert!(report.ok >= 200, "only {} requests completed", report.ok);
-    assert!(report.elapsed >= Duration::from_secs_f64(seconds), "stopped early after {:?}", report.elapsed);
+    assert!(
+        report.elapsed >= Duration::from_secs_f64(seconds),
+        "stopped early after {:?}",
+        report.elapsed
+    );
 }

@@ -62,22 +62,37 @@ mod sim_view {
         let mut renderer = Renderer::new(&Camera::default());
         let start = model.start(&truth, 0, 1.5, 3.0, 0.0).unwrap();
         let (n0, x0, y0) = sofa_in_view(&mut renderer, &mesh, &start);
-        assert!((x0 - 320.0).abs() < 20.0, "sofa ahead should be centred, at column {x0}");
+        assert!(
+            (x0 - 320.0).abs() < 20.0,
+            "sofa ahead should be centred, at column {x0}"
+        );
 
         let (left, _) = model.apply(&truth, &start, Action::TurnLeft);
         let (_, xl, _) = sofa_in_view(&mut renderer, &mesh, &left);
-        assert!(xl > x0 + 50.0, "after TURN_LEFT the sofa should move right: {x0} -> {xl}");
+        assert!(
+            xl > x0 + 50.0,
+            "after TURN_LEFT the sofa should move right: {x0} -> {xl}"
+        );
         let (right, _) = model.apply(&truth, &start, Action::TurnRight);
         let (_, xr, _) = sofa_in_view(&mut renderer, &mesh, &right);
-        assert!(xr < x0 - 50.0, "after TURN_RIGHT the sofa should move left: {x0} -> {xr}");
+        assert!(
+            xr < x0 - 50.0,
+            "after TURN_RIGHT the sofa should move left: {x0} -> {xr}"
+        );
 
         let (ahead, hit) = model.apply(&truth, &start, Action::MoveForward);
         assert!(!hit);
         let (n1, _, _) = sofa_in_view(&mut renderer, &mesh, &ahead);
-        assert!(n1 > n0, "after MOVE_FORWARD the sofa should look bigger: {n0} -> {n1} pixels");
+        assert!(
+            n1 > n0,
+            "after MOVE_FORWARD the sofa should look bigger: {n0} -> {n1} pixels"
+        );
 
         let (down, _) = model.apply(&truth, &start, Action::LookDown);
         let (_, _, yd) = sofa_in_view(&mut renderer, &mesh, &down);
-        assert!(yd < y0 - 50.0, "after LOOK_DOWN the sofa should rise in the picture: row {y0} -> {yd}");
+        assert!(
+            yd < y0 - 50.0,
+            "after LOOK_DOWN the sofa should rise in the picture: row {y0} -> {yd}"
+        );
     }
 }

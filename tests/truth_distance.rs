@@ -43,7 +43,11 @@ mod truth {
     #[test]
     fn point_to_point_geodesic_matches_euclid() {
         let g = gt(&open_room(20.0, 20.0, [10.0, 10.0]));
-        let pairs: [([f32; 2], [f32; 2]); 3] = [([2.0, 2.0], [18.0, 18.0]), ([1.0, 5.0], [19.0, 11.0]), ([3.0, 17.0], [15.0, 2.0])];
+        let pairs: [([f32; 2], [f32; 2]); 3] = [
+            ([2.0, 2.0], [18.0, 18.0]),
+            ([1.0, 5.0], [19.0, 11.0]),
+            ([3.0, 17.0], [15.0, 2.0]),
+        ];
         for (a, b) in pairs {
             let want = ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt();
             let d = g.geodesic((0, a), (0, b)).expect("connected");
@@ -101,7 +105,9 @@ mod truth {
         let g = gt(&s);
         assert!(g.stair_linked(0));
         let start = [1.0, 3.0];
-        let d = g.distance_to(Category::Bed, 0, start).expect("bed reachable from downstairs");
+        let d = g
+            .distance_to(Category::Bed, 0, start)
+            .expect("bed reachable from downstairs");
         // 1 m to the stair, 3 m run with 2.5 m rise on the slope, then 1.5 m to
         // the goal region's edge (1 m before the bed's footprint at x = 7.5)
         let want = 1.0 + (3.0f32 * 3.0 + 2.5 * 2.5).sqrt() + 1.5;
@@ -130,7 +136,10 @@ mod truth {
             let g = gt(&s);
             assert!(g.stair_linked(0), "{deg} degrees");
             assert!(pigeon::truth::check_scene(&s, &g).is_ok(), "{deg} degrees");
-            let p = [start[0] * a.cos() - start[1] * a.sin(), start[0] * a.sin() + start[1] * a.cos()];
+            let p = [
+                start[0] * a.cos() - start[1] * a.sin(),
+                start[0] * a.sin() + start[1] * a.cos(),
+            ];
             let d = g.distance_to(Category::Bed, 0, p).expect("bed reachable");
             assert!(rel_err(d, want) < 0.03, "{deg} degrees: {d} vs {want}");
             assert_eq!(g.nearest_goal_floor(Category::Bed, 0, p), Some(1));
@@ -152,7 +161,9 @@ mod truth {
     #[test]
     fn a_door_joins_two_rooms() {
         let g = gt(&two_rooms(true));
-        let d = g.distance_to(Category::Toilet, 0, [2.0, 2.0]).expect("through the door");
+        let d = g
+            .distance_to(Category::Toilet, 0, [2.0, 2.0])
+            .expect("through the door");
         // (2,2) -> door centre (5, 1.95) -> goal edge near x = 8.25 - 1.0
         assert!(d > 4.0 && d < 6.5, "{d}");
     }

@@ -3,7 +3,7 @@
 mod truth_fixtures;
 
 use pigeon::scene::{Category, RoomType};
-use pigeon::truth::{check_scene, GroundTruth, Problem, TruthConfig, TruthError};
+use pigeon::truth::{GroundTruth, Problem, TruthConfig, TruthError, check_scene};
 use truth_fixtures::*;
 
 fn gt(scene: &pigeon::scene::Scene) -> GroundTruth {
@@ -30,8 +30,14 @@ mod truth {
         let door = geo.index_of([5.0, 1.95]).unwrap();
         assert!(layers.doors()[door] && !layers.walls()[door]);
         assert!(layers.walls()[geo.index_of([5.0, 3.0]).unwrap()]);
-        assert_eq!(layers.room_type_at(geo.index_of([2.0, 2.0]).unwrap()), Some(RoomType::Bedroom));
-        assert_eq!(layers.room_type_at(geo.index_of([8.0, 2.0]).unwrap()), Some(RoomType::Bathroom));
+        assert_eq!(
+            layers.room_type_at(geo.index_of([2.0, 2.0]).unwrap()),
+            Some(RoomType::Bedroom)
+        );
+        assert_eq!(
+            layers.room_type_at(geo.index_of([8.0, 2.0]).unwrap()),
+            Some(RoomType::Bathroom)
+        );
         // outside the house
         assert!(!g.is_navigable(0, [-0.3, 2.0]));
         assert!(!g.is_navigable(0, [100.0, 2.0]));
@@ -42,7 +48,9 @@ mod truth {
     fn erosion_is_round_not_square() {
         // a 1 x 1 box obstacle centred at (5, 5) in an open room
         let mut s = open_room(10.0, 10.0, [1.5, 1.5]);
-        s.floors[0].objects.push(object("cab", Category::Cabinet, [5.0, 5.0, 0.45], [1.0, 1.0, 0.9], 0.0));
+        s.floors[0]
+            .objects
+            .push(object("cab", Category::Cabinet, [5.0, 5.0, 0.45], [1.0, 1.0, 0.9], 0.0));
         let g = gt(&s);
         // 0.12 m straight off a side: blocked
         assert!(!g.is_navigable(0, [5.62, 5.0]));
@@ -73,12 +81,17 @@ mod truth {
         }
         // an object just behind the dividing wall sees nothing through it
         let mut s = two_rooms(false);
-        s.floors[0].objects.push(object("plant", Category::Plant, [5.3, 3.0, 0.5], [0.3, 0.3, 1.0], 0.0));
+        s.floors[0]
+            .objects
+            .push(object("plant", Category::Plant, [5.3, 3.0, 0.5], [0.3, 0.3, 1.0], 0.0));
         let g = gt(&s);
         let region = g.goal_region(1).unwrap();
         assert!(!region.is_empty());
         for &c in &region.cells {
-            assert!(geo.center_of_index(c as usize)[0] > 5.0, "goal cell seen through the wall");
+            assert!(
+                geo.center_of_index(c as usize)[0] > 5.0,
+                "goal cell seen through the wall"
+            );
         }
     }
 
@@ -111,20 +124,54 @@ mod truth {
     fn checks_find_cut_off_rooms_objects_and_floors() {
         let s = two_rooms(false);
         let report = check_scene(&s, &gt(&s));
-        assert!(report.problems.contains(&Problem::RoomUnreachable { floor: 0, room: "right".into() }), "{report}");
-        assert!(report.problems.contains(&Problem::ObjectUnreachable { floor: 0, object: "toilet".into() }), "{report}");
+        assert!(
+            report.problems.contains(&Problem::RoomUnreachable {
+                floor: 0,
+                room: "right".into()
+            }),
+            "{report}"
+        );
+        assert!(
+            report.problems.contains(&Problem::ObjectUnreachable {
+                floor: 0,
+                object: "toilet".into()
+            }),
+            "{report}"
+        );
 
         let mut s = two_floors();
         s.stairs.clear();
         let report = check_scene(&s, &gt(&s));
-        assert!(report.problems.iter().any(|p| matches!(p, Problem::FloorNotJoined { .. })), "{report}");
+        assert!(
+            report
+                .problems
+                .iter()
+                .any(|p| matches!(p, Problem::FloorNotJoined { .. })),
+            "{report}"
+        );
 
         let mut s = two_rooms(true);
-        s.floors[0].rooms.push(room("closet", RoomType::Storage, 20.0, 20.0, 20.3, 20.3));
-        s.floors[0].objects.push(object("lost", Category::Vase, [30.0, 30.0, 0.2], [0.2, 0.2, 0.35], 0.0));
+        s.floors[0]
+            .rooms
+            .push(room("closet", RoomType::Storage, 20.0, 20.0, 20.3, 20.3));
+        s.floors[0]
+            .objects
+            .push(object("lost", Category::Vase, [30.0, 30.0, 0.2], [0.2, 0.2, 0.35], 0.0));
         let report = check_scene(&s, &gt(&s));
-        assert!(report.problems.contains(&Problem::RoomNotNavigable { floor: 0, room: "closet".into() }), "{report}");
-        assert!(report.problems.contains(&Problem::ObjectGoalEmpty { floor: 0, object: "lost".into() }), "{report}");
+        assert!(
+            report.problems.contains(&Problem::RoomNotNavigable {
+                floor: 0,
+                room: "closet".into()
+            }),
+            "{report}"
+        );
+        assert!(
+            report.problems.contains(&Problem::ObjectGoalEmpty {
+                floor: 0,
+                object: "lost".into()
+            }),
+            "{report}"
+        );
     }
 
     #[test]
@@ -146,7 +193,10 @@ mod truth {
         let msg = GroundTruth::build(&s, &TruthConfig::default()).unwrap_err().to_string();
         assert!(msg.contains("object 'toilet'"), "{msg}");
 
-        let cfg = TruthConfig { cell: 0.0, ..TruthConfig::default() };
+        let cfg = TruthConfig {
+            cell: 0.0,
+            ..TruthConfig::default()
+        };
         let msg = GroundTruth::build(&two_rooms(true), &cfg).unwrap_err().to_string();
         assert!(msg.contains("`cell`"), "{msg}");
 

@@ -1,9 +1,9 @@
 //! Ground truth on procedural houses: they build, pass the checks, and their
 //! HM3D goal categories are reachable from every room.
 
-use pigeon::scene::procedural::{generate, ProceduralConfig};
 use pigeon::scene::HM3D_GOALS;
-use pigeon::truth::{check_scene, GroundTruth, TruthConfig};
+use pigeon::scene::procedural::{ProceduralConfig, generate};
+use pigeon::truth::{GroundTruth, TruthConfig, check_scene};
 
 /// Named `truth` so `cargo test truth` selects these tests.
 mod truth {
@@ -26,7 +26,10 @@ mod truth {
 
     #[test]
     fn every_hm3d_goal_is_reachable_in_a_two_floor_house() {
-        let cfg = ProceduralConfig { floors: Some(2), ..ProceduralConfig::default() };
+        let cfg = ProceduralConfig {
+            floors: Some(2),
+            ..ProceduralConfig::default()
+        };
         let scene = generate(7, &cfg);
         let gt = GroundTruth::build(&scene, &TruthConfig::default()).unwrap();
         assert_eq!(gt.floor_count(), 2);
@@ -34,7 +37,9 @@ mod truth {
         // start on a floor-0 cell from which the chairs downstairs can be
         // reached (small pockets behind furniture are cut off from everything)
         let chairs = gt.distance_field(pigeon::scene::Category::Chair);
-        let start = (0..gt.geometry().len()).find(|&i| chairs.cell(0, i).is_some_and(|d| d > 2.0)).expect("walkable");
+        let start = (0..gt.geometry().len())
+            .find(|&i| chairs.cell(0, i).is_some_and(|d| d > 2.0))
+            .expect("walkable");
         let p = gt.geometry().center_of_index(start);
         for c in HM3D_GOALS {
             let field = gt.distance_field(c);

@@ -6,8 +6,8 @@ use clap::Subcommand;
 use super::bench_procthor::ProcthorBenchArgs;
 use super::bench_render::BenchRenderArgs;
 use super::bench_scene::SceneBenchArgs;
-use crate::server::bench::RewardBenchArgs;
 use super::bench_scene_gen::SceneGenBenchArgs;
+use crate::server::bench::RewardBenchArgs;
 
 /// Which benchmark to run.
 #[derive(Debug, Subcommand)]

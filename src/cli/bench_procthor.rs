@@ -20,12 +20,15 @@ use serde_json::json;
 
 use crate::scene::procthor::{self, AssetDb, HouseReader, HouseText};
 use crate::scene::validate;
-use crate::truth::{check_scene, GroundTruth, TruthConfig};
+use crate::truth::{GroundTruth, TruthConfig, check_scene};
 
 use super::bench_timing::time_sorted_ms;
 
 /// The hand-written fixtures, found from the source tree the binary was built in.
-const DEFAULT_HOUSES: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/datasets/procthor-fixtures/houses.jsonl.gz");
+const DEFAULT_HOUSES: &str = concat!(
+    env!("CARGO_MANIFEST_DIR"),
+    "/datasets/procthor-fixtures/houses.jsonl.gz"
+);
 
 #[derive(Debug, Args)]
 pub struct ProcthorBenchArgs {
@@ -62,8 +65,15 @@ pub fn run(args: &ProcthorBenchArgs) -> anyhow::Result<()> {
 
     let bytes = std::fs::read(&db_path)?;
     let mut assets = AssetDb::from_slice(&bytes, &db_path)?;
-    let times = time_sorted_ms(reps, || assets = AssetDb::from_slice(&bytes, &db_path).expect("loaded once already"));
-    figures.push(figure("asset_db_load".into(), &times, None, format!("{} assets, {} bytes", assets.len(), bytes.len())));
+    let times = time_sorted_ms(reps, || {
+        assets = AssetDb::from_slice(&bytes, &db_path).expect("loaded once already")
+    });
+    figures.push(figure(
+        "asset_db_load".into(),
+        &times,
+        None,
+        format!("{} assets, {} bytes", assets.len(), bytes.len()),
+    ));
 
     let houses_path = args.houses.clone().unwrap_or_else(|| PathBuf::from(DEFAULT_HOUSES));
     let reader = HouseReader::open(&houses_path)?;
@@ -72,7 +82,10 @@ pub fn run(args: &ProcthorBenchArgs) -> anyhow::Result<()> {
     let mut texts = reader.take(args.limit).collect::<Result<Vec<_>, _>>()?;
     let truth = TruthConfig::default();
     let mut files = vec![(file, single); texts.len()];
-    texts.push(HouseText { index: 0, text: big_house() });
+    texts.push(HouseText {
+        index: 0,
+        text: big_house(),
+    });
     files.push(("bench-12-rooms.json".to_string(), true));
     for (text, (file, single)) in texts.iter().zip(files) {
         let mut detail = String::new();
@@ -133,7 +146,14 @@ pub fn run(args: &ProcthorBenchArgs) -> anyhow::Result<()> {
 }
 
 fn figure(name: String, sorted_ms: &[f64], target_ms: Option<f64>, detail: String) -> Figure {
-    Figure { name, median_ms: sorted_ms[sorted_ms.len() / 2], best_ms: sorted_ms[0], target_ms, reps: sorted_ms.len(), detail }
+    Figure {
+        name,
+        median_ms: sorted_ms[sorted_ms.len() / 2],
+        best_ms: sorted_ms[0],
+        target_ms,
+        reps: sorted_ms.len(),
+        detail,
+    }
 }
 
 /// A 4 x 3 grid of 4.5 x 4 m rooms in ProcTHOR's schema: a face per room
@@ -164,20 +184,28 @@ fn big_house() -> String {
             if i + 1 < nx {
                 let east = face_id(room, (x1, z1), (x1, z0));
                 let other = face_id(room + nz, (x1, z0), (x1, z1));
-                doors.push(json!({"id": format!("door|{room}|e"), "assetId": "Doorway_2", "wall0": east, "wall1": other,
-                    "holePolygon": [p(1.5, 0.0, 0.0), p(2.5, 2.07, 0.0)]}));
+                doors.push(
+                    json!({"id": format!("door|{room}|e"), "assetId": "Doorway_2", "wall0": east, "wall1": other,
+                    "holePolygon": [p(1.5, 0.0, 0.0), p(2.5, 2.07, 0.0)]}),
+                );
             }
             if j + 1 < nz {
                 let north = face_id(room, (x0, z1), (x1, z1));
                 let other = face_id(room + 1, (x1, z1), (x0, z1));
-                doors.push(json!({"id": format!("door|{room}|n"), "assetId": "Doorway_2", "wall0": north, "wall1": other,
-                    "holePolygon": [p(1.75, 0.0, 0.0), p(2.75, 2.07, 0.0)]}));
+                doors.push(
+                    json!({"id": format!("door|{room}|n"), "assetId": "Doorway_2", "wall0": north, "wall1": other,
+                    "holePolygon": [p(1.75, 0.0, 0.0), p(2.75, 2.07, 0.0)]}),
+                );
             }
-            for (k, (asset, y)) in [("Chair_002_1", 0.48), ("RoboTHOR_side_table_hol", 0.25), ("Houseplant_1", 0.3)]
-                .iter()
-                .cycle()
-                .take(9)
-                .enumerate()
+            for (k, (asset, y)) in [
+                ("Chair_002_1", 0.48),
+                ("RoboTHOR_side_table_hol", 0.25),
+                ("Houseplant_1", 0.3),
+            ]
+            .iter()
+            .cycle()
+            .take(9)
+            .enumerate()
             {
                 let (cx, cz) = (x0 + 1.0 + (k % 3) as f64 * 1.25, z0 + 0.9 + (k / 3) as f64 * 1.1);
                 let mut o = json!({"id": format!("{room}|{k}|0"), "assetId": asset,

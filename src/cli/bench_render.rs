@@ -3,12 +3,12 @@
 use std::path::PathBuf;
 use std::time::Instant;
 
-use anyhow::{bail, Result};
+use anyhow::{Result, bail};
 use clap::Args;
 
 use super::sim::load_scene;
-use crate::scene::procedural::{generate, CountRange, ProceduralConfig};
-use crate::sim::render::{instance_pixel_counts_into, viewpoints, Camera, Layers, Renderer, SceneMesh};
+use crate::scene::procedural::{CountRange, ProceduralConfig, generate};
+use crate::sim::render::{Camera, Layers, Renderer, SceneMesh, instance_pixel_counts_into, viewpoints};
 
 /// Arguments of `pigeon bench render`.
 #[derive(Debug, Args)]
@@ -55,7 +55,11 @@ pub fn run(args: &BenchRenderArgs) -> Result<()> {
     let scene = match &args.scene {
         Some(path) => load_scene(path)?,
         None => {
-            let cfg = ProceduralConfig { floors: Some(2), rooms: CountRange { min: 10, max: 10 }, ..ProceduralConfig::default() };
+            let cfg = ProceduralConfig {
+                floors: Some(2),
+                rooms: CountRange { min: 10, max: 10 },
+                ..ProceduralConfig::default()
+            };
             generate(args.house_seed, &cfg)
         }
     };
@@ -79,13 +83,29 @@ pub fn run(args: &BenchRenderArgs) -> Result<()> {
     );
 
     let full = Camera::default();
-    let small = Camera { width: 160, height: 120, ..Camera::default() };
+    let small = Camera {
+        width: 160,
+        height: 120,
+        ..Camera::default()
+    };
     let mut figures = Vec::new();
     let mut counts = Vec::new();
     let mut count_ms = 0.0;
     for (label, camera, layers, frames, target) in [
-        ("640x480 rgb+depth+instance", &full, Layers::ALL, args.frames as usize, 250.0),
-        ("160x120 depth only", &small, Layers::DEPTH, args.depth_frames as usize, 2000.0),
+        (
+            "640x480 rgb+depth+instance",
+            &full,
+            Layers::ALL,
+            args.frames as usize,
+            250.0,
+        ),
+        (
+            "160x120 depth only",
+            &small,
+            Layers::DEPTH,
+            args.depth_frames as usize,
+            2000.0,
+        ),
     ] {
         let mut renderer = Renderer::new(camera);
         for pose in &poses {
@@ -101,7 +121,13 @@ pub fn run(args: &BenchRenderArgs) -> Result<()> {
         let seconds = t.elapsed().as_secs_f64();
         let cpu = thread_cpu_seconds().zip(cpu0).map(|(b, a)| b - a);
         std::hint::black_box(checksum);
-        figures.push(Figure { label, frames, seconds, cpu, target_fps: target });
+        figures.push(Figure {
+            label,
+            frames,
+            seconds,
+            cpu,
+            target_fps: target,
+        });
         if layers.instance {
             let frame = renderer.render(&mesh, &poses[0], layers);
             let ids = frame.instance.to_vec();

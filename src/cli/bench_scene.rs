@@ -14,9 +14,9 @@ use std::time::Instant;
 use clap::Args;
 use serde::Serialize;
 
-use crate::scene::procedural::{generate, CountRange, ProceduralConfig};
+use crate::scene::procedural::{CountRange, ProceduralConfig, generate};
 use crate::scene::{Category, Floor, Object, Opening, OpeningKind, Room, RoomType, Scene, SceneSource, Wall};
-use crate::truth::{check_scene, GroundTruth, TruthConfig};
+use crate::truth::{GroundTruth, TruthConfig, check_scene};
 
 #[derive(Debug, Args)]
 pub struct SceneBenchArgs {
@@ -38,48 +38,56 @@ pub fn run(args: &SceneBenchArgs) -> anyhow::Result<()> {
     let wanted = |name: &str| args.only.as_deref().is_none_or(|o| name.contains(o));
 
     if wanted("distance_field_1000x1000") {
-    let scene = big_floor();
-    let gt = GroundTruth::build(&scene, &TruthConfig::default())?;
-    let g = *gt.geometry();
-    let nav = gt.floor(0).navigable().iter().filter(|&&b| b).count();
-    let mut last = None;
-    let times = time(reps, || {
-        last = Some(gt.compute_distance_field(Category::Plant));
-    });
-    let reached = last.map_or(0, |f| (0..g.len()).filter(|&i| f.cell(0, i).is_some()).count());
-    figures.push(figure(
-        "distance_field_1000x1000",
-        &times,
-        15.0,
-        format!("{} x {} cells, {nav} navigable, {reached} reached", g.width, g.height),
-    ));
+        let scene = big_floor();
+        let gt = GroundTruth::build(&scene, &TruthConfig::default())?;
+        let g = *gt.geometry();
+        let nav = gt.floor(0).navigable().iter().filter(|&&b| b).count();
+        let mut last = None;
+        let times = time(reps, || {
+            last = Some(gt.compute_distance_field(Category::Plant));
+        });
+        let reached = last.map_or(0, |f| (0..g.len()).filter(|&i| f.cell(0, i).is_some()).count());
+        figures.push(figure(
+            "distance_field_1000x1000",
+            &times,
+            15.0,
+            format!("{} x {} cells, {nav} navigable, {reached} reached", g.width, g.height),
+        ));
     }
 
     if wanted("generate_validate_bev_10_rooms_2_floors") {
-    let cfg = ProceduralConfig { floors: Some(2), rooms: CountRange { min: 10, max: 10 }, ..ProceduralConfig::default() };
-    let truth = TruthConfig::default();
-    let mut seed = args.seed;
-    let mut problems = 0usize;
-    let mut rooms = 0usize;
-    let times = time(reps, || {
-        let scene = generate(seed, &cfg);
-        seed += 1;
-        let structure_ok = crate::scene::validate(&scene).is_ok();
-        let gt = GroundTruth::build(&scene, &truth);
-        let report_ok = gt.as_ref().is_ok_and(|gt| check_scene(&scene, gt).is_ok());
-        problems += usize::from(!structure_ok || !report_ok);
-        rooms += scene.floors.iter().map(|f| f.rooms.len()).sum::<usize>();
-    });
-    figures.push(figure(
-        "generate_validate_bev_10_rooms_2_floors",
-        &times,
-        50.0,
-        format!("{} houses, {} rooms, {problems} failed a check", reps + 1, rooms),
-    ));
+        let cfg = ProceduralConfig {
+            floors: Some(2),
+            rooms: CountRange { min: 10, max: 10 },
+            ..ProceduralConfig::default()
+        };
+        let truth = TruthConfig::default();
+        let mut seed = args.seed;
+        let mut problems = 0usize;
+        let mut rooms = 0usize;
+        let times = time(reps, || {
+            let scene = generate(seed, &cfg);
+            seed += 1;
+            let structure_ok = crate::scene::validate(&scene).is_ok();
+            let gt = GroundTruth::build(&scene, &truth);
+            let report_ok = gt.as_ref().is_ok_and(|gt| check_scene(&scene, gt).is_ok());
+            problems += usize::from(!structure_ok || !report_ok);
+            rooms += scene.floors.iter().map(|f| f.rooms.len()).sum::<usize>();
+        });
+        figures.push(figure(
+            "generate_validate_bev_10_rooms_2_floors",
+            &times,
+            50.0,
+            format!("{} houses, {} rooms, {problems} failed a check", reps + 1, rooms),
+        ));
     }
 
     for f in &figures {
-        let verdict = if f.cpu_ms_per_run <= f.target_ms { "ok" } else { "OVER TARGET" };
+        let verdict = if f.cpu_ms_per_run <= f.target_ms {
+            "ok"
+        } else {
+            "OVER TARGET"
+        };
         eprintln!(
             "{:<40} {:>7.2} ms/run on one core (wall median {:.2}, best {:.2})  target {:.0} ms  {verdict}  [{}; {}]",
             f.name, f.cpu_ms_per_run, f.median_wall_ms, f.best_wall_ms, f.target_ms, f.clock, f.detail
@@ -132,8 +140,16 @@ fn time(reps: usize, mut work: impl FnMut()) -> Timings {
     let total_wall: f64 = wall.iter().sum();
     wall.sort_by(f64::total_cmp);
     match (c0, c1) {
-        (Some(a), Some(b)) => Timings { cpu_ms_per_run: b.saturating_sub(a) as f64 / 1e6 / reps as f64, wall, clock: "thread_cpu" },
-        _ => Timings { cpu_ms_per_run: total_wall / reps as f64, wall, clock: "wall" },
+        (Some(a), Some(b)) => Timings {
+            cpu_ms_per_run: b.saturating_sub(a) as f64 / 1e6 / reps as f64,
+            wall,
+            clock: "thread_cpu",
+        },
+        _ => Timings {
+            cpu_ms_per_run: total_wall / reps as f64,
+            wall,
+            clock: "wall",
+        },
     }
 }
 
@@ -169,15 +185,35 @@ fn big_floor() -> Scene {
             });
         }
     }
-    let door = |at: f32| Opening { kind: OpeningKind::Door, start: at, end: at + 0.9, bottom: 0.0, top: 2.0 };
+    let door = |at: f32| Opening {
+        kind: OpeningKind::Door,
+        start: at,
+        end: at + 0.9,
+        bottom: 0.0,
+        top: 2.0,
+    };
     for k in 0..=n {
         let c = k as f32 * step;
         let inner = k > 0 && k < n;
         for seg in 0..n {
             let s0 = seg as f32 * step;
             let openings = if inner { vec![door(step * 0.5 - 0.45)] } else { vec![] };
-            walls.push(Wall { id: format!("v{k}_{seg}"), a: [c, s0], b: [c, s0 + step], thickness: 0.12, height: 2.6, openings: openings.clone() });
-            walls.push(Wall { id: format!("h{k}_{seg}"), a: [s0, c], b: [s0 + step, c], thickness: 0.12, height: 2.6, openings });
+            walls.push(Wall {
+                id: format!("v{k}_{seg}"),
+                a: [c, s0],
+                b: [c, s0 + step],
+                thickness: 0.12,
+                height: 2.6,
+                openings: openings.clone(),
+            });
+            walls.push(Wall {
+                id: format!("h{k}_{seg}"),
+                a: [s0, c],
+                b: [s0 + step, c],
+                thickness: 0.12,
+                height: 2.6,
+                openings,
+            });
         }
     }
     let plant = |k: usize, x: f32, y: f32| Object {
@@ -190,6 +226,18 @@ fn big_floor() -> Scene {
         source_type: None,
     };
     let objects = vec![plant(0, 2.0, 2.0), plant(1, 7.0, 3.0)];
-    let floor = Floor { elevation: 0.0, ceiling_height: 2.6, rooms, walls, objects };
-    Scene { format_version: 1, id: "bench-1000x1000".into(), source: SceneSource::Native, floors: vec![floor], stairs: vec![] }
+    let floor = Floor {
+        elevation: 0.0,
+        ceiling_height: 2.6,
+        rooms,
+        walls,
+        objects,
+    };
+    Scene {
+        format_version: 1,
+        id: "bench-1000x1000".into(),
+        source: SceneSource::Native,
+        floors: vec![floor],
+        stairs: vec![],
+    }
 }

@@ -9,7 +9,6 @@
 //! - `native_round_trip`: serialising such a house to native JSON and
 //!   parsing (and validating) it back.
 
-
 use clap::Args;
 use serde::Serialize;
 

@@ -115,10 +115,18 @@ fn sample(args: &SampleArgs) -> Result<()> {
             .map_err(|e| anyhow::anyhow!("ground truth of {}: {e}", scene_ref.label()))?;
         let motion = MotionModel::new(&scene, MotionConfig::default())
             .map_err(|e| anyhow::anyhow!("{}: {e}", scene_ref.label()))?;
-        let sampler = SceneSampler { scene: &scene, scene_path: Some(scene_ref.label()), world: &truth, motion: &motion };
+        let sampler = SceneSampler {
+            scene: &scene,
+            scene_path: Some(scene_ref.label()),
+            world: &truth,
+            motion: &motion,
+        };
         let got = sampler.sample(quota, &config, args.seed, &mut balance, || bar.inc(1));
         for c in &got.dropped {
-            tracing::warn!("{}: no start found for category {c} (unreachable or outside the distance limits)", scene.id);
+            tracing::warn!(
+                "{}: no start found for category {c} (unreachable or outside the distance limits)",
+                scene.id
+            );
         }
         if got.episodes.is_empty() {
             barren.push(scene.id.clone());
@@ -132,17 +140,28 @@ fn sample(args: &SampleArgs) -> Result<()> {
              (nothing written to {})",
             episodes.len(),
             args.count,
-            if barren.is_empty() { "none".to_string() } else { barren.join(", ") },
+            if barren.is_empty() {
+                "none".to_string()
+            } else {
+                barren.join(", ")
+            },
             args.out.display()
         );
     }
     write_episodes(&args.out, &episodes)?;
-    let per_category: Vec<String> =
-        balance.counts().filter(|(_, n)| *n > 0).map(|(c, n)| format!("{c} {n}")).collect();
+    let per_category: Vec<String> = balance
+        .counts()
+        .filter(|(_, n)| *n > 0)
+        .map(|(c, n)| format!("{c} {n}"))
+        .collect();
     eprintln!(
         "wrote {} episodes from {} scenes to {} ({})",
         episodes.len(),
-        episodes.iter().map(|e| e.scene_id.as_str()).collect::<std::collections::HashSet<_>>().len(),
+        episodes
+            .iter()
+            .map(|e| e.scene_id.as_str())
+            .collect::<std::collections::HashSet<_>>()
+            .len(),
         args.out.display(),
         per_category.join(", ")
     );

@@ -8,8 +8,8 @@ pub mod bench;
 pub mod bench_procthor;
 pub mod bench_render;
 pub mod bench_scene;
-mod bench_timing;
 pub mod bench_scene_gen;
+mod bench_timing;
 pub mod episodes;
 pub mod scene;
 pub mod scene_bev;
@@ -90,8 +90,8 @@ fn run(command: Command) -> anyhow::Result<()> {
 }
 
 fn init_logging(filter: &str) {
-    let filter = tracing_subscriber::EnvFilter::try_new(filter)
-        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info"));
+    let filter =
+        tracing_subscriber::EnvFilter::try_new(filter).unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info"));
     tracing_subscriber::fmt()
         .with_env_filter(filter)
         .with_writer(std::io::stderr)

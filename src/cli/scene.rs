@@ -81,8 +81,8 @@ pub fn run(command: SceneCommand) -> anyhow::Result<()> {
 fn generate(args: GenerateArgs) -> anyhow::Result<()> {
     let mut cfg = match &args.config {
         Some(path) => {
-            let text = std::fs::read_to_string(path)
-                .with_context(|| format!("{}: cannot read config", path.display()))?;
+            let text =
+                std::fs::read_to_string(path).with_context(|| format!("{}: cannot read config", path.display()))?;
             ProceduralConfig::from_toml(&text).with_context(|| path.display().to_string())?
         }
         None => ProceduralConfig::default(),
@@ -91,8 +91,7 @@ fn generate(args: GenerateArgs) -> anyhow::Result<()> {
         cfg.floors = args.floors;
     }
     let scene = try_generate(args.seed, &cfg)?;
-    validate(&scene)
-        .map_err(|e| anyhow::anyhow!("generated house {} is invalid: {e}", scene.id))?;
+    validate(&scene).map_err(|e| anyhow::anyhow!("generated house {} is invalid: {e}", scene.id))?;
     let gt = GroundTruth::build(&scene, &TruthConfig::default())
         .with_context(|| format!("generated house {}: ground truth", scene.id))?;
     let report = check_scene(&scene, &gt);
@@ -120,8 +119,7 @@ fn print_stats(args: StatsArgs) -> anyhow::Result<()> {
     let gt = GroundTruth::build(&scene, &TruthConfig::default())
         .with_context(|| format!("{}: ground truth", args.scene.display()))?;
     for (floor, layers) in s.per_floor.iter_mut().zip(gt.floors()) {
-        floor.navigable_area_m2 =
-            Some((f64::from(layers.navigable_area()) * 100.0).round() / 100.0);
+        floor.navigable_area_m2 = Some((f64::from(layers.navigable_area()) * 100.0).round() / 100.0);
     }
     print_json(&s)
 }

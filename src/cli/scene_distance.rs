@@ -3,19 +3,21 @@
 
 use std::path::PathBuf;
 
-use anyhow::{bail, Context};
+use anyhow::{Context, bail};
 use clap::Args;
 use serde::Serialize;
 
-use crate::scene::{native, Category};
+use crate::scene::{Category, native};
 use crate::truth::{GroundTruth, TruthConfig};
 
 #[derive(Debug, Args)]
-#[command(after_help = "The distance is the shortest walkable path (5 cm grid, agent radius 0.18 m, across floors \
+#[command(
+    after_help = "The distance is the shortest walkable path (5 cm grid, agent radius 0.18 m, across floors \
 through stairs, slope length on stairs) to the nearest goal region of the category: the navigable cells within 1 m \
 of an instance's footprint that see it. A start just off the walkable floor snaps to it within 0.1 m. \
 Output fields: scene, category, from {x, y, floor}, navigable, distance (metres or null), floor (of the nearest \
-instance, or null), object (its id, or null), goal_on_floor, goal_floors. Schema: schemas/distance-query.schema.json.")]
+instance, or null), object (its id, or null), goal_on_floor, goal_floors. Schema: schemas/distance-query.schema.json."
+)]
 pub struct DistanceArgs {
     /// A native scene JSON file.
     pub scene: PathBuf,
@@ -62,24 +64,37 @@ fn parse_from(text: &str) -> anyhow::Result<QueryPoint> {
         bail!("--from '{text}': expected X,Y or X,Y,FLOOR");
     }
     let num = |s: &str, what: &str| -> anyhow::Result<f32> {
-        let v: f32 = s.parse().with_context(|| format!("--from '{text}': {what} '{s}' is not a number"))?;
+        let v: f32 = s
+            .parse()
+            .with_context(|| format!("--from '{text}': {what} '{s}' is not a number"))?;
         if !v.is_finite() {
             bail!("--from '{text}': {what} must be finite");
         }
         Ok(v)
     };
     let floor = match parts.get(2) {
-        Some(s) => s.parse().with_context(|| format!("--from '{text}': FLOOR '{s}' is not a floor index"))?,
+        Some(s) => s
+            .parse()
+            .with_context(|| format!("--from '{text}': FLOOR '{s}' is not a floor index"))?,
         None => 0,
     };
-    Ok(QueryPoint { x: num(parts[0], "X")?, y: num(parts[1], "Y")?, floor })
+    Ok(QueryPoint {
+        x: num(parts[0], "X")?,
+        y: num(parts[1], "Y")?,
+        floor,
+    })
 }
 
 pub fn run(args: DistanceArgs) -> anyhow::Result<()> {
     let from = parse_from(&args.from)?;
     let scene = native::load(&args.scene)?;
     if from.floor >= scene.floors.len() {
-        bail!("--from: floor {} does not exist ({} has {} floors)", from.floor, args.scene.display(), scene.floors.len());
+        bail!(
+            "--from: floor {} does not exist ({} has {} floors)",
+            from.floor,
+            args.scene.display(),
+            scene.floors.len()
+        );
     }
     let gt = GroundTruth::build(&scene, &TruthConfig::default()).with_context(|| args.scene.display().to_string())?;
     let answer = query(&scene, &gt, args.category, from);

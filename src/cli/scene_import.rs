@@ -13,7 +13,7 @@ use serde::Serialize;
 use crate::scene::model::{OpeningKind, Scene};
 use crate::scene::procthor::{self, AssetDb, HouseReader, HouseRef, HouseText, ImportError};
 use crate::scene::{native, validate};
-use crate::truth::{check_scene, GroundTruth, TruthConfig};
+use crate::truth::{GroundTruth, TruthConfig, check_scene};
 
 /// Houses converted in parallel before their files are written in order.
 const BATCH: usize = 64;
@@ -108,7 +108,8 @@ pub fn run(args: &ImportProcthorArgs) -> anyhow::Result<()> {
     let db_path = procthor::locate_asset_db(args.asset_db.as_deref())?;
     let assets = AssetDb::load(&db_path)?;
     tracing::info!(path = %db_path.display(), assets = assets.len(), "asset database loaded");
-    std::fs::create_dir_all(&args.out).with_context(|| format!("{}: cannot create the output directory", args.out.display()))?;
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("{}: cannot create the output directory", args.out.display()))?;
 
     let reader = HouseReader::open(&args.houses)?;
     let file = reader.file().to_string();
@@ -123,9 +124,8 @@ pub fn run(args: &ImportProcthorArgs) -> anyhow::Result<()> {
         scenes: Vec::new(),
         errors: Vec::new(),
     };
-    let progress = ProgressBar::new_spinner().with_style(
-        ProgressStyle::with_template("{spinner} {pos} houses ({per_sec}) {msg}").expect("static template"),
-    );
+    let progress = ProgressBar::new_spinner()
+        .with_style(ProgressStyle::with_template("{spinner} {pos} houses ({per_sec}) {msg}").expect("static template"));
     let truth = TruthConfig::default();
     let mut written: HashMap<String, usize> = HashMap::new();
     let mut houses = reader.take(args.limit.unwrap_or(usize::MAX)).peekable();
@@ -177,7 +177,11 @@ pub fn run(args: &ImportProcthorArgs) -> anyhow::Result<()> {
         )));
     }
     if summary.failed > 0 {
-        anyhow::bail!("{} of {} houses failed to import (listed in the summary)", summary.failed, summary.houses_read);
+        anyhow::bail!(
+            "{} of {} houses failed to import (listed in the summary)",
+            summary.failed,
+            summary.houses_read
+        );
     }
     Ok(())
 }
@@ -203,7 +207,10 @@ fn import_and_check(
     let scene = procthor::import_house_text(file, single, &text, assets)?;
     let bad = |field: String, message: String| ImportError::House {
         file: file.to_string(),
-        house: HouseRef { index, id: Some(scene.id.clone()) },
+        house: HouseRef {
+            index,
+            id: Some(scene.id.clone()),
+        },
         field,
         message,
     };
@@ -214,9 +221,12 @@ fn import_and_check(
             format!("the imported scene is not valid: {invalid}"),
         ));
     }
-    let gt = GroundTruth::build(&scene, truth)
-        .map_err(|e| bad("(ground truth)".into(), e.to_string()))?;
-    let problems = check_scene(&scene, &gt).problems.iter().map(|p| p.to_string()).collect();
+    let gt = GroundTruth::build(&scene, truth).map_err(|e| bad("(ground truth)".into(), e.to_string()))?;
+    let problems = check_scene(&scene, &gt)
+        .problems
+        .iter()
+        .map(|p| p.to_string())
+        .collect();
     Ok(Checked { index, scene, problems })
 }
 
@@ -250,7 +260,14 @@ fn write_one(
     })?;
     written.insert(scene.id.clone(), index);
     let floor = &scene.floors[0];
-    let openings = |kind| floor.walls.iter().flat_map(|w| &w.openings).filter(|o| o.kind == kind).count();
+    let openings = |kind| {
+        floor
+            .walls
+            .iter()
+            .flat_map(|w| &w.openings)
+            .filter(|o| o.kind == kind)
+            .count()
+    };
     Ok(SceneLine {
         house_index: index,
         id: scene.id.clone(),

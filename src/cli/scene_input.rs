@@ -63,7 +63,9 @@ pub fn expand_all(args: &[String]) -> Result<Vec<SceneRef>> {
 fn expand(arg: &str) -> Result<Vec<SceneRef>> {
     if let Some(spec) = arg.strip_prefix("procedural:") {
         let seed = |s: &str| -> Result<u64> {
-            s.trim().parse().with_context(|| format!("scene '{arg}': '{s}' is not a seed (an integer)"))
+            s.trim()
+                .parse()
+                .with_context(|| format!("scene '{arg}': '{s}' is not a seed (an integer)"))
         };
         return Ok(match spec.split_once("..") {
             Some((a, b)) => {

@@ -37,10 +37,9 @@ struct LineError {
 pub fn run(args: ScoreArgs) -> anyhow::Result<()> {
     let cfg = match &args.config {
         Some(path) => {
-            let text = std::fs::read_to_string(path)
-                .with_context(|| format!("cannot read config {}", path.display()))?;
-            RewardConfig::from_toml_str(&text)
-                .with_context(|| format!("config {}", path.display()))?
+            let text =
+                std::fs::read_to_string(path).with_context(|| format!("cannot read config {}", path.display()))?;
+            RewardConfig::from_toml_str(&text).with_context(|| format!("config {}", path.display()))?
         }
         None => RewardConfig::default(),
     };
@@ -97,21 +96,16 @@ fn score_lines(
                 scored += 1;
             }
             Err(e) => {
-                eprintln!(
-                    "error: {name}:{line_no}: field `{}`: {}",
-                    e.field, e.message
-                );
+                eprintln!("error: {name}:{line_no}: field `{}`: {}", e.field, e.message);
                 if fail_fast {
                     bail!("stopped at {name}:{line_no} (--fail-fast)");
                 }
-                let record =
-                    json!({"error": {"line": line_no, "field": e.field, "message": e.message}});
+                let record = json!({"error": {"line": line_no, "field": e.field, "message": e.message}});
                 serde_json::to_writer(&mut *out, &record)?;
                 failed += 1;
             }
         }
-        out.write_all(b"\n")
-            .context("cannot write results to stdout")?;
+        out.write_all(b"\n").context("cannot write results to stdout")?;
     }
     Ok((scored, failed))
 }
@@ -121,8 +115,8 @@ fn score_line(bytes: &[u8], cfg: &RewardConfig) -> Result<reward::Score, LineErr
         field: field.to_string(),
         message,
     };
-    let value: Value = serde_json::from_slice(bytes)
-        .map_err(|e| line_error("$", format!("the line is not JSON: {e}")))?;
+    let value: Value =
+        serde_json::from_slice(bytes).map_err(|e| line_error("$", format!("the line is not JSON: {e}")))?;
     let Value::Object(map) = value else {
         return Err(line_error(
             "$",

@@ -83,7 +83,9 @@ pub fn run(args: ServeArgs) -> anyhow::Result<()> {
     let runtime = builder.build().context("starting the async runtime")?;
     runtime.block_on(async {
         let addr = config.server.addr;
-        let listener = tokio::net::TcpListener::bind(addr).await.with_context(|| format!("binding {addr}"))?;
+        let listener = tokio::net::TcpListener::bind(addr)
+            .await
+            .with_context(|| format!("binding {addr}"))?;
         let bound = listener.local_addr().unwrap_or(addr);
         tracing::info!(
             "pigeon reward server listening on http://{bound} (max body {} bytes, {} in flight, {} queued)",

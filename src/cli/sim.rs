@@ -2,11 +2,11 @@
 
 use std::path::{Path, PathBuf};
 
-use anyhow::{bail, Context, Result};
+use anyhow::{Context, Result, bail};
 use clap::{Args, Subcommand};
 
 use crate::scene::Scene;
-use crate::sim::render::{picture, Camera, Layers, Pose, Renderer, SceneMesh};
+use crate::sim::render::{Camera, Layers, Pose, Renderer, SceneMesh, picture};
 
 /// Simulator commands.
 #[derive(Debug, Subcommand)]
@@ -126,7 +126,9 @@ fn parse_pose(text: &str) -> Result<(f32, f32, f32)> {
         bail!("--pose wants X,Y,YAW (metres, metres, degrees), got '{text}'");
     }
     let num = |i: usize, what: &str| -> Result<f32> {
-        let v: f32 = parts[i].parse().with_context(|| format!("--pose {what} '{}' is not a number", parts[i]))?;
+        let v: f32 = parts[i]
+            .parse()
+            .with_context(|| format!("--pose {what} '{}' is not a number", parts[i]))?;
         if !v.is_finite() {
             bail!("--pose {what} must be finite");
         }
@@ -140,7 +142,12 @@ fn render(args: &RenderArgs) -> Result<()> {
     let camera = load_camera(args.camera.as_deref())?;
     let (x, y, yaw_deg) = parse_pose(&args.pose)?;
     let mut pose = Pose::standing(&scene, args.floor, x, y, yaw_deg.to_radians()).with_context(|| {
-        format!("--floor {} does not exist in {} ({} floors)", args.floor, args.scene.display(), scene.floors.len())
+        format!(
+            "--floor {} does not exist in {} ({} floors)",
+            args.floor,
+            args.scene.display(),
+            scene.floors.len()
+        )
     })?;
     pose.pitch = args.pitch.to_radians();
     let mesh = SceneMesh::build(&scene);
@@ -148,16 +155,25 @@ fn render(args: &RenderArgs) -> Result<()> {
     let frame = renderer.render(&mesh, &pose, Layers::ALL);
     picture::save_png(&picture::rgb_image(&frame)?, &args.out)?;
     if let Some(path) = &args.depth {
-        picture::save_png(&picture::depth_image(frame.width, frame.height, frame.depth, 5.0)?, path)?;
+        picture::save_png(
+            &picture::depth_image(frame.width, frame.height, frame.depth, 5.0)?,
+            path,
+        )?;
     }
     if let Some(path) = &args.instances {
-        picture::save_png(&picture::instance_image(frame.width, frame.height, frame.instance)?, path)?;
+        picture::save_png(
+            &picture::instance_image(frame.width, frame.height, frame.instance)?,
+            path,
+        )?;
     }
     if let Some(path) = &args.panel {
         let objects = crate::sim::render::instance_pixel_counts(frame.instance).len();
         let tiles = [
             (picture::rgb_image(&frame)?, format!("RGB  {}", args.pose)),
-            (picture::depth_image(frame.width, frame.height, frame.depth, 5.0)?, "depth 0-5 m (turbo)".to_string()),
+            (
+                picture::depth_image(frame.width, frame.height, frame.depth, 5.0)?,
+                "depth 0-5 m (turbo)".to_string(),
+            ),
             (
                 picture::instance_image(frame.width, frame.height, frame.instance)?,
                 format!("instance ids ({objects} objects)"),
@@ -175,7 +191,10 @@ fn sheet(args: &SheetArgs) -> Result<()> {
         object_poses(&scene, args.count)
     } else if args.walk {
         let start = crate::sim::render::viewpoints(&scene, 1, args.seed);
-        start.first().map(|&p| crate::sim::render::wander(&scene, p, args.count, 0.5)).unwrap_or_default()
+        start
+            .first()
+            .map(|&p| crate::sim::render::wander(&scene, p, args.count, 0.5))
+            .unwrap_or_default()
     } else {
         crate::sim::render::viewpoints(&scene, args.count, args.seed)
     };
@@ -186,7 +205,9 @@ fn sheet(args: &SheetArgs) -> Result<()> {
         scene
             .objects()
             .enumerate()
-            .filter_map(|(i, (_, o))| crate::sim::render::looking_at(&scene, i).map(|p| (pose_key(&p), o.category.name())))
+            .filter_map(|(i, (_, o))| {
+                crate::sim::render::looking_at(&scene, i).map(|p| (pose_key(&p), o.category.name()))
+            })
             .collect()
     } else {
         Default::default()
@@ -211,7 +232,10 @@ fn sheet(args: &SheetArgs) -> Result<()> {
             "f{} {}{} ({:.1}, {:.1}) {:.0}\u{b0}",
             pose.floor,
             room,
-            looked_at.get(&pose_key(pose)).map(|c| format!(": {c}")).unwrap_or_default(),
+            looked_at
+                .get(&pose_key(pose))
+                .map(|c| format!(": {c}"))
+                .unwrap_or_default(),
             pose.x,
             pose.y,
             (pose.yaw.to_degrees() + 540.0).rem_euclid(360.0) - 180.0
@@ -238,5 +262,9 @@ fn object_poses(scene: &Scene, count: usize) -> Vec<Pose> {
     firsts.sort_by_key(|&i| goal_rank(objects[i]));
     order.extend(&firsts);
     order.extend((0..objects.len()).filter(|i| !firsts.contains(i)));
-    order.into_iter().filter_map(|i| crate::sim::render::looking_at(scene, i)).take(count).collect()
+    order
+        .into_iter()
+        .filter_map(|i| crate::sim::render::looking_at(scene, i))
+        .take(count)
+        .collect()
 }

@@ -96,9 +96,10 @@ pub fn walk(args: &WalkArgs) -> Result<()> {
     let episode = args.episode.as_deref().map(find_episode).transpose()?;
     let scene_arg = match (&args.scene, &episode) {
         (Some(s), _) => s.clone(),
-        (None, Some(e)) => e.scene_path.clone().with_context(|| {
-            format!("episode {} has no scene_path; give SCENE", e.episode_id)
-        })?,
+        (None, Some(e)) => e
+            .scene_path
+            .clone()
+            .with_context(|| format!("episode {} has no scene_path; give SCENE", e.episode_id))?,
         (None, None) => bail!("give SCENE or --episode"),
     };
     let scene_ref = single_scene(&scene_arg)?;
@@ -106,7 +107,13 @@ pub fn walk(args: &WalkArgs) -> Result<()> {
     if let Some(e) = &episode
         && e.scene_id != scene.id
     {
-        bail!("episode {} is for scene {}, but {} is scene {}", e.episode_id, e.scene_id, scene_arg, scene.id);
+        bail!(
+            "episode {} is for scene {}, but {} is scene {}",
+            e.episode_id,
+            e.scene_id,
+            scene_arg,
+            scene.id
+        );
     }
     let goal = args.goal.or(episode.as_ref().map(|e| e.goal_category));
     let actions = read_actions(args)?;
@@ -122,7 +129,9 @@ pub fn walk(args: &WalkArgs) -> Result<()> {
     let start = match (&args.start, &episode) {
         (Some(text), _) => {
             let (x, y, yaw_deg, floor) = parse_start(text)?;
-            model.start(&truth, floor, x, y, yaw_deg.to_radians()).map_err(|e| anyhow::anyhow!("--start: {e}"))?
+            model
+                .start(&truth, floor, x, y, yaw_deg.to_radians())
+                .map_err(|e| anyhow::anyhow!("--start: {e}"))?
         }
         (None, Some(e)) => model
             .start(&truth, e.start.floor, e.start.x, e.start.y, e.start.yaw)
@@ -191,7 +200,9 @@ pub fn walk(args: &WalkArgs) -> Result<()> {
         let dt = truth.distance_to(category, end.floor, [end.x, end.y]);
         let metrics = EpisodeMetrics::compute(
             &walker.summary(d0, dt),
-            &MetricsConfig { success_distance: args.success_distance },
+            &MetricsConfig {
+                success_distance: args.success_distance,
+            },
         );
         let path = args.out.join("metrics.json");
         let tmp = args.out.join("metrics.json.tmp");
@@ -203,7 +214,9 @@ pub fn walk(args: &WalkArgs) -> Result<()> {
             metrics.success,
             metrics.spl,
             metrics.soft_spl,
-            metrics.distance_to_goal.map_or("unreachable".into(), |d| format!("{d:.2} m"))
+            metrics
+                .distance_to_goal
+                .map_or("unreachable".into(), |d| format!("{d:.2} m"))
         );
     }
     Ok(())
@@ -221,16 +234,20 @@ fn find_episode(spec: &str) -> Result<Episode> {
             .into_iter()
             .find(|e| e.episode_id == id)
             .with_context(|| format!("{file}: no episode with episode_id '{id}'")),
-        None => episodes.into_iter().next().with_context(|| format!("{file}: holds no episodes")),
+        None => episodes
+            .into_iter()
+            .next()
+            .with_context(|| format!("{file}: holds no episodes")),
     }
 }
 
 fn read_actions(args: &WalkArgs) -> Result<Vec<Action>> {
     let (text, origin) = match (&args.actions, &args.actions_file) {
         (Some(a), _) => (a.clone(), "--actions".to_string()),
-        (None, Some(p)) => {
-            (std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?, p.display().to_string())
-        }
+        (None, Some(p)) => (
+            std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?,
+            p.display().to_string(),
+        ),
         (None, None) => bail!("give --actions or --actions-file"),
     };
     parse_actions(&text).map_err(|e| anyhow::anyhow!("{origin}: {e}"))
@@ -242,10 +259,19 @@ fn check_action_count(actions: &[Action], config: &MotionConfig) -> Result<()> {
     if let Some(i) = actions.iter().position(|&a| a == Action::Stop)
         && i + 1 < actions.len()
     {
-        bail!("action {} ({}) comes after STOP (action {})", i + 2, actions[i + 1], i + 1);
+        bail!(
+            "action {} ({}) comes after STOP (action {})",
+            i + 2,
+            actions[i + 1],
+            i + 1
+        );
     }
     if actions.len() > config.max_steps as usize {
-        bail!("{} actions exceed the {}-step limit (max_steps in --motion)", actions.len(), config.max_steps);
+        bail!(
+            "{} actions exceed the {}-step limit (max_steps in --motion)",
+            actions.len(),
+            config.max_steps
+        );
     }
     Ok(())
 }
@@ -266,14 +292,18 @@ fn parse_start(text: &str) -> Result<(f32, f32, f32, usize)> {
         bail!("--start wants X,Y,YAW[,FLOOR] (metres, metres, degrees, floor index), got '{text}'");
     }
     let num = |i: usize, what: &str| -> Result<f32> {
-        let v: f32 = parts[i].parse().with_context(|| format!("--start {what} '{}' is not a number", parts[i]))?;
+        let v: f32 = parts[i]
+            .parse()
+            .with_context(|| format!("--start {what} '{}' is not a number", parts[i]))?;
         if !v.is_finite() {
             bail!("--start {what} must be finite");
         }
         Ok(v)
     };
     let floor = match parts.get(3) {
-        Some(f) => f.parse().with_context(|| format!("--start FLOOR '{f}' is not a floor index"))?,
+        Some(f) => f
+            .parse()
+            .with_context(|| format!("--start FLOOR '{f}' is not a floor index"))?,
         None => 0,
     };
     Ok((num(0, "X")?, num(1, "Y")?, num(2, "YAW")?, floor))
@@ -288,7 +318,10 @@ fn default_start(scene: &Scene, map: &dyn NavigableMap, model: &MotionModel) -> 
         .and_then(|f| f.rooms.first())
         .context("the scene has no room on floor 0 to start in; give --start")?;
     let n = room.polygon.len() as f32;
-    let c = room.polygon.iter().fold([0.0f32; 2], |a, v| [a[0] + v[0] / n, a[1] + v[1] / n]);
+    let c = room
+        .polygon
+        .iter()
+        .fold([0.0f32; 2], |a, v| [a[0] + v[0] / n, a[1] + v[1] / n]);
     let step = 0.05f32;
     for ring in 0..=200i32 {
         let mut best: Option<([f32; 2], f32)> = None;
@@ -308,5 +341,8 @@ fn default_start(scene: &Scene, map: &dyn NavigableMap, model: &MotionModel) -> 
             return model.start(map, 0, p[0], p[1], 0.0).map_err(|e| anyhow::anyhow!("{e}"));
         }
     }
-    bail!("no navigable point within 10 m of room {}'s centre on floor 0; give --start", room.id)
+    bail!(
+        "no navigable point within 10 m of room {}'s centre on floor 0; give --start",
+        room.id
+    )
 }

@@ -146,12 +146,7 @@ impl Task {
     fn fields(self) -> &'static [&'static str] {
         match self {
             Task::FrontierSelect | Task::StairSelect => &["candidates", "distances"],
-            Task::ObjectConfirm => &[
-                "pixel_count",
-                "image_pixels",
-                "present_threshold",
-                "absent_threshold",
-            ],
+            Task::ObjectConfirm => &["pixel_count", "image_pixels", "present_threshold", "absent_threshold"],
             Task::FloorSwitch => &["should_switch"],
             Task::StagnationBan => &["should_ban"],
         }
@@ -310,30 +305,18 @@ pub fn parse_answer_value(value: &Value) -> Result<Answer, AnswerError> {
     let task = read_task(map)?;
     if let Some(unknown) = map
         .keys()
-        .filter(|k| {
-            !matches!(k.as_str(), "v" | "task" | "goal") && !task.fields().contains(&k.as_str())
-        })
+        .filter(|k| !matches!(k.as_str(), "v" | "task" | "goal") && !task.fields().contains(&k.as_str()))
         .min()
     {
         // An empty key would give an empty path; name it as the JSON `""`.
-        let field = if unknown.is_empty() {
-            "\"\""
-        } else {
-            unknown.as_str()
-        };
-        return Err(AnswerError::at(
-            field,
-            format!("is not a field of a {task} answer"),
-        ));
+        let field = if unknown.is_empty() { "\"\"" } else { unknown.as_str() };
+        return Err(AnswerError::at(field, format!("is not a field of a {task} answer")));
     }
     let goal = match map.get("goal") {
         None | Some(Value::Null) => None,
         Some(Value::String(s)) => Some(s.clone()),
         Some(_) => {
-            return Err(AnswerError::at(
-                "goal",
-                "must be a string (a category name)",
-            ));
+            return Err(AnswerError::at("goal", "must be a string (a category name)"));
         }
     };
     let target = match task {
@@ -369,34 +352,20 @@ fn read_version(map: &Map<String, Value>) -> Result<(), AnswerError> {
 fn read_task(map: &Map<String, Value>) -> Result<Task, AnswerError> {
     let names = Task::ALL.map(Task::as_str).join(", ");
     match map.get("task") {
-        None => Err(AnswerError::at(
-            "task",
-            format!("is required (one of {names})"),
-        )),
-        Some(Value::String(s)) => Task::from_name(s).ok_or_else(|| {
-            AnswerError::at(
-                "task",
-                format!("unknown task `{s}` (expected one of {names})"),
-            )
-        }),
-        Some(_) => Err(AnswerError::at(
-            "task",
-            format!("must be a string (one of {names})"),
-        )),
+        None => Err(AnswerError::at("task", format!("is required (one of {names})"))),
+        Some(Value::String(s)) => Task::from_name(s)
+            .ok_or_else(|| AnswerError::at("task", format!("unknown task `{s}` (expected one of {names})"))),
+        Some(_) => Err(AnswerError::at("task", format!("must be a string (one of {names})"))),
     }
 }
 
 fn required<'a>(map: &'a Map<String, Value>, field: &str) -> Result<&'a Value, AnswerError> {
-    map.get(field)
-        .ok_or_else(|| AnswerError::at(field, "is required"))
+    map.get(field).ok_or_else(|| AnswerError::at(field, "is required"))
 }
 
 fn read_selection(map: &Map<String, Value>) -> Result<Selection, AnswerError> {
     let Value::Array(ids) = required(map, "candidates")? else {
-        return Err(AnswerError::at(
-            "candidates",
-            "must be an array of marker ids",
-        ));
+        return Err(AnswerError::at("candidates", "must be an array of marker ids"));
     };
     let candidates = ids
         .iter()
@@ -421,10 +390,7 @@ fn read_selection(map: &Map<String, Value>) -> Result<Selection, AnswerError> {
             _ => Err(AnswerError::at(format!("distances[{i}]"), DISTANCE_RULE)),
         })
         .collect::<Result<Vec<Option<f64>>, _>>()?;
-    Ok(Selection {
-        candidates,
-        distances,
-    })
+    Ok(Selection { candidates, distances })
 }
 
 fn read_confirmation(map: &Map<String, Value>) -> Result<Confirmation, AnswerError> {
@@ -449,13 +415,8 @@ fn read_count(map: &Map<String, Value>, field: &str) -> Result<u64, AnswerError>
 fn read_fraction(map: &Map<String, Value>, field: &str, default: f64) -> Result<f64, AnswerError> {
     match map.get(field) {
         None => Ok(default),
-        Some(Value::Number(n)) => n
-            .as_f64()
-            .ok_or_else(|| AnswerError::at(field, "must be a number")),
-        Some(_) => Err(AnswerError::at(
-            field,
-            "must be a number (a fraction of the view)",
-        )),
+        Some(Value::Number(n)) => n.as_f64().ok_or_else(|| AnswerError::at(field, "must be a number")),
+        Some(_) => Err(AnswerError::at(field, "must be a number (a fraction of the view)")),
     }
 }
 
@@ -484,9 +445,7 @@ impl Serialize for Answer {
                 m.serialize_entry("present_threshold", &c.present_threshold)?;
                 m.serialize_entry("absent_threshold", &c.absent_threshold)?;
             }
-            Target::FloorSwitch { should_switch } => {
-                m.serialize_entry("should_switch", should_switch)?
-            }
+            Target::FloorSwitch { should_switch } => m.serialize_entry("should_switch", should_switch)?,
             Target::StagnationBan { should_ban } => m.serialize_entry("should_ban", should_ban)?,
         }
         m.end()
@@ -512,9 +471,7 @@ mod tests {
                 distances: vec![Some(0.0)],
             })),
             Answer::new(Target::ObjectConfirm(Confirmation::new(1200, 640 * 480))),
-            Answer::new(Target::FloorSwitch {
-                should_switch: true,
-            }),
+            Answer::new(Target::FloorSwitch { should_switch: true }),
             Answer::new(Target::StagnationBan { should_ban: false }),
         ];
         for a in answers {
@@ -536,19 +493,14 @@ mod tests {
     #[test]
     fn newer_version_is_named() {
         let e = parse_answer(r#"{"v":2,"task":"future_task","x":1}"#).unwrap_err();
-        assert_eq!(
-            e.to_string(),
-            "answer version 2 is newer than this scorer (1)"
-        );
+        assert_eq!(e.to_string(), "answer version 2 is newer than this scorer (1)");
         assert_eq!(e.field(), "v");
     }
 
     #[test]
     fn bad_distance_names_its_index() {
-        let e = parse_answer(
-            r#"{"v":1,"task":"frontier_select","candidates":[1,2,3],"distances":[1,2,-1]}"#,
-        )
-        .unwrap_err();
+        let e =
+            parse_answer(r#"{"v":1,"task":"frontier_select","candidates":[1,2,3],"distances":[1,2,-1]}"#).unwrap_err();
         assert_eq!(e.field(), "distances[2]");
     }
 }

@@ -68,10 +68,7 @@ impl RewardConfig {
                 message: format!("must be between 0 and 1 (got {w})"),
             });
         }
-        for (key, tag) in [
-            ("think_tag", &self.think_tag),
-            ("answer_tag", &self.answer_tag),
-        ] {
+        for (key, tag) in [("think_tag", &self.think_tag), ("answer_tag", &self.answer_tag)] {
             if tag.is_empty() || !tag.bytes().all(is_tag_name_byte) {
                 return Err(ConfigError {
                     key: key.into(),
@@ -100,13 +97,10 @@ impl RewardConfig {
         })?;
         let cfg = match table.get("reward") {
             None => RewardConfig::default(),
-            Some(value) => value
-                .clone()
-                .try_into()
-                .map_err(|e: toml::de::Error| ConfigError {
-                    key: "reward".into(),
-                    message: e.message().to_string(),
-                })?,
+            Some(value) => value.clone().try_into().map_err(|e: toml::de::Error| ConfigError {
+                key: "reward".into(),
+                message: e.message().to_string(),
+            })?,
         };
         cfg.validate()?;
         Ok(cfg)

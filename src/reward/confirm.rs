@@ -52,10 +52,7 @@ mod tests {
     fn thresholds_are_inclusive() {
         // 1 % of 10_000 is 100 pixels, 0.05 % is 5.
         assert_eq!(presence(&Confirmation::new(100, 10_000)), Presence::Present);
-        assert_eq!(
-            presence(&Confirmation::new(99, 10_000)),
-            Presence::Uncertain
-        );
+        assert_eq!(presence(&Confirmation::new(99, 10_000)), Presence::Uncertain);
         assert_eq!(presence(&Confirmation::new(6, 10_000)), Presence::Uncertain);
         assert_eq!(presence(&Confirmation::new(5, 10_000)), Presence::Absent);
         assert_eq!(presence(&Confirmation::new(0, 10_000)), Presence::Absent);

@@ -59,14 +59,8 @@ mod tests {
             distances: vec![Some(1.0), None],
         };
         let a = random_draw("<answer>1</answer>", Task::FrontierSelect, &s);
-        assert_eq!(
-            a,
-            random_draw("<answer>1</answer>", Task::FrontierSelect, &s)
-        );
-        assert_ne!(
-            a,
-            random_draw("<answer>2</answer>", Task::FrontierSelect, &s)
-        );
+        assert_eq!(a, random_draw("<answer>1</answer>", Task::FrontierSelect, &s));
+        assert_ne!(a, random_draw("<answer>2</answer>", Task::FrontierSelect, &s));
         let mean: f64 = (0..1000)
             .map(|i| random_draw(&i.to_string(), Task::StairSelect, &s))
             .sum::<f64>()

@@ -17,8 +17,7 @@ mod response;
 mod selection;
 
 pub use answer::{
-    ANSWER_VERSION, Answer, AnswerError, Confirmation, Selection, Target, Task, parse_answer,
-    parse_answer_value,
+    ANSWER_VERSION, Answer, AnswerError, Confirmation, Selection, Target, Task, parse_answer, parse_answer_value,
 };
 pub use config::{ConfigError, RewardConfig, SelectionMode};
 
@@ -48,10 +47,9 @@ pub fn score(response: &str, answer: &Answer, cfg: &RewardConfig) -> Score {
             })
         }
         Target::ObjectConfirm(c) => confirm::confirm_accuracy(c, value),
-        Target::FloorSwitch {
-            should_switch: truth,
+        Target::FloorSwitch { should_switch: truth } | Target::StagnationBan { should_ban: truth } => {
+            binary_accuracy(*truth, value)
         }
-        | Target::StagnationBan { should_ban: truth } => binary_accuracy(*truth, value),
     };
     let accuracy = clamp_unit(accuracy, 0.0);
     let format = if structure.format_ok { 1.0 } else { 0.0 };
@@ -66,11 +64,7 @@ pub fn score(response: &str, answer: &Answer, cfg: &RewardConfig) -> Score {
 
 /// Parse `answer_json` (the dataset's `answer` string) and score `response`
 /// against it; the error is about the target, never about the response.
-pub fn score_json(
-    response: &str,
-    answer_json: &str,
-    cfg: &RewardConfig,
-) -> Result<Score, AnswerError> {
+pub fn score_json(response: &str, answer_json: &str, cfg: &RewardConfig) -> Result<Score, AnswerError> {
     let answer = parse_answer(answer_json)?;
     Ok(score(response, &answer, cfg))
 }
@@ -100,9 +94,5 @@ fn binary_accuracy(truth: bool, value: Option<reading::Value>) -> f64 {
 }
 
 fn clamp_unit(x: f64, fallback: f64) -> f64 {
-    if x.is_finite() {
-        x.clamp(0.0, 1.0)
-    } else {
-        fallback
-    }
+    if x.is_finite() { x.clamp(0.0, 1.0) } else { fallback }
 }

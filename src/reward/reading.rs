@@ -42,10 +42,9 @@ const FILLER: [&str; 12] = [
 /// no-break and typographic spaces, dashes, curly quotes, ellipsis, CJK and
 /// full-width punctuation, the byte-order mark.
 const NON_ASCII_SEPARATORS: [char; 27] = [
-    '\u{00A0}', '\u{2000}', '\u{2001}', '\u{2002}', '\u{2003}', '\u{2004}', '\u{2005}', '\u{2006}',
-    '\u{2007}', '\u{2008}', '\u{2009}', '\u{200A}', '\u{200B}', '\u{2013}', '\u{2014}', '\u{2018}',
-    '\u{2019}', '\u{201C}', '\u{201D}', '\u{2026}', '\u{3000}', '\u{3001}', '\u{3002}', '\u{FF0C}',
-    '\u{FF1A}', '\u{FF0E}', '\u{FEFF}',
+    '\u{00A0}', '\u{2000}', '\u{2001}', '\u{2002}', '\u{2003}', '\u{2004}', '\u{2005}', '\u{2006}', '\u{2007}',
+    '\u{2008}', '\u{2009}', '\u{200A}', '\u{200B}', '\u{2013}', '\u{2014}', '\u{2018}', '\u{2019}', '\u{201C}',
+    '\u{201D}', '\u{2026}', '\u{3000}', '\u{3001}', '\u{3002}', '\u{FF0C}', '\u{FF1A}', '\u{FF0E}', '\u{FEFF}',
 ];
 
 fn is_separator(c: char) -> bool {
@@ -61,10 +60,7 @@ pub(crate) fn read_value(text: &str) -> Option<Value> {
     let mut value = None;
     let mut word_start: Option<usize> = None;
     // Iterate with one extra separator at the end so the last word closes.
-    for (i, c) in text
-        .char_indices()
-        .chain(std::iter::once((text.len(), ' ')))
-    {
+    for (i, c) in text.char_indices().chain(std::iter::once((text.len(), ' '))) {
         if !is_separator(c) {
             word_start.get_or_insert(i);
             continue;
@@ -122,10 +118,7 @@ fn has_minus_sign(text: &str, start: usize) -> bool {
     if start == 0 || text.as_bytes()[start - 1] != b'-' {
         return false;
     }
-    text[..start - 1]
-        .chars()
-        .next_back()
-        .is_none_or(is_separator)
+    text[..start - 1].chars().next_back().is_none_or(is_separator)
 }
 
 #[cfg(test)]
@@ -172,10 +165,7 @@ mod tests {
     fn words() {
         assert_eq!(read_value("True."), Some(Value::Yes));
         assert_eq!(read_value("no"), Some(Value::No));
-        assert_eq!(
-            read_value("The answer is Unconfirmed"),
-            Some(Value::Unconfirmed)
-        );
+        assert_eq!(read_value("The answer is Unconfirmed"), Some(Value::Unconfirmed));
         assert_eq!(read_value("OUTDOOR"), Some(Value::Outdoor));
     }
 

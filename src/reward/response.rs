@@ -66,8 +66,7 @@ pub(crate) fn read_structure<'a>(response: &'a str, think: &str, answer: &str) -
         };
         if format_ok {
             let gap_must_be_space = matches!(tag, Tag::ThinkOpen | Tag::AnswerOpen);
-            if events != tag as usize || (gap_must_be_space && !all_space(&bytes[prev_end..start]))
-            {
+            if events != tag as usize || (gap_must_be_space && !all_space(&bytes[prev_end..start])) {
                 format_ok = false;
             }
         }
@@ -99,10 +98,7 @@ pub(crate) fn read_structure<'a>(response: &'a str, think: &str, answer: &str) -
         Some(open) => &response[open..answer_close.unwrap_or(response.len())],
         None => &response[after_think..fallback_close.unwrap_or(response.len())],
     };
-    Structure {
-        format_ok,
-        answer_text,
-    }
+    Structure { format_ok, answer_text }
 }
 
 /// The tag starting at `bytes[start] == b'<'`, and the index just past its `>`.
@@ -128,17 +124,9 @@ fn tag_at(bytes: &[u8], start: usize, think: &[u8], answer: &[u8]) -> Option<(Ta
         return None;
     }
     let tag = if name.eq_ignore_ascii_case(think) {
-        if closing {
-            Tag::ThinkClose
-        } else {
-            Tag::ThinkOpen
-        }
+        if closing { Tag::ThinkClose } else { Tag::ThinkOpen }
     } else if name.eq_ignore_ascii_case(answer) {
-        if closing {
-            Tag::AnswerClose
-        } else {
-            Tag::AnswerOpen
-        }
+        if closing { Tag::AnswerClose } else { Tag::AnswerOpen }
     } else {
         return None;
     };

@@ -17,11 +17,7 @@ pub(crate) fn selection_accuracy(
     mode: SelectionMode,
     random_draw: impl FnOnce() -> f64,
 ) -> f64 {
-    let Some(Value::Number {
-        negative,
-        magnitude,
-    }) = choice
-    else {
+    let Some(Value::Number { negative, magnitude }) = choice else {
         return 0.0;
     };
     if mode == SelectionMode::Random {
@@ -33,12 +29,7 @@ pub(crate) fn selection_accuracy(
     };
     let reward = |d: &Option<f64>| candidate_reward(*d, range, mode);
     let picked = (!negative)
-        .then(|| {
-            selection
-                .candidates
-                .iter()
-                .position(|&id| u64::from(id) == magnitude)
-        })
+        .then(|| selection.candidates.iter().position(|&id| u64::from(id) == magnitude))
         .flatten();
     match picked {
         Some(j) => selection.distances.get(j).map_or(0.0, reward),
@@ -66,9 +57,11 @@ struct DistanceRange {
 
 impl DistanceRange {
     fn of(distances: &[Option<f64>]) -> Option<Self> {
-        distances.iter().flatten().filter(|d| d.is_finite()).fold(
-            None,
-            |range: Option<DistanceRange>, &d| {
+        distances
+            .iter()
+            .flatten()
+            .filter(|d| d.is_finite())
+            .fold(None, |range: Option<DistanceRange>, &d| {
                 Some(match range {
                     None => DistanceRange { min: d, max: d },
                     Some(r) => DistanceRange {
@@ -76,8 +69,7 @@ impl DistanceRange {
                         max: r.max.max(d),
                     },
                 })
-            },
-        )
+            })
     }
 }
 
@@ -140,11 +132,7 @@ mod tests {
     #[test]
     fn unreadable_scores_zero_in_every_mode() {
         let s = sel(&[Some(1.0)]);
-        for mode in [
-            SelectionMode::Soft,
-            SelectionMode::Binary,
-            SelectionMode::Random,
-        ] {
+        for mode in [SelectionMode::Soft, SelectionMode::Binary, SelectionMode::Random] {
             assert_eq!(selection_accuracy(&s, None, mode, || 0.5), 0.0);
         }
     }

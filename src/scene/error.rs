@@ -65,25 +65,12 @@ pub enum SceneError {
         message: String,
     },
     /// The file was written by a newer pigeon than this one.
-    #[error(
-        "{origin}: field `format_version`: version {found} is newer than this pigeon reads (up to {known})"
-    )]
-    UnsupportedVersion {
-        origin: String,
-        found: u64,
-        known: u32,
-    },
+    #[error("{origin}: field `format_version`: version {found} is newer than this pigeon reads (up to {known})")]
+    UnsupportedVersion { origin: String, found: u64, known: u32 },
     /// The scene parsed but is not structurally sound.
     #[error("{origin}: invalid scene: {error}")]
-    Invalid {
-        origin: String,
-        error: ValidationError,
-    },
+    Invalid { origin: String, error: ValidationError },
     /// The scene holds a number JSON cannot carry (NaN or infinity).
     #[error("{origin}: field `{field}`: {value} cannot be written as JSON")]
-    NonFinite {
-        origin: String,
-        field: String,
-        value: f32,
-    },
+    NonFinite { origin: String, field: String, value: f32 },
 }

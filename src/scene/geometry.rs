@@ -19,10 +19,7 @@ fn cross(o: [f32; 2], a: [f32; 2], b: [f32; 2]) -> f64 {
 }
 
 fn on_segment(p: [f32; 2], a: [f32; 2], b: [f32; 2]) -> bool {
-    p[0] >= a[0].min(b[0])
-        && p[0] <= a[0].max(b[0])
-        && p[1] >= a[1].min(b[1])
-        && p[1] <= a[1].max(b[1])
+    p[0] >= a[0].min(b[0]) && p[0] <= a[0].max(b[0]) && p[1] >= a[1].min(b[1]) && p[1] <= a[1].max(b[1])
 }
 
 /// Whether closed segments `p1-p2` and `q1-q2` share a point.
@@ -31,9 +28,7 @@ pub fn segments_intersect(p1: [f32; 2], p2: [f32; 2], q1: [f32; 2], q2: [f32; 2]
     let d2 = cross(q1, q2, p2);
     let d3 = cross(p1, p2, q1);
     let d4 = cross(p1, p2, q2);
-    if ((d1 > 0.0 && d2 < 0.0) || (d1 < 0.0 && d2 > 0.0))
-        && ((d3 > 0.0 && d4 < 0.0) || (d3 < 0.0 && d4 > 0.0))
-    {
+    if ((d1 > 0.0 && d2 < 0.0) || (d1 < 0.0 && d2 > 0.0)) && ((d3 > 0.0 && d4 < 0.0) || (d3 < 0.0 && d4 > 0.0)) {
         return true;
     }
     (d1 == 0.0 && on_segment(p1, q1, q2))
@@ -117,11 +112,10 @@ pub fn convex_overlap(a: &[[f32; 2]], b: &[[f32; 2]], tol: f32) -> bool {
             }
             let axis = [-ey / len, ex / len];
             let proj = |pts: &[[f32; 2]]| {
-                pts.iter()
-                    .fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), v| {
-                        let d = v[0] * axis[0] + v[1] * axis[1];
-                        (lo.min(d), hi.max(d))
-                    })
+                pts.iter().fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), v| {
+                    let d = v[0] * axis[0] + v[1] * axis[1];
+                    (lo.min(d), hi.max(d))
+                })
             };
             let (alo, ahi) = proj(a);
             let (blo, bhi) = proj(b);

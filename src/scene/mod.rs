@@ -10,15 +10,14 @@ pub mod error;
 pub mod geometry;
 pub mod model;
 pub mod native;
-pub mod procthor;
 pub mod procedural;
+pub mod procthor;
 pub mod stats;
 pub mod validate;
 
-pub use category::{Category, RoomType, HM3D_GOALS};
+pub use category::{Category, HM3D_GOALS, RoomType};
 pub use error::{Issue, SceneError, ValidationError};
 pub use model::{
-    Floor, Object, Opening, OpeningKind, Room, Scene, SceneSource, ShapeKind, Stair, Wall,
-    SCENE_FORMAT_VERSION,
+    Floor, Object, Opening, OpeningKind, Room, SCENE_FORMAT_VERSION, Scene, SceneSource, ShapeKind, Stair, Wall,
 };
 pub use validate::validate;

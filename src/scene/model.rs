@@ -150,18 +150,8 @@ impl Object {
         let (s, c) = self.yaw.sin_cos();
         let hx = self.size[0] * 0.5;
         let hy = self.size[1] * 0.5;
-        let corner = |lx: f32, ly: f32| {
-            [
-                self.center[0] + lx * c - ly * s,
-                self.center[1] + lx * s + ly * c,
-            ]
-        };
-        [
-            corner(-hx, -hy),
-            corner(hx, -hy),
-            corner(hx, hy),
-            corner(-hx, hy),
-        ]
+        let corner = |lx: f32, ly: f32| [self.center[0] + lx * c - ly * s, self.center[1] + lx * s + ly * c];
+        [corner(-hx, -hy), corner(hx, -hy), corner(hx, hy), corner(-hx, hy)]
     }
 }
 

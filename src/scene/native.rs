@@ -59,11 +59,7 @@ pub fn parse(text: &str, origin: &str) -> Result<Scene, SceneError> {
             }
             return Err(SceneError::Parse {
                 origin: origin.to_string(),
-                field: if path == "." {
-                    "(top level)".into()
-                } else {
-                    path
-                },
+                field: if path == "." { "(top level)".into() } else { path },
                 line: inner.line(),
                 column: inner.column(),
                 message: strip_position(&inner.to_string()),
@@ -171,14 +167,7 @@ fn check_finite(scene: &Scene, origin: &str) -> Result<(), SceneError> {
             let field = || format!("floors[{fi}].walls[{wi}]");
             check(
                 &field,
-                &[
-                    wall.a[0],
-                    wall.a[1],
-                    wall.b[0],
-                    wall.b[1],
-                    wall.thickness,
-                    wall.height,
-                ],
+                &[wall.a[0], wall.a[1], wall.b[0], wall.b[1], wall.thickness, wall.height],
             )?;
             for (oi, o) in wall.openings.iter().enumerate() {
                 check(

@@ -45,9 +45,7 @@ pub fn stats(scene: &Scene) -> SceneStats {
     let mut per_floor = Vec::new();
     for (fi, floor) in scene.floors.iter().enumerate() {
         for room in &floor.rooms {
-            *rooms_by_type
-                .entry(room.room_type.name().to_string())
-                .or_insert(0) += 1;
+            *rooms_by_type.entry(room.room_type.name().to_string()).or_insert(0) += 1;
         }
         for object in &floor.objects {
             *objects_by_category

@@ -91,11 +91,7 @@ impl Checker {
             }
             self.rooms(fi, floor, &mut room_ids);
             for (wi, wall) in floor.walls.iter().enumerate() {
-                self.wall(
-                    &format!("floors[{fi}].walls[{wi}] ({})", wall.id),
-                    wall,
-                    &mut wall_ids,
-                );
+                self.wall(&format!("floors[{fi}].walls[{wi}] ({})", wall.id), wall, &mut wall_ids);
             }
             for (oi, object) in floor.objects.iter().enumerate() {
                 let item = format!("floors[{fi}].objects[{oi}] ({})", object.id);
@@ -104,12 +100,7 @@ impl Checker {
         }
         let mut stair_ids = HashSet::new();
         for (si, stair) in scene.stairs.iter().enumerate() {
-            self.stair(
-                &format!("stairs[{si}] ({})", stair.id),
-                stair,
-                scene,
-                &mut stair_ids,
-            );
+            self.stair(&format!("stairs[{si}] ({})", stair.id), stair, scene, &mut stair_ids);
         }
     }
 
@@ -117,11 +108,7 @@ impl Checker {
         if id.trim().is_empty() {
             self.push(item, "id", "is empty");
         } else if !seen.insert(id.to_string()) {
-            self.push(
-                item,
-                "id",
-                format!("'{id}' is used by another {kind} of this scene"),
-            );
+            self.push(item, "id", format!("'{id}' is used by another {kind} of this scene"));
         }
     }
 
@@ -138,10 +125,7 @@ impl Checker {
                 );
                 continue;
             }
-            if let Some(vi) = poly
-                .iter()
-                .position(|v| !(v[0].is_finite() && v[1].is_finite()))
-            {
+            if let Some(vi) = poly.iter().position(|v| !(v[0].is_finite() && v[1].is_finite())) {
                 self.push(&item, &format!("polygon[{vi}]"), "is not a finite point");
                 continue;
             }
@@ -159,27 +143,15 @@ impl Checker {
             }
             let area = signed_area(poly);
             if area.abs() < MIN_ROOM_AREA {
-                self.push(
-                    &item,
-                    "polygon",
-                    format!("is degenerate (area {area:.4} m^2)"),
-                );
+                self.push(&item, "polygon", format!("is degenerate (area {area:.4} m^2)"));
                 continue;
             }
             if let Some((i, j)) = self_intersection(poly) {
-                self.push(
-                    &item,
-                    "polygon",
-                    format!("edges {i} and {j} cross (self-intersecting)"),
-                );
+                self.push(&item, "polygon", format!("edges {i} and {j} cross (self-intersecting)"));
                 continue;
             }
             if area < 0.0 {
-                self.push(
-                    &item,
-                    "polygon",
-                    "runs clockwise; rooms must be counter-clockwise",
-                );
+                self.push(&item, "polygon", "runs clockwise; rooms must be counter-clockwise");
             }
         }
     }
@@ -203,19 +175,12 @@ impl Checker {
             );
         }
         if !(wall.height > 0.0 && wall.height.is_finite()) {
-            self.push(
-                item,
-                "height",
-                format!("{} is not a positive height", wall.height),
-            );
+            self.push(item, "height", format!("{} is not a positive height", wall.height));
         }
         let mut spans: Vec<(f32, f32, usize)> = Vec::new();
         for (oi, o) in wall.openings.iter().enumerate() {
             let field = format!("openings[{oi}]");
-            if ![o.start, o.end, o.bottom, o.top]
-                .iter()
-                .all(|v| v.is_finite())
-            {
+            if ![o.start, o.end, o.bottom, o.top].iter().all(|v| v.is_finite()) {
                 self.push(item, &field, "holds a number that is not finite");
                 continue;
             }
@@ -260,14 +225,7 @@ impl Checker {
         }
     }
 
-    fn object(
-        &mut self,
-        item: &str,
-        fi: usize,
-        o: &Object,
-        scene: &Scene,
-        ids: &mut HashSet<String>,
-    ) {
+    fn object(&mut self, item: &str, fi: usize, o: &Object, scene: &Scene, ids: &mut HashSet<String>) {
         self.unique(item, &o.id, ids, "object");
         if o.numbers().iter().any(|v| !v.is_finite()) {
             self.push(item, "center/size/yaw", "holds a number that is not finite");
@@ -293,18 +251,12 @@ impl Checker {
             self.push(
                 item,
                 "center",
-                format!(
-                    "({:.3}, {:.3}) is not inside any room of floor {fi}",
-                    c[0], c[1]
-                ),
+                format!("({:.3}, {:.3}) is not inside any room of floor {fi}", c[0], c[1]),
             );
             return;
         }
         for (k, corner) in o.footprint().iter().enumerate() {
-            if !polys
-                .iter()
-                .any(|p| point_in_polygon_tol(*corner, p, FOOTPRINT_TOL))
-            {
+            if !polys.iter().any(|p| point_in_polygon_tol(*corner, p, FOOTPRINT_TOL)) {
                 self.push(
                     item,
                     "size/yaw",
@@ -318,10 +270,14 @@ impl Checker {
         }
         let bottom = o.center[2] - o.size[2] * 0.5;
         if bottom < floor.elevation - 0.05 || bottom > floor.elevation + floor.ceiling_height {
-            self.push(item, "center[2]", format!(
-                "the box bottom z = {bottom:.3} is not between floor {fi}'s floor ({}) and ceiling",
-                floor.elevation
-            ));
+            self.push(
+                item,
+                "center[2]",
+                format!(
+                    "the box bottom z = {bottom:.3} is not between floor {fi}'s floor ({}) and ceiling",
+                    floor.elevation
+                ),
+            );
         }
         for stair in &scene.stairs {
             if (stair.lower_floor == fi || stair.upper_floor == fi)
@@ -332,11 +288,7 @@ impl Checker {
                 } else {
                     "stairwell of stair"
                 };
-                self.push(
-                    item,
-                    "center/size",
-                    format!("overlaps the {what} '{}'", stair.id),
-                );
+                self.push(item, "center/size", format!("overlaps the {what} '{}'", stair.id));
             }
         }
     }
@@ -365,11 +317,7 @@ impl Checker {
         }
         let nums = [s.bottom[0], s.bottom[1], s.yaw, s.width, s.run, s.rise];
         if nums.iter().any(|v| !v.is_finite()) {
-            self.push(
-                item,
-                "bottom/yaw/width/run/rise",
-                "holds a number that is not finite",
-            );
+            self.push(item, "bottom/yaw/width/run/rise", "holds a number that is not finite");
             return;
         }
         for (field, value) in [("width", s.width), ("run", s.run), ("rise", s.rise)] {
@@ -418,10 +366,7 @@ impl Checker {
             self.push(
                 item,
                 "bottom",
-                format!(
-                    "no floor of floor {} in front of the first step",
-                    s.lower_floor
-                ),
+                format!("no floor of floor {} in front of the first step", s.lower_floor),
             );
         }
         let beyond = [t[0] + d[0] * 0.1, t[1] + d[1] * 0.1];
@@ -429,10 +374,7 @@ impl Checker {
             self.push(
                 item,
                 "run",
-                format!(
-                    "the top edge does not meet a room of floor {}",
-                    s.upper_floor
-                ),
+                format!("the top edge does not meet a room of floor {}", s.upper_floor),
             );
         }
     }

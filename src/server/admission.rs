@@ -86,8 +86,12 @@ pub async fn admit(State(adm): State<Admission>, req: Request, next: Next) -> Re
             match adm.permits.clone().acquire_owned().await {
                 Ok(permit) => permit,
                 Err(_) => {
-                    return ApiError::new(StatusCode::SERVICE_UNAVAILABLE, ErrorCode::Overloaded, "server is shutting down")
-                        .into_response();
+                    return ApiError::new(
+                        StatusCode::SERVICE_UNAVAILABLE,
+                        ErrorCode::Overloaded,
+                        "server is shutting down",
+                    )
+                    .into_response();
                 }
             }
         }

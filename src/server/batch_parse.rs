@@ -165,7 +165,9 @@ impl<'de: 'a, 'a> Visitor<'de> for ItemsSeed<'_, 'a> {
         if let Some(n) = seq.size_hint() {
             self.out.items.reserve(n);
         }
-        while let Some(item) = seq.next_element_seed(ItemSeed { arena: &mut self.out.arena })? {
+        while let Some(item) = seq.next_element_seed(ItemSeed {
+            arena: &mut self.out.arena,
+        })? {
             self.out.items.push(item);
         }
         Ok(())
@@ -194,7 +196,9 @@ impl<'de> Visitor<'de> for ItemSeed<'_> {
         while let Some(key) = map.next_key::<std::borrow::Cow<'de, str>>()? {
             match key.as_ref() {
                 "response" if response.is_none() => {
-                    response = Some(map.next_value_seed(TextSeed { arena: &mut *self.arena })?);
+                    response = Some(map.next_value_seed(TextSeed {
+                        arena: &mut *self.arena,
+                    })?);
                 }
                 "ground_truth" if ground_truth.is_none() => ground_truth = Some(map.next_value::<GroundTruth<'de>>()?),
                 "response" | "ground_truth" => return Err(de::Error::custom("duplicate field")),
@@ -277,7 +281,11 @@ mod tests {
             GroundTruth::Document(d) => GroundTruth::Document(d.clone()),
             GroundTruth::Other(o) => GroundTruth::Other(o),
         };
-        batch.items.iter().map(|i| (batch.text(&i.response).decoded().into_owned(), owned(&i.ground_truth))).collect()
+        batch
+            .items
+            .iter()
+            .map(|i| (batch.text(&i.response).decoded().into_owned(), owned(&i.ground_truth)))
+            .collect()
     }
 
     #[test]
@@ -348,9 +356,35 @@ mod tests {
     /// and bad escapes included), raw control bytes and multi-byte text.
     fn random_string(rng: &mut impl rand::Rng) -> String {
         const PIECES: &[&str] = &[
-            "a", "Marker 3.", " ", "<answer>", "</think>", "\\n", "\\\"", "\\\\", "\\/", "\\t", "\\r", "\\b",
-            "\\f", "\\u00e9", "\\u20AC", "\\ud83d\\ude00", "\\ud800", "\\udc00x", "\\x", "\\u12", "é", "😀",
-            "\t", "\u{1}", "\"", "\\", "{\\\"v\\\": 1}", "},{", "}, {",
+            "a",
+            "Marker 3.",
+            " ",
+            "<answer>",
+            "</think>",
+            "\\n",
+            "\\\"",
+            "\\\\",
+            "\\/",
+            "\\t",
+            "\\r",
+            "\\b",
+            "\\f",
+            "\\u00e9",
+            "\\u20AC",
+            "\\ud83d\\ude00",
+            "\\ud800",
+            "\\udc00x",
+            "\\x",
+            "\\u12",
+            "é",
+            "😀",
+            "\t",
+            "\u{1}",
+            "\"",
+            "\\",
+            "{\\\"v\\\": 1}",
+            "},{",
+            "}, {",
         ];
         let n = rng.random_range(0..12);
         (0..n).map(|_| PIECES[rng.random_range(0..PIECES.len())]).collect()
@@ -394,7 +428,8 @@ mod tests {
                 keys.push(format!("\"ground_truth\":{}{gt}", ws(rng)));
             }
             for _ in 0..rng.random_range(0..2) {
-                let key = ["response_length", "response", "ground_truth", "r\\u0065sponse", "x"][rng.random_range(0..5)];
+                let key =
+                    ["response_length", "response", "ground_truth", "r\\u0065sponse", "x"][rng.random_range(0..5)];
                 keys.push(format!("\"{key}\": [\"{}\", 1.5e3]", random_string(rng)));
             }
             if rng.random_bool(0.5) {
@@ -404,7 +439,12 @@ mod tests {
         }
         fields.push(format!("\"items\":{}[{}]", ws(rng), items.join(",")));
         for _ in 0..rng.random_range(0..3) {
-            let field = ["\"config\": {\"format_weight\": 0.3}", "\"config\": null", "\"extra\": \"x\"", "\"items\": []"];
+            let field = [
+                "\"config\": {\"format_weight\": 0.3}",
+                "\"config\": null",
+                "\"extra\": \"x\"",
+                "\"items\": []",
+            ];
             fields.push(field[rng.random_range(0..4)].to_string());
         }
         // The item list first, last or in between.
@@ -435,10 +475,13 @@ mod tests {
         let items = crate::server::workload::items(&targets, 2560, 230, 5);
         for body in [
             serde_json::to_vec(&serde_json::json!({"items": items})).unwrap(),
-            serde_json::to_vec_pretty(&serde_json::json!({"config": {"format_weight": 0.2}, "items": items, "n": 1})).unwrap(),
+            serde_json::to_vec_pretty(&serde_json::json!({"config": {"format_weight": 0.2}, "items": items, "n": 1}))
+                .unwrap(),
         ] {
             let text = std::str::from_utf8(&body).unwrap();
-            let at = (body.len() / 2..body.len()).find(|&at| body[at] == b'{' && could_start_item(&body, at)).unwrap();
+            let at = (body.len() / 2..body.len())
+                .find(|&at| body[at] == b'{' && could_start_item(&body, at))
+                .unwrap();
             let mut halves = ArenaBatch::default();
             assert!(scan_halves(text, at, &mut halves).is_some());
             let serde = parse_with_serde(&body, ArenaBatch::default()).unwrap();
@@ -459,6 +502,9 @@ mod tests {
             total += 1;
         }
         // The generator must exercise both outcomes, or the test shows little.
-        assert!(accepted > total / 20 && accepted < total * 19 / 20, "scanner accepted {accepted} of {total}");
+        assert!(
+            accepted > total / 20 && accepted < total * 19 / 20,
+            "scanner accepted {accepted} of {total}"
+        );
     }
 }

@@ -61,7 +61,13 @@ pub(super) fn scan_halves<'a>(text: &'a str, at: usize, out: &mut ArenaBatch<'a>
             let mut s = Scanner::at(text, at);
             let mut items = Vec::new();
             matches!(s.items_until(&mut items, None)?, ItemsEnd::Closed).then_some(())?;
-            let (mut keys, mut config) = (Keys { items: true, config: false }, None);
+            let (mut keys, mut config) = (
+                Keys {
+                    items: true,
+                    config: false,
+                },
+                None,
+            );
             s.tail(&mut keys, &mut config)?;
             Some((keys, config, items))
         },
@@ -92,7 +98,10 @@ fn split_point(b: &[u8]) -> Option<usize> {
 
 /// Whether `b[at]`, a `{`, follows `}` and `,` (whitespace allowed).
 pub(super) fn could_start_item(b: &[u8], at: usize) -> bool {
-    let mut before = b[..at].iter().rev().filter(|c| !matches!(c, b' ' | b'\n' | b'\t' | b'\r'));
+    let mut before = b[..at]
+        .iter()
+        .rev()
+        .filter(|c| !matches!(c, b' ' | b'\n' | b'\t' | b'\r'));
     before.next() == Some(&b',') && before.next() == Some(&b'}')
 }
 
@@ -123,7 +132,12 @@ struct Scanner<'a> {
 
 impl<'a> Scanner<'a> {
     fn at(text: &'a str, pos: usize) -> Self {
-        Scanner { b: text.as_bytes(), text, pos, last_ground_truth: None }
+        Scanner {
+            b: text.as_bytes(),
+            text,
+            pos,
+            last_ground_truth: None,
+        }
     }
 
     fn skip_ws(&mut self) {
@@ -200,7 +214,10 @@ impl<'a> Scanner<'a> {
     /// the keys before it.
     fn header(&mut self, config: &mut Option<serde_json::Value>) -> Option<Keys> {
         self.expect(b'{')?;
-        let mut keys = Keys { items: false, config: false };
+        let mut keys = Keys {
+            items: false,
+            config: false,
+        };
         loop {
             if self.key_value(&mut keys, config)? {
                 return Some(keys);
@@ -296,6 +313,9 @@ impl<'a> Scanner<'a> {
                 }
             }
         }
-        Some(ArenaItem { response: response?, ground_truth: ground_truth? })
+        Some(ArenaItem {
+            response: response?,
+            ground_truth: ground_truth?,
+        })
     }
 }

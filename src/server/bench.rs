@@ -122,7 +122,9 @@ pub fn run(args: &RewardBenchArgs) -> anyhow::Result<RewardBenchReport> {
         .context("starting the client runtime")?;
     let base = server.base_url();
     let result = if args.load {
-        client_rt.block_on(run_load(args, &targets, &base)).map(|()| RewardBenchReport::default())
+        client_rt
+            .block_on(run_load(args, &targets, &base))
+            .map(|()| RewardBenchReport::default())
     } else {
         client_rt.block_on(run_speed(args, &targets, &base))
     };
@@ -135,12 +137,22 @@ pub fn run(args: &RewardBenchArgs) -> anyhow::Result<RewardBenchReport> {
     Ok(report)
 }
 
-async fn run_speed(args: &RewardBenchArgs, targets: &[workload::Target], base: &str) -> anyhow::Result<RewardBenchReport> {
-    anyhow::ensure!(args.batch > 0 && args.distinct_batches > 0, "--batch and --distinct-batches must be positive");
+async fn run_speed(
+    args: &RewardBenchArgs,
+    targets: &[workload::Target],
+    base: &str,
+) -> anyhow::Result<RewardBenchReport> {
+    anyhow::ensure!(
+        args.batch > 0 && args.distinct_batches > 0,
+        "--batch and --distinct-batches must be positive"
+    );
     let n_items = args.batch * args.distinct_batches;
     let items = workload::items(targets, n_items, args.reasoning_words, args.seed);
-    let mean_response_bytes =
-        items.iter().map(|i| i["response"].as_str().map_or(0, str::len)).sum::<usize>() as f64 / n_items as f64;
+    let mean_response_bytes = items
+        .iter()
+        .map(|i| i["response"].as_str().map_or(0, str::len))
+        .sum::<usize>() as f64
+        / n_items as f64;
     let bodies: Vec<Bytes> = items
         .chunks(args.batch)
         .map(|chunk| serde_json::to_vec(&serde_json::json!({ "items": chunk })).map(Bytes::from))
@@ -220,7 +232,13 @@ async fn run_speed(args: &RewardBenchArgs, targets: &[workload::Target], base: &
     let bar = progress((clients * args.latency_rounds) as u64, "latency (batches)");
     let mut tasks = Vec::new();
     for c in 0..clients {
-        let (client, url, bodies, rounds, bar) = (client.clone(), url.clone(), bodies.clone(), args.latency_rounds, bar.clone());
+        let (client, url, bodies, rounds, bar) = (
+            client.clone(),
+            url.clone(),
+            bodies.clone(),
+            args.latency_rounds,
+            bar.clone(),
+        );
         let warmup = args.warmup_rounds;
         tasks.push(tokio::spawn(async move {
             for r in 0..warmup {
@@ -280,7 +298,10 @@ async fn run_speed(args: &RewardBenchArgs, targets: &[workload::Target], base: &
             .fold(0.0f64, f64::max);
         println!(
             "python ref : {:>10.0} items/s  ({} items in {:.2} s, in-process, {})",
-            baseline.items_per_s, baseline.items, baseline.seconds, args.reference.display()
+            baseline.items_per_s,
+            baseline.items,
+            baseline.seconds,
+            args.reference.display()
         );
         println!("speed-up   : {ratio:.1}x the pure-Python reference (server over HTTP vs Python in-process)");
         println!("parity     : max |server - reference| over the first batch's overall = {parity:.2e}");
@@ -327,10 +348,16 @@ pub fn load_shots(targets: &[workload::Target], reasoning_words: usize, seed: u6
     let mut shots = Vec::new();
     for (i, item) in items.iter().enumerate() {
         let shot = match i % 3 {
-            0 => Shot { path: "/v1/reward", body: Bytes::from(serde_json::to_vec(item)?) },
+            0 => Shot {
+                path: "/v1/reward",
+                body: Bytes::from(serde_json::to_vec(item)?),
+            },
             1 => {
                 let batch: Vec<_> = items.iter().cycle().skip(i).take(8).collect();
-                Shot { path: "/v1/rewards", body: Bytes::from(serde_json::to_vec(&serde_json::json!({ "items": batch }))?) }
+                Shot {
+                    path: "/v1/rewards",
+                    body: Bytes::from(serde_json::to_vec(&serde_json::json!({ "items": batch }))?),
+                }
             }
             _ => {
                 let query = format!(
@@ -339,7 +366,10 @@ pub fn load_shots(targets: &[workload::Target], reasoning_words: usize, seed: u6
                     item["response"].as_str().unwrap_or("")
                 );
                 let body = serde_json::json!({"query": [query], "prompts": ["Pick a marker."], "labels": [item["ground_truth"]]});
-                Shot { path: "/get_reward", body: Bytes::from(serde_json::to_vec(&body)?) }
+                Shot {
+                    path: "/get_reward",
+                    body: Bytes::from(serde_json::to_vec(&body)?),
+                }
             }
         };
         shots.push(shot);
@@ -357,7 +387,11 @@ async fn post_batch(client: &reqwest::Client, url: &str, body: &Bytes) -> anyhow
         .with_context(|| format!("POST {url}"))?;
     let status = response.status();
     let bytes = response.bytes().await?;
-    anyhow::ensure!(status.is_success(), "POST {url}: {status} {}", String::from_utf8_lossy(&bytes));
+    anyhow::ensure!(
+        status.is_success(),
+        "POST {url}: {status} {}",
+        String::from_utf8_lossy(&bytes)
+    );
     #[derive(serde::Deserialize)]
     struct Overall {
         overall: f64,
@@ -432,7 +466,12 @@ fn python_baseline(args: &RewardBenchArgs, items: &[serde_json::Value]) -> anyho
         first_overall: Vec<f64>,
     }
     let out: Out = serde_json::from_slice(&output.stdout).context("reading the reference scorer's figures")?;
-    Ok(Baseline { items: out.items, seconds: out.seconds, items_per_s: out.items as f64 / out.seconds, first_overall: out.first_overall })
+    Ok(Baseline {
+        items: out.items,
+        seconds: out.seconds,
+        items_per_s: out.items as f64 / out.seconds,
+        first_overall: out.first_overall,
+    })
 }
 
 /// Loads the reference module by path, scores every item once to warm up,
@@ -459,7 +498,11 @@ print(json.dumps({"items": len(pairs), "seconds": seconds, "first_overall": firs
 
 /// The server the benchmark talks to.
 enum Running {
-    InProcess { base: String, stop: tokio::sync::oneshot::Sender<()>, thread: std::thread::JoinHandle<anyhow::Result<()>> },
+    InProcess {
+        base: String,
+        stop: tokio::sync::oneshot::Sender<()>,
+        thread: std::thread::JoinHandle<anyhow::Result<()>>,
+    },
     External(String),
 }
 

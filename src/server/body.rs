@@ -8,10 +8,10 @@
 
 use axum::RequestExt;
 use axum::extract::{FromRequest, Request};
-use http_body_util::BodyExt;
 use axum::http::{StatusCode, header};
-use serde::de::DeserializeOwned;
+use http_body_util::BodyExt;
 use serde::Deserialize;
+use serde::de::DeserializeOwned;
 
 use super::error::{ApiError, ErrorCode};
 
@@ -62,7 +62,10 @@ fn body_error(error: &axum::Error) -> ApiError {
         }
         source = e.source();
     }
-    ApiError::bad_request(ErrorCode::InvalidJson, format!("could not read the request body: {error}"))
+    ApiError::bad_request(
+        ErrorCode::InvalidJson,
+        format!("could not read the request body: {error}"),
+    )
 }
 
 /// A request body in a buffer that goes back to a process-wide pool when
@@ -95,14 +98,20 @@ impl PooledBody {
     fn with_capacity(declared: usize) -> Self {
         let want = declared.min(MAX_PREALLOCATION);
         if want < POOL_MIN_BYTES {
-            return Self { bytes: Vec::with_capacity(want) };
+            return Self {
+                bytes: Vec::with_capacity(want),
+            };
         }
         let reused = POOL.lock().ok().and_then(|mut pool| {
             // The smallest buffer that fits, else none (growing one would copy).
-            let best = (0..pool.len()).filter(|&i| pool[i].capacity() >= want).min_by_key(|&i| pool[i].capacity())?;
+            let best = (0..pool.len())
+                .filter(|&i| pool[i].capacity() >= want)
+                .min_by_key(|&i| pool[i].capacity())?;
             Some(pool.swap_remove(best))
         });
-        Self { bytes: reused.unwrap_or_else(|| Vec::with_capacity(want)) }
+        Self {
+            bytes: reused.unwrap_or_else(|| Vec::with_capacity(want)),
+        }
     }
 }
 
@@ -204,14 +213,25 @@ fn locate_error<'a, T: Deserialize<'a>>(bytes: &'a [u8], list_fields: &[&str]) -
     let mut rest: &[String] = &segments;
     if let [list, index, tail @ ..] = rest
         && list_fields.contains(&list.as_str())
-        && let Some(i) = index.strip_prefix('[').and_then(|s| s.strip_suffix(']')).and_then(|s| s.parse().ok())
+        && let Some(i) = index
+            .strip_prefix('[')
+            .and_then(|s| s.strip_suffix(']'))
+            .and_then(|s| s.parse().ok())
     {
         api = api.at_item(i);
-        rest = if tail.is_empty() && list != "items" { std::slice::from_ref(list) } else { tail };
+        rest = if tail.is_empty() && list != "items" {
+            std::slice::from_ref(list)
+        } else {
+            tail
+        };
     }
     let mut field = join_path(rest);
     if let Some(missing) = missing_field_name(&message) {
-        field = if field.is_empty() { missing.to_string() } else { format!("{field}.{missing}") };
+        field = if field.is_empty() {
+            missing.to_string()
+        } else {
+            format!("{field}.{missing}")
+        };
     }
     if !field.is_empty() {
         api = api.at_field(field);
@@ -260,7 +280,11 @@ mod tests {
 
     #[test]
     fn missing_field_names_item_and_field() {
-        let e = parse::<Batch>(br#"{"items":[{"response":"a","ground_truth":1},{"ground_truth":1}]}"#, &["items"]).unwrap_err();
+        let e = parse::<Batch>(
+            br#"{"items":[{"response":"a","ground_truth":1},{"ground_truth":1}]}"#,
+            &["items"],
+        )
+        .unwrap_err();
         assert_eq!(e.code, ErrorCode::MissingField);
         assert_eq!(e.item, Some(1));
         assert_eq!(e.field.as_deref(), Some("response"));
@@ -276,7 +300,10 @@ mod tests {
     #[test]
     fn top_level_missing_list() {
         let e = parse::<Batch>(br#"{}"#, &["items"]).unwrap_err();
-        assert_eq!((e.code, e.item, e.field.as_deref()), (ErrorCode::MissingField, None, Some("items")));
+        assert_eq!(
+            (e.code, e.item, e.field.as_deref()),
+            (ErrorCode::MissingField, None, Some("items"))
+        );
     }
 
     #[test]
@@ -290,8 +317,12 @@ mod tests {
     #[test]
     fn content_type_check() {
         use axum::http::HeaderValue;
-        assert!(is_json_content_type(Some(&HeaderValue::from_static("application/json; charset=utf-8"))));
-        assert!(is_json_content_type(Some(&HeaderValue::from_static("application/problem+json"))));
+        assert!(is_json_content_type(Some(&HeaderValue::from_static(
+            "application/json; charset=utf-8"
+        ))));
+        assert!(is_json_content_type(Some(&HeaderValue::from_static(
+            "application/problem+json"
+        ))));
         assert!(!is_json_content_type(Some(&HeaderValue::from_static("text/plain"))));
         assert!(!is_json_content_type(None));
     }

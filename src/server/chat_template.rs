@@ -97,32 +97,48 @@ mod tests {
     fn qwen_vl_query_with_image_pads_cuts_after_last_header() {
         let query = "<|im_start|>system\nYou are a helpful assistant.<|im_end|>\n<|im_start|>user\n<|vision_start|><|image_pad|><|image_pad|><|vision_end|>Pick a marker.<|im_end|>\n<|im_start|>assistant\n<think>a</think><answer>2</answer><|im_end|>\n<|endoftext|>";
         let t = ChatTemplate::default();
-        assert_eq!(t.extract_response(query, Some("unrelated")), "<think>a</think><answer>2</answer>");
+        assert_eq!(
+            t.extract_response(query, Some("unrelated")),
+            "<think>a</think><answer>2</answer>"
+        );
     }
 
     #[test]
     fn multi_turn_uses_the_last_assistant_turn() {
-        let query = "<|im_start|>assistant\nold<|im_end|>\n<|im_start|>user\nq<|im_end|>\n<|im_start|>assistant\nnew<|im_end|>";
+        let query =
+            "<|im_start|>assistant\nold<|im_end|>\n<|im_start|>user\nq<|im_end|>\n<|im_start|>assistant\nnew<|im_end|>";
         assert_eq!(ChatTemplate::default().extract_response(query, None), "new");
     }
 
     #[test]
     fn llama3_header_is_recognised() {
         let query = "<|start_header_id|>user<|end_header_id|>\n\nhi<|eot_id|><|start_header_id|>assistant<|end_header_id|>\n\n<answer>1</answer><|eot_id|>";
-        assert_eq!(ChatTemplate::default().extract_response(query, None), "<answer>1</answer>");
+        assert_eq!(
+            ChatTemplate::default().extract_response(query, None),
+            "<answer>1</answer>"
+        );
     }
 
     #[test]
     fn falls_back_to_prompt_prefix_then_whole_query() {
         let t = ChatTemplate::default();
-        assert_eq!(t.extract_response("Question? <answer>3</answer></s>", Some("Question?")), "<answer>3</answer>");
+        assert_eq!(
+            t.extract_response("Question? <answer>3</answer></s>", Some("Question?")),
+            "<answer>3</answer>"
+        );
         assert_eq!(t.extract_response("just text", Some("other")), "just text");
         assert_eq!(t.extract_response("", None), "");
     }
 
     #[test]
     fn configured_headers_replace_defaults() {
-        let t = ChatTemplate { assistant_headers: vec!["### Assistant:".into()], stop_tokens: vec!["<END>".into()] };
-        assert_eq!(t.extract_response("### User: x ### Assistant: y <END> <END>", None), "y");
+        let t = ChatTemplate {
+            assistant_headers: vec!["### Assistant:".into()],
+            stop_tokens: vec!["<END>".into()],
+        };
+        assert_eq!(
+            t.extract_response("### User: x ### Assistant: y <END> <END>", None),
+            "y"
+        );
     }
 }

@@ -83,7 +83,10 @@ impl ServerConfig {
     /// Parse and check a configuration from TOML text.
     pub fn from_toml(text: &str) -> anyhow::Result<Self> {
         let table: toml::Table = toml::from_str(text)?;
-        for key in table.keys().filter(|k| !matches!(k.as_str(), "server" | "reward" | "openrlhf")) {
+        for key in table
+            .keys()
+            .filter(|k| !matches!(k.as_str(), "server" | "reward" | "openrlhf"))
+        {
             tracing::info!("config: ignoring [{key}] (not a table of pigeon serve)");
         }
         let config: Self = table.try_into()?;

@@ -56,7 +56,14 @@ pub struct ApiError {
 impl ApiError {
     /// A 4xx/5xx error about the request as a whole.
     pub fn new(status: StatusCode, code: ErrorCode, message: impl Into<String>) -> Self {
-        Self { status, retry_after_secs: None, code, message: message.into(), item: None, field: None }
+        Self {
+            status,
+            retry_after_secs: None,
+            code,
+            message: message.into(),
+            item: None,
+            field: None,
+        }
     }
 
     /// A 400 error.

@@ -136,7 +136,13 @@ mod tests {
 
     #[test]
     fn every_json_type_deserializes() {
-        for (text, want) in [("null", "null"), ("true", "a boolean"), ("3", "a number"), ("-1.5", "a number"), ("[1,[2]]", "an array")] {
+        for (text, want) in [
+            ("null", "null"),
+            ("true", "a boolean"),
+            ("3", "a number"),
+            ("-1.5", "a number"),
+            ("[1,[2]]", "an array"),
+        ] {
             let gt: GroundTruth = serde_json::from_str(text).unwrap();
             assert_eq!(gt, GroundTruth::Other(want), "{text}");
         }

@@ -72,7 +72,11 @@ pub fn scan_string(text: &str, start: usize) -> Option<(JsonStr<'_>, usize)> {
         match b[pos] {
             b'"' => {
                 let contents = text.get(start..pos)?;
-                let s = if escaped { JsonStr::Escaped(Escaped(contents)) } else { JsonStr::Plain(contents) };
+                let s = if escaped {
+                    JsonStr::Escaped(Escaped(contents))
+                } else {
+                    JsonStr::Plain(contents)
+                };
                 return Some((s, pos + 1));
             }
             b'\\' => {
@@ -121,7 +125,9 @@ fn escape_at(b: &[u8]) -> Option<(char, usize)> {
 }
 
 fn hex4(digits: &[u8]) -> Option<u32> {
-    digits.iter().try_fold(0, |code, &d| Some(code * 16 + (d as char).to_digit(16)?))
+    digits
+        .iter()
+        .try_fold(0, |code, &d| Some(code * 16 + (d as char).to_digit(16)?))
 }
 
 /// The special bytes of `b` ([`is_special`]) from a position on, one
@@ -141,7 +147,11 @@ struct Specials<'a> {
 
 impl<'a> Specials<'a> {
     fn new(b: &'a [u8], pos: usize) -> Self {
-        Specials { b, base: pos, mask: block_mask(b, pos) }
+        Specials {
+            b,
+            base: pos,
+            mask: block_mask(b, pos),
+        }
     }
 
     /// The first special byte at or after `pos`.
@@ -188,7 +198,13 @@ fn block_mask(b: &[u8], at: usize) -> u64 {
             }
             mask
         }
-        _ => b.get(at..).unwrap_or(&[]).iter().take(64).enumerate().fold(0, |m, (i, &c)| m | (u64::from(is_special(c)) << i)),
+        _ => b
+            .get(at..)
+            .unwrap_or(&[])
+            .iter()
+            .take(64)
+            .enumerate()
+            .fold(0, |m, (i, &c)| m | (u64::from(is_special(c)) << i)),
     }
 }
 
@@ -232,7 +248,11 @@ mod tests {
                         for from in [0, 1, at.saturating_sub(1), at, (at + 1).min(len)] {
                             // (`all_from` asks in increasing order; going back is asked below.)
                             let want: Vec<usize> = (from..len).filter(|&i| is_special(b[i])).collect();
-                            assert_eq!(all_from(&b, from), want, "filler {filler:#x} len {len} at {at} byte {c:#x} from {from}");
+                            assert_eq!(
+                                all_from(&b, from),
+                                want,
+                                "filler {filler:#x} len {len} at {at} byte {c:#x} from {from}"
+                            );
                         }
                     }
                 }
@@ -248,7 +268,10 @@ mod tests {
         }
         let want: Vec<usize> = (0..300).filter(|&i| is_special(b[i])).collect();
         assert_eq!(all_from(&b, 0), want);
-        assert_eq!(all_from(&b, 150), want.iter().copied().filter(|&i| i >= 150).collect::<Vec<_>>());
+        assert_eq!(
+            all_from(&b, 150),
+            want.iter().copied().filter(|&i| i >= 150).collect::<Vec<_>>()
+        );
         // Asked for an earlier position than the block it is on.
         let mut specials = Specials::new(&b, 200);
         assert_eq!(specials.next_from(200), Some(203));
@@ -275,7 +298,15 @@ mod tests {
 
     #[test]
     fn refuses_what_serde_json_refuses() {
-        for body in [r#""lone \ud800""#, r#""low \udc00""#, r#""bad \x""#, r#""short \u12""#, "\"raw\ttab\"", r#""open"#, r#""end\"#] {
+        for body in [
+            r#""lone \ud800""#,
+            r#""low \udc00""#,
+            r#""bad \x""#,
+            r#""short \u12""#,
+            "\"raw\ttab\"",
+            r#""open"#,
+            r#""end\"#,
+        ] {
             assert!(serde_json::from_str::<String>(body).is_err(), "{body}");
             assert!(scan(body).is_none(), "{body}");
         }

@@ -97,7 +97,10 @@ pub async fn hold(
             (ok, failed, first_failure)
         }));
     }
-    let mut report = LoadReport { connections, ..Default::default() };
+    let mut report = LoadReport {
+        connections,
+        ..Default::default()
+    };
     for task in tasks {
         let (ok, failed, first) = task.await?;
         report.ok += ok;

@@ -45,7 +45,11 @@ pub fn score_pairs(
     totals: &TaskTotals,
 ) -> Result<Vec<Score>, ApiError> {
     let chunks: Vec<Result<Scored, (usize, GroundTruthError)>> = if parallel && pairs.len() > CHUNK {
-        pairs.par_chunks(CHUNK).enumerate().map(|(c, chunk)| score_chunk(chunk, c * CHUNK, config)).collect()
+        pairs
+            .par_chunks(CHUNK)
+            .enumerate()
+            .map(|(c, chunk)| score_chunk(chunk, c * CHUNK, config))
+            .collect()
     } else {
         vec![score_chunk(pairs, 0, config)]
     };
@@ -73,7 +77,11 @@ struct Scored {
     by_task: Vec<(&'static str, (u64, f64))>,
 }
 
-fn score_chunk(pairs: &[Pair<'_, '_>], offset: usize, config: &RewardConfig) -> Result<Scored, (usize, GroundTruthError)> {
+fn score_chunk(
+    pairs: &[Pair<'_, '_>],
+    offset: usize,
+    config: &RewardConfig,
+) -> Result<Scored, (usize, GroundTruthError)> {
     let mut scores = Vec::with_capacity(pairs.len());
     let mut by_task: Vec<(&'static str, (u64, f64))> = Vec::new();
     let mut previous: Option<(&GroundTruth, Answer)> = None;

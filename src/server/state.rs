@@ -69,8 +69,10 @@ impl AppState {
             return Ok(Cow::Borrowed(&self.reward));
         }
         if !overrides.is_object() {
-            return Err(ApiError::bad_request(ErrorCode::InvalidConfig, "config must be an object of [reward] keys")
-                .at_field("config"));
+            return Err(
+                ApiError::bad_request(ErrorCode::InvalidConfig, "config must be an object of [reward] keys")
+                    .at_field("config"),
+            );
         }
         let mut merged = self.reward_raw.clone();
         merge(&mut merged, overrides);

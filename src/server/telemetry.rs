@@ -24,7 +24,9 @@ pub const REWARD_SUM: &str = "pigeon_reward_overall_sum";
 /// Mean `overall` since start, by task.
 pub const REWARD_MEAN: &str = "pigeon_reward_overall_mean";
 
-const LATENCY_BUCKETS: &[f64] = &[0.0005, 0.001, 0.0025, 0.005, 0.01, 0.025, 0.05, 0.1, 0.25, 0.5, 1.0, 2.5, 10.0];
+const LATENCY_BUCKETS: &[f64] = &[
+    0.0005, 0.001, 0.0025, 0.005, 0.01, 0.025, 0.05, 0.1, 0.25, 0.5, 1.0, 2.5, 10.0,
+];
 
 /// The process-wide Prometheus handle (installs the recorder the first time).
 pub fn prometheus() -> Result<PrometheusHandle, String> {
@@ -41,7 +43,14 @@ pub fn prometheus() -> Result<PrometheusHandle, String> {
 }
 
 /// Known routes, so that the `route` label has bounded cardinality.
-const ROUTES: &[&str] = &["/v1/rewards", "/v1/reward", "/get_reward", "/healthz", "/metrics", "/openapi.json"];
+const ROUTES: &[&str] = &[
+    "/v1/rewards",
+    "/v1/reward",
+    "/get_reward",
+    "/healthz",
+    "/metrics",
+    "/openapi.json",
+];
 
 fn route_label(path: &str) -> &'static str {
     ROUTES.iter().find(|r| **r == path).copied().unwrap_or("other")

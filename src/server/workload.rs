@@ -41,7 +41,10 @@ pub fn load_targets(path: &Path) -> anyhow::Result<Vec<Target>> {
             continue;
         }
         let response = value.get("response").and_then(|r| r.as_str()).unwrap_or("");
-        targets.push(Target { ground_truth: ground_truth.clone(), answer_text: last_answer(response) });
+        targets.push(Target {
+            ground_truth: ground_truth.clone(),
+            answer_text: last_answer(response),
+        });
     }
     if targets.is_empty() {
         anyhow::bail!("{}: no usable ground truths", path.display());
@@ -59,11 +62,68 @@ fn last_answer(response: &str) -> String {
 }
 
 const WORDS: &[&str] = &[
-    "the", "marker", "view", "left", "right", "corridor", "door", "kitchen", "bedroom", "sofa", "bed", "toilet",
-    "chair", "plant", "tv", "stairs", "floor", "unexplored", "region", "looks", "likely", "lead", "goal", "object",
-    "so", "I", "should", "choose", "because", "far", "near", "open", "space", "beyond", "wall", "room", "seems",
-    "visible", "no", "sign", "of", "a", "and", "to", "in", "is", "with", "through", "end", "hallway", "first",
-    "second", "third", "image", "shows", "bathroom", "living", "area", "table", "counter", "window", "map",
+    "the",
+    "marker",
+    "view",
+    "left",
+    "right",
+    "corridor",
+    "door",
+    "kitchen",
+    "bedroom",
+    "sofa",
+    "bed",
+    "toilet",
+    "chair",
+    "plant",
+    "tv",
+    "stairs",
+    "floor",
+    "unexplored",
+    "region",
+    "looks",
+    "likely",
+    "lead",
+    "goal",
+    "object",
+    "so",
+    "I",
+    "should",
+    "choose",
+    "because",
+    "far",
+    "near",
+    "open",
+    "space",
+    "beyond",
+    "wall",
+    "room",
+    "seems",
+    "visible",
+    "no",
+    "sign",
+    "of",
+    "a",
+    "and",
+    "to",
+    "in",
+    "is",
+    "with",
+    "through",
+    "end",
+    "hallway",
+    "first",
+    "second",
+    "third",
+    "image",
+    "shows",
+    "bathroom",
+    "living",
+    "area",
+    "table",
+    "counter",
+    "window",
+    "map",
 ];
 
 const ANSWERS: &[&str] = &["0", "1", "2", "3", "4", "5", "True", "False", "Unconfirmed", "Outdoor"];

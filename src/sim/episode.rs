@@ -117,10 +117,15 @@ pub fn read_episodes(path: &Path) -> Result<Vec<Episode>> {
         if line.trim().is_empty() {
             continue;
         }
-        let episode: Episode = serde_json::from_str(&line)
-            .with_context(|| format!("{} line {}: bad episode", path.display(), i + 1))?;
+        let episode: Episode =
+            serde_json::from_str(&line).with_context(|| format!("{} line {}: bad episode", path.display(), i + 1))?;
         if let Err(reason) = episode.validate() {
-            bail!("{} line {} (episode {}): {reason}", path.display(), i + 1, episode.episode_id);
+            bail!(
+                "{} line {} (episode {}): {reason}",
+                path.display(),
+                i + 1,
+                episode.episode_id
+            );
         }
         episodes.push(episode);
     }

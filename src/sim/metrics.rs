@@ -19,9 +19,7 @@ pub struct MetricsConfig {
 
 impl Default for MetricsConfig {
     fn default() -> Self {
-        MetricsConfig {
-            success_distance: 0.1,
-        }
+        MetricsConfig { success_distance: 0.1 }
     }
 }
 
@@ -158,7 +156,11 @@ impl MetricsSummary {
     pub fn of(episodes: &[EpisodeMetrics]) -> MetricsSummary {
         let n = episodes.len();
         let mean = |f: &dyn Fn(&EpisodeMetrics) -> f32| {
-            if n == 0 { 0.0 } else { episodes.iter().map(f).sum::<f32>() / n as f32 }
+            if n == 0 {
+                0.0
+            } else {
+                episodes.iter().map(f).sum::<f32>() / n as f32
+            }
         };
         let reachable: Vec<f32> = episodes.iter().filter_map(|e| e.distance_to_goal).collect();
         MetricsSummary {
@@ -166,8 +168,7 @@ impl MetricsSummary {
             success_rate: mean(&|e| if e.success { 1.0 } else { 0.0 }),
             spl: mean(&|e| e.spl),
             soft_spl: mean(&|e| e.soft_spl),
-            distance_to_goal: (!reachable.is_empty())
-                .then(|| reachable.iter().sum::<f32>() / reachable.len() as f32),
+            distance_to_goal: (!reachable.is_empty()).then(|| reachable.iter().sum::<f32>() / reachable.len() as f32),
             unreachable_final: n - reachable.len(),
         }
     }

@@ -121,7 +121,10 @@ pub fn parse_actions(text: &str) -> Result<Vec<Action>, String> {
                 )
             })?;
             if count == 0 || count > 100_000 {
-                return Err(format!("line {}: repeat count in '{token}' must be 1..=100000", line_no + 1));
+                return Err(format!(
+                    "line {}: repeat count in '{token}' must be 1..=100000",
+                    line_no + 1
+                ));
             }
             actions.extend(std::iter::repeat_n(action, count));
         }
@@ -173,7 +176,10 @@ impl MotionConfig {
     /// Check the values make sense, naming the bad field.
     pub fn validate(&self) -> Result<(), MotionError> {
         let bad = |field: &'static str, reason: &str| {
-            Err(MotionError::Config { field, reason: reason.to_string() })
+            Err(MotionError::Config {
+                field,
+                reason: reason.to_string(),
+            })
         };
         let positive = [
             ("forward_step", self.forward_step),
@@ -212,7 +218,11 @@ pub enum MotionError {
     #[error("start ({x:.3}, {y:.3}) on floor {floor} is not on navigable floor")]
     StartNotNavigable { x: f32, y: f32, floor: usize },
     #[error("action {index} ({action}) comes after the episode ended ({reason})")]
-    EpisodeOver { index: u32, action: Action, reason: EndReason },
+    EpisodeOver {
+        index: u32,
+        action: Action,
+        reason: EndReason,
+    },
 }
 
 /// The agent's pose: where it stands, on which floor, and where it looks.
@@ -242,7 +252,14 @@ impl AgentState {
 /// The renderer's camera pose for this state (same fields, same meaning).
 impl From<&AgentState> for crate::sim::render::Pose {
     fn from(s: &AgentState) -> Self {
-        crate::sim::render::Pose { x: s.x, y: s.y, floor: s.floor, z: s.z, yaw: s.yaw, pitch: s.pitch }
+        crate::sim::render::Pose {
+            x: s.x,
+            y: s.y,
+            floor: s.floor,
+            z: s.z,
+            yaw: s.yaw,
+            pitch: s.pitch,
+        }
     }
 }
 
@@ -312,7 +329,11 @@ impl StairRamp {
 
     fn z_at(&self, p: [f32; 2]) -> f32 {
         let (along, _) = self.local(p);
-        let t = if self.run > 0.0 { (along / self.run).clamp(0.0, 1.0) } else { 1.0 };
+        let t = if self.run > 0.0 {
+            (along / self.run).clamp(0.0, 1.0)
+        } else {
+            1.0
+        };
         self.lower_z + (self.upper_z - self.lower_z) * t
     }
 }
@@ -344,7 +365,11 @@ impl MotionModel {
             .iter()
             .map(|s| ramp(s, &elevations))
             .collect::<Result<_, _>>()?;
-        Ok(MotionModel { config, elevations, stairs })
+        Ok(MotionModel {
+            config,
+            elevations,
+            stairs,
+        })
     }
 
     pub fn config(&self) -> &MotionConfig {
@@ -362,16 +387,30 @@ impl MotionModel {
         yaw: f32,
     ) -> Result<AgentState, MotionError> {
         if floor >= self.elevations.len() {
-            return Err(MotionError::NoSuchFloor { floor, floors: self.elevations.len() });
+            return Err(MotionError::NoSuchFloor {
+                floor,
+                floors: self.elevations.len(),
+            });
         }
-        let from = Place { floor, z: self.elevations[floor], stair: None };
+        let from = Place {
+            floor,
+            z: self.elevations[floor],
+            stair: None,
+        };
         let place = self
             .candidates(from, [x, y])
             .into_iter()
             .flatten()
             .find(|p| map.is_navigable(p.floor, [x, y]))
             .ok_or(MotionError::StartNotNavigable { x, y, floor })?;
-        Ok(AgentState { x, y, floor: place.floor, z: place.z, yaw: wrap_angle(yaw), pitch: 0.0 })
+        Ok(AgentState {
+            x,
+            y,
+            floor: place.floor,
+            z: place.z,
+            yaw: wrap_angle(yaw),
+            pitch: 0.0,
+        })
     }
 
     /// Apply one action. Returns the new state and whether the action was a
@@ -407,7 +446,11 @@ impl MotionModel {
         let start = [state.x, state.y];
         let end = [start[0] + c * step, start[1] + s * step];
         let samples = (step / self.config.collision_step).ceil().max(1.0) as usize;
-        let mut place = Place { floor: state.floor, z: state.z, stair: self.stair_under(state) };
+        let mut place = Place {
+            floor: state.floor,
+            z: state.z,
+            stair: self.stair_under(state),
+        };
         for k in 1..=samples {
             let t = k as f32 / samples as f32;
             let q = [start[0] + (end[0] - start[0]) * t, start[1] + (end[1] - start[1]) * t];
@@ -418,13 +461,21 @@ impl MotionModel {
                 .find(|n| (n.z - place.z).abs() <= self.config.max_climb && map.is_navigable(n.floor, q))?;
             place = next;
         }
-        Some(AgentState { x: end[0], y: end[1], floor: place.floor, z: place.z, ..*state })
+        Some(AgentState {
+            x: end[0],
+            y: end[1],
+            floor: place.floor,
+            z: place.z,
+            ..*state
+        })
     }
 
     /// Is plan point `p` on a stair reached from `floor` (its lower or upper
     /// floor)? Episode starts avoid stairs.
     pub fn on_stair(&self, floor: usize, p: [f32; 2]) -> bool {
-        self.stairs.iter().any(|s| (s.lower == floor || s.upper == floor) && s.contains(p))
+        self.stairs
+            .iter()
+            .any(|s| (s.lower == floor || s.upper == floor) && s.contains(p))
     }
 
     /// The stair the agent stands on, if any (the footprint plus the top-edge
@@ -432,7 +483,9 @@ impl MotionModel {
     fn stair_under(&self, state: &AgentState) -> Option<usize> {
         let p = [state.x, state.y];
         let tol = self.config.collision_step;
-        self.stairs.iter().position(|s| s.lower == state.floor && s.on_ramp(p, tol))
+        self.stairs
+            .iter()
+            .position(|s| s.lower == state.floor && s.on_ramp(p, tol))
     }
 
     /// Where the agent may be at `q` coming from `from` (one sample away),
@@ -442,13 +495,29 @@ impl MotionModel {
     /// edge, so the other one answers where the preferred one has no cell.
     fn candidates(&self, from: Place, q: [f32; 2]) -> [Option<Place>; 2] {
         let tol = self.config.collision_step;
-        let on = |i: usize, s: &StairRamp| Place { floor: s.lower, z: s.z_at(q), stair: Some(i) };
-        let landing = |s: &StairRamp| Place { floor: s.upper, z: s.upper_z, stair: None };
-        let plain = |floor: usize| Place { floor, z: self.elevations[floor], stair: None };
+        let on = |i: usize, s: &StairRamp| Place {
+            floor: s.lower,
+            z: s.z_at(q),
+            stair: Some(i),
+        };
+        let landing = |s: &StairRamp| Place {
+            floor: s.upper,
+            z: s.upper_z,
+            stair: None,
+        };
+        let plain = |floor: usize| Place {
+            floor,
+            z: self.elevations[floor],
+            stair: None,
+        };
         // Near the top edge: the side q is on first, the other as fallback.
         let top_edge = |i: usize, s: &StairRamp| {
             let (t, _) = s.local(q);
-            if t > s.run { [Some(landing(s)), s.on_ramp(q, tol).then(|| on(i, s))] } else { [Some(on(i, s)), Some(landing(s))] }
+            if t > s.run {
+                [Some(landing(s)), s.on_ramp(q, tol).then(|| on(i, s))]
+            } else {
+                [Some(on(i, s)), Some(landing(s))]
+            }
         };
         if let Some(i) = from.stair {
             let s = &self.stairs[i];
@@ -540,13 +609,25 @@ pub struct Walker<'a> {
 
 impl<'a> Walker<'a> {
     pub fn new(model: &'a MotionModel, map: &'a dyn NavigableMap, start: AgentState) -> Walker<'a> {
-        Walker { model, map, state: start, steps: 0, path_length: 0.0, collisions: 0, end: None }
+        Walker {
+            model,
+            map,
+            state: start,
+            steps: 0,
+            path_length: 0.0,
+            collisions: 0,
+            end: None,
+        }
     }
 
     /// Take one action; an action after the end is an error.
     pub fn act(&mut self, action: Action) -> Result<StepRecord, MotionError> {
         if let Some(reason) = self.end {
-            return Err(MotionError::EpisodeOver { index: self.steps + 1, action, reason });
+            return Err(MotionError::EpisodeOver {
+                index: self.steps + 1,
+                action,
+                reason,
+            });
         }
         let (next, collided) = self.model.apply(self.map, &self.state, action);
         self.path_length += crate::sim::metrics::path_length(&[self.state.position(), next.position()]);
@@ -558,7 +639,13 @@ impl<'a> Walker<'a> {
         } else if self.steps >= self.model.config.max_steps {
             self.end = Some(EndReason::StepLimit);
         }
-        Ok(StepRecord { step: self.steps, action, state: next, collided, ended: self.end })
+        Ok(StepRecord {
+            step: self.steps,
+            action,
+            state: next,
+            collided,
+            ended: self.end,
+        })
     }
 
     pub fn state(&self) -> &AgentState {

@@ -55,7 +55,10 @@ impl SamplerConfig {
         if let Some(max) = self.max_distance
             && !(max.is_finite() && max >= self.min_distance)
         {
-            return Err(format!("max_distance ({max}) must be at least min_distance ({})", self.min_distance));
+            return Err(format!(
+                "max_distance ({max}) must be at least min_distance ({})",
+                self.min_distance
+            ));
         }
         if self.categories.is_empty() {
             return Err("categories is empty".into());
@@ -185,23 +188,32 @@ impl SceneSampler<'_> {
                     hit
                 })
                 .unwrap_or((areas.len() - 1, &areas[areas.len() - 1]));
-            let p = [rng.random_range(bbox.min[0]..=bbox.max[0]), rng.random_range(bbox.min[1]..=bbox.max[1])];
+            let p = [
+                rng.random_range(bbox.min[0]..=bbox.max[0]),
+                rng.random_range(bbox.min[1]..=bbox.max[1]),
+            ];
             let yaw = rng.random_range(-std::f32::consts::PI..std::f32::consts::PI);
             if !self.world.is_navigable(floor, p) || self.motion.on_stair(floor, p) {
                 continue;
             }
-            let Some(d0) = self.world.distance_to(category, floor, p) else { continue };
+            let Some(d0) = self.world.distance_to(category, floor, p) else {
+                continue;
+            };
             if d0 < config.min_distance || config.max_distance.is_some_and(|m| d0 > m) {
                 continue;
             }
-            let goals: Vec<(usize, &Object)> =
-                self.scene.objects().filter(|(_, o)| o.category == category).collect();
+            let goals: Vec<(usize, &Object)> = self.scene.objects().filter(|(_, o)| o.category == category).collect();
             return Some(Episode {
                 format_version: EPISODE_FORMAT_VERSION,
                 episode_id: format!("{}_{index:04}", self.scene.id),
                 scene_id: self.scene.id.clone(),
                 scene_path: self.scene_path.clone(),
-                start: StartPose { x: p[0], y: p[1], floor, yaw },
+                start: StartPose {
+                    x: p[0],
+                    y: p[1],
+                    floor,
+                    yaw,
+                },
                 goal_category: category,
                 seed,
                 info: EpisodeInfo {
@@ -241,12 +253,22 @@ fn floor_boxes(scene: &Scene) -> Vec<PlanBox> {
         .floors
         .iter()
         .map(|f| {
-            let mut b = PlanBox { min: [f32::INFINITY; 2], max: [f32::NEG_INFINITY; 2] };
+            let mut b = PlanBox {
+                min: [f32::INFINITY; 2],
+                max: [f32::NEG_INFINITY; 2],
+            };
             for v in f.rooms.iter().flat_map(|r| r.polygon.iter()) {
                 b.min = [b.min[0].min(v[0]), b.min[1].min(v[1])];
                 b.max = [b.max[0].max(v[0]), b.max[1].max(v[1])];
             }
-            if b.min[0] > b.max[0] { PlanBox { min: [0.0; 2], max: [0.0; 2] } } else { b }
+            if b.min[0] > b.max[0] {
+                PlanBox {
+                    min: [0.0; 2],
+                    max: [0.0; 2],
+                }
+            } else {
+                b
+            }
         })
         .collect()
 }
@@ -284,7 +306,9 @@ fn point_in_polygon(p: [f32; 2], poly: &[[f32; 2]]) -> bool {
 
 /// FNV-1a hash of bytes (stable across runs and platforms, unlike std's).
 fn fnv1a(bytes: &[u8]) -> u64 {
-    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3))
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| {
+        (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3)
+    })
 }
 
 /// Mix three words into one seed (SplitMix64 finaliser over a combination).

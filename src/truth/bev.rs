@@ -60,8 +60,18 @@ pub fn room_colour(t: RoomType) -> Rgb<u8> {
 /// Fill colour of an object footprint, from a fixed 12-colour palette.
 pub fn object_colour(c: Category) -> Rgb<u8> {
     const PALETTE: [[u8; 3]; 12] = [
-        [196, 78, 82], [70, 120, 190], [60, 150, 90], [150, 90, 170], [220, 120, 50], [60, 160, 170],
-        [170, 130, 60], [200, 90, 150], [100, 100, 110], [130, 170, 60], [80, 80, 170], [180, 60, 60],
+        [196, 78, 82],
+        [70, 120, 190],
+        [60, 150, 90],
+        [150, 90, 170],
+        [220, 120, 50],
+        [60, 160, 170],
+        [170, 130, 60],
+        [200, 90, 150],
+        [100, 100, 110],
+        [130, 170, 60],
+        [80, 80, 170],
+        [180, 60, 60],
     ];
     let i = Category::ALL.iter().position(|&x| x == c).unwrap_or(0);
     let [r, g, b] = PALETTE[i % PALETTE.len()];
@@ -76,8 +86,12 @@ fn mix(a: Rgb<u8>, b: Rgb<u8>, t: f32) -> Rgb<u8> {
 /// A perceptually ordered ramp (close to viridis): 0 dark purple, 1 yellow.
 pub fn heat_colour(t: f32) -> Rgb<u8> {
     const STOPS: [[f32; 3]; 6] = [
-        [68.0, 1.0, 84.0], [65.0, 68.0, 135.0], [42.0, 120.0, 142.0],
-        [34.0, 168.0, 132.0], [122.0, 209.0, 81.0], [253.0, 231.0, 37.0],
+        [68.0, 1.0, 84.0],
+        [65.0, 68.0, 135.0],
+        [42.0, 120.0, 142.0],
+        [34.0, 168.0, 132.0],
+        [122.0, 209.0, 81.0],
+        [253.0, 231.0, 37.0],
     ];
     let t = t.clamp(0.0, 1.0) * (STOPS.len() - 1) as f32;
     let i = (t.floor() as usize).min(STOPS.len() - 2);
@@ -100,7 +114,9 @@ pub fn render(scene: &Scene, gt: &GroundTruth, options: &BevOptions) -> RgbImage
     let font = FontRef::try_from_slice(FONT).expect("the vendored font parses");
     let g = *gt.geometry();
     let (w_m, h_m) = (g.width as f32 * g.cell, g.height as f32 * g.cell);
-    let ppm = options.pixels_per_metre.unwrap_or_else(|| (900.0 / w_m.max(h_m)).clamp(15.0, 80.0));
+    let ppm = options
+        .pixels_per_metre
+        .unwrap_or_else(|| (900.0 / w_m.max(h_m)).clamp(15.0, 80.0));
     let lay = Layout {
         ppm,
         panel_w: (w_m * ppm).ceil() as u32,
@@ -125,7 +141,18 @@ pub fn render(scene: &Scene, gt: &GroundTruth, options: &BevOptions) -> RgbImage
 
     for fi in 0..gt.floor_count() {
         let x0 = lay.gap + fi as u32 * (lay.panel_w + lay.gap);
-        draw_floor(&mut img, &font, scene, gt, fi, x0, &lay, options.category, field.as_deref(), max_d);
+        draw_floor(
+            &mut img,
+            &font,
+            scene,
+            gt,
+            fi,
+            x0,
+            &lay,
+            options.category,
+            field.as_deref(),
+            max_d,
+        );
     }
     let lx = lay.gap + floors * (lay.panel_w + lay.gap);
     draw_legend(&mut img, &font, scene, lx, lay.top, options.category, max_d);
@@ -150,11 +177,18 @@ fn draw_floor(
     let y0 = lay.top;
     let ppm = lay.ppm;
     let ymax = g.origin[1] + g.height as f32 * g.cell;
-    let to_px = |p: [f32; 2]| -> (f32, f32) {
-        (x0 as f32 + (p[0] - g.origin[0]) * ppm, y0 as f32 + (ymax - p[1]) * ppm)
-    };
+    let to_px =
+        |p: [f32; 2]| -> (f32, f32) { (x0 as f32 + (p[0] - g.origin[0]) * ppm, y0 as f32 + (ymax - p[1]) * ppm) };
     let elevation = layers.elevation();
-    draw_text_mut(img, TEXT, x0 as i32, (y0 - 28) as i32, PxScale::from(18.0), font, &format!("floor {fi}  (z = {elevation:.2} m)"));
+    draw_text_mut(
+        img,
+        TEXT,
+        x0 as i32,
+        (y0 - 28) as i32,
+        PxScale::from(18.0),
+        font,
+        &format!("floor {fi}  (z = {elevation:.2} m)"),
+    );
 
     // goal mask of the category on this floor
     let mut goal = vec![false; g.len()];
@@ -180,14 +214,24 @@ fn draw_floor(
             let mut c = match layers.room_type_at(i) {
                 Some(t) => {
                     let base = room_colour(t);
-                    if nav[i] { base } else { mix(base, Rgb([120, 120, 120]), 0.35) }
+                    if nav[i] {
+                        base
+                    } else {
+                        mix(base, Rgb([120, 120, 120]), 0.35)
+                    }
                 }
                 None => OUTSIDE,
             };
             if let (Some(f), Some(maxd)) = (field, max_d) {
                 match f.cell(fi, i) {
                     Some(v) => c = heat_colour(v / maxd),
-                    None if nav[i] => c = if ((px + py) / 4) % 2 == 0 { UNREACHABLE_A } else { UNREACHABLE_B },
+                    None if nav[i] => {
+                        c = if ((px + py) / 4) % 2 == 0 {
+                            UNREACHABLE_A
+                        } else {
+                            UNREACHABLE_B
+                        }
+                    }
                     None => {}
                 }
             }
@@ -202,7 +246,11 @@ fn draw_floor(
                 c = if phase < 0.12 { TREAD } else { base };
             }
             if layers.stairwell()[i] > 0 {
-                c = if ((px + py) % 10) < 2 || ((px + 1000 - py) % 10) < 2 { WELL } else { mix(WELL, Rgb([255, 255, 255]), 0.6) };
+                c = if ((px + py) % 10) < 2 || ((px + 1000 - py) % 10) < 2 {
+                    WELL
+                } else {
+                    mix(WELL, Rgb([255, 255, 255]), 0.6)
+                };
             }
             if layers.doors()[i] && !layers.walls()[i] {
                 c = if nav[i] || !heat { DOOR } else { mix(DOOR, c, 0.5) };
@@ -222,14 +270,32 @@ fn draw_floor(
     for &k in &order {
         let o = &floor.objects[k];
         let fp = o.footprint();
-        let pts: Vec<Point<i32>> = fp.iter().map(|&p| { let (x, y) = to_px(p); Point::new(x.round() as i32, y.round() as i32) }).collect();
+        let pts: Vec<Point<i32>> = fp
+            .iter()
+            .map(|&p| {
+                let (x, y) = to_px(p);
+                Point::new(x.round() as i32, y.round() as i32)
+            })
+            .collect();
         let degenerate = pts.windows(2).any(|w| w[0] == w[1]) || pts[0] == pts[3];
         let highlight = category == Some(o.category);
         let fill = object_colour(o.category);
         if !degenerate {
-            draw_polygon_mut(img, &pts, if highlight { fill } else { mix(fill, Rgb([255, 255, 255]), 0.25) });
+            draw_polygon_mut(
+                img,
+                &pts,
+                if highlight {
+                    fill
+                } else {
+                    mix(fill, Rgb([255, 255, 255]), 0.25)
+                },
+            );
         }
-        let edge = if highlight { Rgb([255, 255, 255]) } else { Rgb([30, 30, 30]) };
+        let edge = if highlight {
+            Rgb([255, 255, 255])
+        } else {
+            Rgb([30, 30, 30])
+        };
         for j in 0..4 {
             let a = to_px(fp[j]);
             let b = to_px(fp[(j + 1) % 4]);
@@ -267,7 +333,12 @@ fn draw_floor(
                     img.put_pixel(x0 + px, y0 + py, GOAL_EDGE);
                     for (dx, dy) in [(1i32, 0i32), (0, 1)] {
                         let (qx, qy) = ((x0 + px) as i32 + dx, (y0 + py) as i32 + dy);
-                        if qx >= 0 && qy >= 0 && (qx as u32) < img.width() && (qy as u32) < img.height() && !inside(px.wrapping_add_signed(dx), py.wrapping_add_signed(dy)) {
+                        if qx >= 0
+                            && qy >= 0
+                            && (qx as u32) < img.width()
+                            && (qy as u32) < img.height()
+                            && !inside(px.wrapping_add_signed(dx), py.wrapping_add_signed(dy))
+                        {
                             img.put_pixel(qx as u32, qy as u32, GOAL_EDGE_DARK);
                         }
                     }
@@ -291,7 +362,11 @@ fn draw_floor(
         let scale = PxScale::from(12.0);
         let (tw, th) = text_size(scale, font, &label);
         let (tx, ty) = ((cx - tw as f32 * 0.5) as i32, (cy - th as f32 * 0.5) as i32);
-        draw_filled_rect_mut(img, Rect::at(tx - 3, ty - 2).of_size(tw + 6, th + 4), Rgb([255, 255, 255]));
+        draw_filled_rect_mut(
+            img,
+            Rect::at(tx - 3, ty - 2).of_size(tw + 6, th + 4),
+            Rgb([255, 255, 255]),
+        );
         draw_text_mut(img, TEXT, tx, ty, scale, font, &label);
         if s.lower_floor == fi {
             // arrow up the stair
@@ -314,11 +389,31 @@ fn draw_floor(
     let by = (y0 + lay.panel_h + 14) as i32;
     let bw = (bar_m * ppm).round() as u32;
     draw_filled_rect_mut(img, Rect::at(bx, by).of_size(bw, 6), TEXT);
-    draw_filled_rect_mut(img, Rect::at(bx + (bw / 2) as i32, by + 1).of_size(bw / 2 - 1, 4), Rgb([255, 255, 255]));
-    draw_text_mut(img, TEXT, bx + bw as i32 + 8, by - 5, PxScale::from(14.0), font, &format!("{bar_m:.0} m"));
+    draw_filled_rect_mut(
+        img,
+        Rect::at(bx + (bw / 2) as i32, by + 1).of_size(bw / 2 - 1, 4),
+        Rgb([255, 255, 255]),
+    );
+    draw_text_mut(
+        img,
+        TEXT,
+        bx + bw as i32 + 8,
+        by - 5,
+        PxScale::from(14.0),
+        font,
+        &format!("{bar_m:.0} m"),
+    );
     let cells = format!("grid {} x {} @ {:.0} cm", g.width, g.height, g.cell * 100.0);
     let (tw, _) = text_size(PxScale::from(12.0), font, &cells);
-    draw_text_mut(img, Rgb([110, 110, 110]), (x0 + lay.panel_w).saturating_sub(tw) as i32, by - 3, PxScale::from(12.0), font, &cells);
+    draw_text_mut(
+        img,
+        Rgb([110, 110, 110]),
+        (x0 + lay.panel_w).saturating_sub(tw) as i32,
+        by - 3,
+        PxScale::from(12.0),
+        font,
+        &cells,
+    );
 }
 
 fn swatch(img: &mut RgbImage, font: &FontRef, x: u32, y: u32, c: Rgb<u8>, text: &str) {
@@ -326,10 +421,22 @@ fn swatch(img: &mut RgbImage, font: &FontRef, x: u32, y: u32, c: Rgb<u8>, text: 
     draw_text_mut(img, TEXT, x as i32 + 30, y as i32 - 1, PxScale::from(14.0), font, text);
 }
 
-fn draw_legend(img: &mut RgbImage, font: &FontRef, scene: &Scene, x: u32, y: u32, category: Option<Category>, max_d: Option<f32>) {
+fn draw_legend(
+    img: &mut RgbImage,
+    font: &FontRef,
+    scene: &Scene,
+    x: u32,
+    y: u32,
+    category: Option<Category>,
+    max_d: Option<f32>,
+) {
     let mut yy = y;
     draw_text_mut(img, TEXT, x as i32, yy as i32 - 26, PxScale::from(16.0), font, "legend");
-    let mut types: Vec<RoomType> = scene.floors.iter().flat_map(|f| f.rooms.iter().map(|r| r.room_type)).collect();
+    let mut types: Vec<RoomType> = scene
+        .floors
+        .iter()
+        .flat_map(|f| f.rooms.iter().map(|r| r.room_type))
+        .collect();
     types.sort();
     types.dedup();
     for t in types {
@@ -337,34 +444,76 @@ fn draw_legend(img: &mut RgbImage, font: &FontRef, scene: &Scene, x: u32, y: u32
         yy += 20;
     }
     yy += 6;
-    swatch(img, font, x, yy, mix(room_colour(RoomType::Hallway), Rgb([120, 120, 120]), 0.35), "floor, too close to walk");
+    swatch(
+        img,
+        font,
+        x,
+        yy,
+        mix(room_colour(RoomType::Hallway), Rgb([120, 120, 120]), 0.35),
+        "floor, too close to walk",
+    );
     yy += 20;
     swatch(img, font, x, yy, WALL, "wall");
     yy += 20;
     swatch(img, font, x, yy, DOOR, "door opening");
     yy += 20;
     if !scene.stairs.is_empty() {
-    // treads sample
-    draw_filled_rect_mut(img, Rect::at(x as i32, yy as i32).of_size(22, 14), STAIR);
-    for k in [3, 9, 15, 21] {
-        draw_filled_rect_mut(img, Rect::at(x as i32 + k, yy as i32).of_size(2, 14), TREAD);
-    }
-    draw_text_mut(img, TEXT, x as i32 + 30, yy as i32 - 1, PxScale::from(14.0), font, "stair (treads)");
-    yy += 20;
-    for dy in 0..14u32 {
-        for dx in 0..22u32 {
-            let c = if ((dx + dy) % 10) < 2 || ((dx + 1000 - dy) % 10) < 2 { WELL } else { mix(WELL, Rgb([255, 255, 255]), 0.6) };
-            img.put_pixel(x + dx, yy + dy, c);
+        // treads sample
+        draw_filled_rect_mut(img, Rect::at(x as i32, yy as i32).of_size(22, 14), STAIR);
+        for k in [3, 9, 15, 21] {
+            draw_filled_rect_mut(img, Rect::at(x as i32 + k, yy as i32).of_size(2, 14), TREAD);
         }
+        draw_text_mut(
+            img,
+            TEXT,
+            x as i32 + 30,
+            yy as i32 - 1,
+            PxScale::from(14.0),
+            font,
+            "stair (treads)",
+        );
+        yy += 20;
+        for dy in 0..14u32 {
+            for dx in 0..22u32 {
+                let c = if ((dx + dy) % 10) < 2 || ((dx + 1000 - dy) % 10) < 2 {
+                    WELL
+                } else {
+                    mix(WELL, Rgb([255, 255, 255]), 0.6)
+                };
+                img.put_pixel(x + dx, yy + dy, c);
+            }
+        }
+        draw_text_mut(
+            img,
+            TEXT,
+            x as i32 + 30,
+            yy as i32 - 1,
+            PxScale::from(14.0),
+            font,
+            "stairwell (no floor)",
+        );
+        yy += 20;
     }
-    draw_text_mut(img, TEXT, x as i32 + 30, yy as i32 - 1, PxScale::from(14.0), font, "stairwell (no floor)");
-    yy += 20;
-    }
-    swatch(img, font, x, yy, mix(object_colour(Category::Chair), Rgb([255, 255, 255]), 0.25), "object (category)");
+    swatch(
+        img,
+        font,
+        x,
+        yy,
+        mix(object_colour(Category::Chair), Rgb([255, 255, 255]), 0.25),
+        "object (category)",
+    );
     yy += 28;
 
     if let (Some(c), Some(maxd)) = (category, max_d) {
-        draw_text_mut(img, TEXT, x as i32, yy as i32, PxScale::from(15.0), font, &format!("metres to {}", c.name()));
+        draw_text_mut(
+            img,
+            TEXT,
+            x as i32,
+            yy as i32,
+            PxScale::from(15.0),
+            font,
+            &format!("metres to {}", c.name()),
+        );
         yy += 22;
         let bar_h = 160u32;
         for k in 0..bar_h {
@@ -375,19 +524,55 @@ fn draw_legend(img: &mut RgbImage, font: &FontRef, scene: &Scene, x: u32, y: u32
             let t = q as f32 / 4.0;
             let ty = yy + ((1.0 - t) * (bar_h - 1) as f32) as u32;
             draw_filled_rect_mut(img, Rect::at(x as i32 + 22, ty as i32).of_size(6, 1), TEXT);
-            draw_text_mut(img, TEXT, x as i32 + 32, ty as i32 - 7, PxScale::from(13.0), font, &format!("{:.1}", t * maxd));
+            draw_text_mut(
+                img,
+                TEXT,
+                x as i32 + 32,
+                ty as i32 - 7,
+                PxScale::from(13.0),
+                font,
+                &format!("{:.1}", t * maxd),
+            );
         }
         yy += bar_h + 12;
         for dy in 0..14u32 {
             for dx in 0..22u32 {
-                img.put_pixel(x + dx, yy + dy, if ((dx + dy) / 4) % 2 == 0 { UNREACHABLE_A } else { UNREACHABLE_B });
+                img.put_pixel(
+                    x + dx,
+                    yy + dy,
+                    if ((dx + dy) / 4) % 2 == 0 {
+                        UNREACHABLE_A
+                    } else {
+                        UNREACHABLE_B
+                    },
+                );
             }
         }
-        draw_text_mut(img, TEXT, x as i32 + 30, yy as i32 - 1, PxScale::from(14.0), font, "unreachable");
+        draw_text_mut(
+            img,
+            TEXT,
+            x as i32 + 30,
+            yy as i32 - 1,
+            PxScale::from(14.0),
+            font,
+            "unreachable",
+        );
         yy += 20;
         draw_filled_rect_mut(img, Rect::at(x as i32, yy as i32).of_size(22, 14), heat_colour(0.0));
         draw_filled_rect_mut(img, Rect::at(x as i32 + 2, yy as i32 + 2).of_size(18, 10), GOAL_EDGE);
-        draw_filled_rect_mut(img, Rect::at(x as i32 + 4, yy as i32 + 4).of_size(14, 6), heat_colour(0.0));
-        draw_text_mut(img, TEXT, x as i32 + 30, yy as i32 - 1, PxScale::from(14.0), font, "goal region (within 1 m)");
+        draw_filled_rect_mut(
+            img,
+            Rect::at(x as i32 + 4, yy as i32 + 4).of_size(14, 6),
+            heat_colour(0.0),
+        );
+        draw_text_mut(
+            img,
+            TEXT,
+            x as i32 + 30,
+            yy as i32 - 1,
+            PxScale::from(14.0),
+            font,
+            "goal region (within 1 m)",
+        );
     }
 }

@@ -33,9 +33,15 @@ impl std::fmt::Display for Problem {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             Problem::RoomNotNavigable { floor, room } => write!(f, "floor {floor} room '{room}' has no navigable cell"),
-            Problem::RoomUnreachable { floor, room } => write!(f, "floor {floor} room '{room}' cannot be reached on foot"),
-            Problem::ObjectGoalEmpty { floor, object } => write!(f, "floor {floor} object '{object}' has an empty goal region"),
-            Problem::ObjectUnreachable { floor, object } => write!(f, "floor {floor} object '{object}' cannot be reached on foot"),
+            Problem::RoomUnreachable { floor, room } => {
+                write!(f, "floor {floor} room '{room}' cannot be reached on foot")
+            }
+            Problem::ObjectGoalEmpty { floor, object } => {
+                write!(f, "floor {floor} object '{object}' has an empty goal region")
+            }
+            Problem::ObjectUnreachable { floor, object } => {
+                write!(f, "floor {floor} object '{object}' cannot be reached on foot")
+            }
             Problem::FloorNotJoined { floor } => write!(f, "floor {floor} is not joined to the rest of the house"),
             Problem::StairNotJoined { stair } => write!(f, "stair '{stair}' does not join walkable floor at both ends"),
         }
@@ -101,9 +107,15 @@ pub fn check_scene(scene: &Scene, gt: &GroundTruth) -> CheckReport {
         }
         for (ri, room) in floor.rooms.iter().enumerate() {
             if !has_nav[ri] {
-                problems.push(Problem::RoomNotNavigable { floor: fi, room: room.id.clone() });
+                problems.push(Problem::RoomNotNavigable {
+                    floor: fi,
+                    room: room.id.clone(),
+                });
             } else if !reached[ri] {
-                problems.push(Problem::RoomUnreachable { floor: fi, room: room.id.clone() });
+                problems.push(Problem::RoomUnreachable {
+                    floor: fi,
+                    room: room.id.clone(),
+                });
             }
         }
         if !floor_joined && !floor.rooms.is_empty() {
@@ -114,9 +126,15 @@ pub fn check_scene(scene: &Scene, gt: &GroundTruth) -> CheckReport {
     for (k, (fi, obj)) in scene.objects().enumerate() {
         let Some(region) = gt.goal_region(k) else { continue };
         if region.is_empty() {
-            problems.push(Problem::ObjectGoalEmpty { floor: fi, object: obj.id.clone() });
+            problems.push(Problem::ObjectGoalEmpty {
+                floor: fi,
+                object: obj.id.clone(),
+            });
         } else if !region.cells.iter().any(|&c| in_main(fi, c as usize)) {
-            problems.push(Problem::ObjectUnreachable { floor: fi, object: obj.id.clone() });
+            problems.push(Problem::ObjectUnreachable {
+                floor: fi,
+                object: obj.id.clone(),
+            });
         }
     }
 
@@ -124,9 +142,15 @@ pub fn check_scene(scene: &Scene, gt: &GroundTruth) -> CheckReport {
         let lower = gt.floor(stair.lower_floor);
         let steps_joined = (0..n).any(|i| lower.stairs()[i] as usize == si + 1 && in_main(stair.lower_floor, i));
         if !steps_joined || !gt.stair_linked(si) {
-            problems.push(Problem::StairNotJoined { stair: stair.id.clone() });
+            problems.push(Problem::StairNotJoined {
+                stair: stair.id.clone(),
+            });
         }
     }
 
-    CheckReport { problems, main_component_cells: main.map_or(0, |m| sizes[m as usize]), navigable_cells }
+    CheckReport {
+        problems,
+        main_component_cells: main.map_or(0, |m| sizes[m as usize]),
+        navigable_cells,
+    }
 }

@@ -43,7 +43,10 @@ impl Default for TruthConfig {
 impl TruthConfig {
     pub(crate) fn validate(&self) -> Result<(), TruthError> {
         let bad = |field: &'static str, reason: &str| {
-            Err(TruthError::Config { field, reason: reason.to_string() })
+            Err(TruthError::Config {
+                field,
+                reason: reason.to_string(),
+            })
         };
         if !(self.cell.is_finite() && self.cell >= 0.005 && self.cell <= 1.0) {
             return bad("cell", "must be between 0.005 and 1.0 metres");
@@ -73,5 +76,10 @@ pub enum TruthError {
     #[error("ground-truth config field `{field}`: {reason}")]
     Config { field: &'static str, reason: String },
     #[error("scene '{scene}': {item}: field `{field}`: {reason}")]
-    Scene { scene: String, item: String, field: &'static str, reason: String },
+    Scene {
+        scene: String,
+        item: String,
+        field: &'static str,
+        reason: String,
+    },
 }

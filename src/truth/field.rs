@@ -5,7 +5,7 @@ use crate::scene::Category;
 
 use std::sync::Arc;
 
-use super::graph::{is_reached, packed_dist, DialResult, NavGraph, Packed};
+use super::graph::{DialResult, NavGraph, Packed, is_reached, packed_dist};
 use super::grid::GridGeometry;
 
 /// Metres to the nearest goal for every cell of every floor, plus which
@@ -92,7 +92,8 @@ impl DistanceField {
     /// Metres from cell `index` of `floor` to the nearest goal; `None` off the
     /// navigable area or where no goal can be reached.
     pub fn cell(&self, floor: usize, index: usize) -> Option<f32> {
-        self.reached(floor, index).map(|p| packed_dist(p) as f32 * self.metres_per_unit)
+        self.reached(floor, index)
+            .map(|p| packed_dist(p) as f32 * self.metres_per_unit)
     }
 
     /// Is cell `index` of `floor` navigable (whether or not a goal is reachable)?
@@ -120,7 +121,8 @@ impl DistanceField {
 
     /// Floor of the goal nearest to cell `index` of `floor`.
     pub fn nearest_goal_floor(&self, floor: usize, index: usize) -> Option<usize> {
-        self.nearest_object(floor, index).and_then(|o| self.object_floors.get(o).copied())
+        self.nearest_object(floor, index)
+            .and_then(|o| self.object_floors.get(o).copied())
     }
 
     /// Does `floor` hold at least one goal cell of this category?

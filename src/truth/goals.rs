@@ -37,7 +37,13 @@ struct Footprint {
 impl Footprint {
     fn of(o: &Object) -> Footprint {
         let (sin, cos) = o.yaw.sin_cos();
-        Footprint { c: [o.center[0], o.center[1]], cos, sin, hx: o.size[0] * 0.5, hy: o.size[1] * 0.5 }
+        Footprint {
+            c: [o.center[0], o.center[1]],
+            cos,
+            sin,
+            hx: o.size[0] * 0.5,
+            hy: o.size[1] * 0.5,
+        }
     }
 
     fn to_local(&self, p: [f32; 2]) -> [f32; 2] {
@@ -66,7 +72,13 @@ impl Footprint {
 /// The goal region of `object` standing on `layers`' floor.
 /// `walls` counts the floor's wall cells: a cell whose straight line to the
 /// footprint has no wall cell in its bounding box sees it without a walk.
-pub(crate) fn goal_region(floor: usize, object: &Object, layers: &FloorLayers, walls_sat: &SummedArea, goal_radius: f32) -> GoalRegion {
+pub(crate) fn goal_region(
+    floor: usize,
+    object: &Object,
+    layers: &FloorLayers,
+    walls_sat: &SummedArea,
+    goal_radius: f32,
+) -> GoalRegion {
     let g = layers.geometry();
     let fp = Footprint::of(object);
     let corners = object.footprint();
@@ -80,7 +92,11 @@ pub(crate) fn goal_region(floor: usize, object: &Object, layers: &FloorLayers, w
     }
     let mut cells = Vec::new();
     let Some((c0, r0, c1, r1)) = g.cell_box(min, max) else {
-        return GoalRegion { floor, category: object.category, cells };
+        return GoalRegion {
+            floor,
+            category: object.category,
+            cells,
+        };
     };
     let nav = layers.navigable();
     let walls = layers.walls();
@@ -97,15 +113,22 @@ pub(crate) fn goal_region(floor: usize, object: &Object, layers: &FloorLayers, w
             if d > goal_radius {
                 continue;
             }
-            if any_wall && !no_wall_near(g, walls_sat, (c, r), q) && !clear_line(p, q, step, |s| {
-                g.index_of(s).is_some_and(|j| walls[j]) && !fp.contains(s, g.cell * 0.5)
-            }) {
+            if any_wall
+                && !no_wall_near(g, walls_sat, (c, r), q)
+                && !clear_line(p, q, step, |s| {
+                    g.index_of(s).is_some_and(|j| walls[j]) && !fp.contains(s, g.cell * 0.5)
+                })
+            {
                 continue;
             }
             cells.push(i as u32);
         }
     }
-    GoalRegion { floor, category: object.category, cells }
+    GoalRegion {
+        floor,
+        category: object.category,
+        cells,
+    }
 }
 
 /// No wall cell in the cell box spanned by cell `from` and point `to`.

@@ -19,7 +19,7 @@ use std::collections::HashMap;
 use crate::scene::Scene;
 
 use super::grid::GridGeometry;
-use super::layers::{FloorLayers, BORDER_CELLS};
+use super::layers::{BORDER_CELLS, FloorLayers};
 use super::raster::SummedArea;
 use super::stairs::StairFrame;
 
@@ -42,10 +42,22 @@ pub(crate) const MAX_LABEL: u32 = u32::MAX - 1;
 
 /// The 16 moves as `(dx, dy, cost class)`.
 const MOVES: [(i32, i32, usize); 16] = [
-    (1, 0, 0), (-1, 0, 0), (0, 1, 0), (0, -1, 0),
-    (1, 1, 1), (1, -1, 1), (-1, 1, 1), (-1, -1, 1),
-    (2, 1, 2), (2, -1, 2), (-2, 1, 2), (-2, -1, 2),
-    (1, 2, 2), (1, -2, 2), (-1, 2, 2), (-1, -2, 2),
+    (1, 0, 0),
+    (-1, 0, 0),
+    (0, 1, 0),
+    (0, -1, 0),
+    (1, 1, 1),
+    (1, -1, 1),
+    (-1, 1, 1),
+    (-1, -1, 1),
+    (2, 1, 2),
+    (2, -1, 2),
+    (-2, 1, 2),
+    (-2, -1, 2),
+    (1, 2, 2),
+    (1, -2, 2),
+    (-1, 2, 2),
+    (-1, -2, 2),
 ];
 
 /// One node's Dial state packed in a 32-bit word: the distance (cost units)
@@ -125,7 +137,11 @@ impl Tiling {
     fn new(width: usize, height: usize) -> Tiling {
         let tiles_x = width.div_ceil(TILE);
         let tiles_y = height.div_ceil(TILE);
-        Tiling { width, tiles_x, floor_nodes: tiles_x * tiles_y * TILE_NODES }
+        Tiling {
+            width,
+            tiles_x,
+            floor_nodes: tiles_x * tiles_y * TILE_NODES,
+        }
     }
 
     fn node(&self, floor: usize, index: usize) -> usize {
@@ -142,7 +158,8 @@ impl Tiling {
                     let (x, y) = (lx + dx as isize, ly + dy as isize);
                     let (tx, ty) = (x.div_euclid(TILE as isize), y.div_euclid(TILE as isize));
                     let (nx, ny) = (x.rem_euclid(TILE as isize), y.rem_euclid(TILE as isize));
-                    (ty * self.tiles_x as isize + tx) * TILE_NODES as isize + ny * TILE as isize + nx - (ly * TILE as isize + lx)
+                    (ty * self.tiles_x as isize + tx) * TILE_NODES as isize + ny * TILE as isize + nx
+                        - (ly * TILE as isize + lx)
                 })
             })
             .collect()
@@ -232,7 +249,9 @@ impl NavGraph {
                 if t < fr.run - 2.0 * cell {
                     continue;
                 }
-                let Some((c0, r0, c1, r1)) = geometry.cell_box([p[0] - reach, p[1] - reach], [p[0] + reach, p[1] + reach]) else {
+                let Some((c0, r0, c1, r1)) =
+                    geometry.cell_box([p[0] - reach, p[1] - reach], [p[0] + reach, p[1] + reach])
+                else {
                     continue;
                 };
                 for r in r0..=r1 {
@@ -293,13 +312,21 @@ impl NavGraph {
             .into_iter()
             .map(|(a, to)| {
                 let a = tiling.node(a as usize / n, a as usize % n) as u32;
-                let to = to.into_iter().map(|(b, c)| (tiling.node(b as usize / n, b as usize % n) as u32, c)).collect();
+                let to = to
+                    .into_iter()
+                    .map(|(b, c)| (tiling.node(b as usize / n, b as usize % n) as u32, c))
+                    .collect();
                 (a, to)
             })
             .collect();
         let (navigable, flags) = (t_nav, t_flags);
         let moves = tiling.move_table();
-        let reverse = MOVES.map(|(dx, dy, _)| MOVES.iter().position(|&(ex, ey, _)| ex == -dx && ey == -dy).unwrap_or(0));
+        let reverse = MOVES.map(|(dx, dy, _)| {
+            MOVES
+                .iter()
+                .position(|&(ex, ey, _)| ex == -dx && ey == -dy)
+                .unwrap_or(0)
+        });
         let initial = navigable
             .iter()
             .zip(&flags)
@@ -430,7 +457,11 @@ impl NavGraph {
                 }
                 let flag = self.flags[n];
                 let stair = (flag & STAIR_BITS) as usize;
-                let cs = if stair > 0 { &self.stair_costs[stair - 1] } else { &costs };
+                let cs = if stair > 0 {
+                    &self.stair_costs[stair - 1]
+                } else {
+                    &costs
+                };
                 for k in 0..16 {
                     let m = n.wrapping_add_signed(offsets[k]);
                     let old = state[m];

@@ -27,7 +27,12 @@ impl GridGeometry {
         let origin = [min[0] - margin, min[1] - margin];
         let width = (((max[0] - min[0]) + 2.0 * margin) / cell).ceil().max(1.0) as usize;
         let height = (((max[1] - min[1]) + 2.0 * margin) / cell).ceil().max(1.0) as usize;
-        GridGeometry { origin, cell, width, height }
+        GridGeometry {
+            origin,
+            cell,
+            width,
+            height,
+        }
     }
 
     /// Number of cells.

@@ -7,10 +7,10 @@ use crate::scene::{Category, Scene};
 
 use super::config::{TruthConfig, TruthError};
 use super::field::DistanceField;
-use super::goals::{goal_region, GoalRegion};
+use super::goals::{GoalRegion, goal_region};
 use super::graph::NavGraph;
 use super::grid::GridGeometry;
-use super::layers::{build_floors, FloorLayers};
+use super::layers::{FloorLayers, build_floors};
 use super::raster::SummedArea;
 
 type FieldSlot = Arc<OnceLock<Arc<DistanceField>>>;
@@ -133,7 +133,8 @@ impl GroundTruth {
             let mut map = self.fields.lock().unwrap_or_else(|e| e.into_inner());
             map.entry(category).or_default().clone()
         };
-        slot.get_or_init(|| Arc::new(self.compute_distance_field(category))).clone()
+        slot.get_or_init(|| Arc::new(self.compute_distance_field(category)))
+            .clone()
     }
 
     /// The distance field of `category` computed afresh, bypassing the cache
@@ -146,7 +147,11 @@ impl GroundTruth {
                 continue;
             }
             goal_floors[g.floor] = true;
-            sources.extend(g.cells.iter().map(|&c| (self.graph.node(g.floor, c as usize) as u32, k as u32 + 1)));
+            sources.extend(
+                g.cells
+                    .iter()
+                    .map(|&c| (self.graph.node(g.floor, c as usize) as u32, k as u32 + 1)),
+            );
         }
         let run = self.graph.dial(&sources, None);
         let object_floors = self.goals.iter().map(|g| g.floor).collect();
@@ -184,7 +189,8 @@ impl GroundTruth {
         let a = self.graph.node(from.0, fi) as u32;
         let b = self.graph.node(to.0, ti) as u32;
         let run = self.graph.dial(&[(a, 1)], Some(b));
-        run.dist(b as usize).map(|d| d as f32 * self.graph.metres_per_unit() + fe + te)
+        run.dist(b as usize)
+            .map(|d| d as f32 * self.graph.metres_per_unit() + fe + te)
     }
 
     /// Single-source distance field from one point (for the oracle and
@@ -195,7 +201,13 @@ impl GroundTruth {
         let run = self.graph.dial(&[(node, 1)], None);
         let mut goal_floors = vec![false; self.floors.len()];
         goal_floors[floor] = true;
-        Some(DistanceField::from_dial(None, &self.graph, run, Vec::new(), goal_floors))
+        Some(DistanceField::from_dial(
+            None,
+            &self.graph,
+            run,
+            Vec::new(),
+            goal_floors,
+        ))
     }
 
     /// The navigable cell (flat index) a point stands on, or the nearest
@@ -237,7 +249,7 @@ impl GroundTruth {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::scene::procedural::{generate, ProceduralConfig};
+    use crate::scene::procedural::{ProceduralConfig, generate};
 
     /// The open-space pruning of the Dial changes no distance: compare it
     /// with the plain 16-move relaxation on procedural houses (one, two and
@@ -246,14 +258,21 @@ mod tests {
     fn pruned_dial_equals_the_plain_one() {
         let mut compared = 0usize;
         for (seed, floors) in [(1u64, 1u32), (2, 2), (3, 3), (4, 2), (5, 1)] {
-            let cfg = ProceduralConfig { floors: Some(floors), ..ProceduralConfig::default() };
+            let cfg = ProceduralConfig {
+                floors: Some(floors),
+                ..ProceduralConfig::default()
+            };
             let scene = generate(seed, &cfg);
             let gt = GroundTruth::build(&scene, &TruthConfig::default()).unwrap();
             for cat in [Category::Bed, Category::Chair, Category::Toilet, Category::Plant] {
                 let mut sources = Vec::new();
                 for (k, g) in gt.goals.iter().enumerate() {
                     if g.category == cat {
-                        sources.extend(g.cells.iter().map(|&c| (gt.graph.node(g.floor, c as usize) as u32, k as u32 + 1)));
+                        sources.extend(
+                            g.cells
+                                .iter()
+                                .map(|&c| (gt.graph.node(g.floor, c as usize) as u32, k as u32 + 1)),
+                        );
                     }
                 }
                 let fast = gt.graph.dial_with(&sources, None, true);

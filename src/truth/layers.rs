@@ -105,7 +105,10 @@ impl FloorLayers {
 }
 
 /// Check the scene's numbers and build the shared grid and every floor.
-pub(crate) fn build_floors(scene: &Scene, config: &TruthConfig) -> Result<(GridGeometry, Vec<FloorLayers>), TruthError> {
+pub(crate) fn build_floors(
+    scene: &Scene,
+    config: &TruthConfig,
+) -> Result<(GridGeometry, Vec<FloorLayers>), TruthError> {
     validate_scene(scene)?;
     let geometry = grid_for(scene, config)?;
     let mut floors = Vec::with_capacity(scene.floors.len());
@@ -118,7 +121,12 @@ pub(crate) fn build_floors(scene: &Scene, config: &TruthConfig) -> Result<(GridG
 }
 
 fn scene_error(scene: &Scene, item: String, field: &'static str, reason: impl Into<String>) -> TruthError {
-    TruthError::Scene { scene: scene.id.clone(), item, field, reason: reason.into() }
+    TruthError::Scene {
+        scene: scene.id.clone(),
+        item,
+        field,
+        reason: reason.into(),
+    }
 }
 
 fn finite(v: &[f32]) -> bool {
@@ -133,15 +141,30 @@ fn validate_scene(scene: &Scene) -> Result<(), TruthError> {
         return Err(scene_error(scene, "scene".into(), "floors", "more than 255 floors"));
     }
     if scene.stairs.len() > MAX_STAIRS {
-        return Err(scene_error(scene, "scene".into(), "stairs", format!("more than {MAX_STAIRS} stairs")));
+        return Err(scene_error(
+            scene,
+            "scene".into(),
+            "stairs",
+            format!("more than {MAX_STAIRS} stairs"),
+        ));
     }
     let objects: usize = scene.floors.iter().map(|f| f.objects.len()).sum();
     if objects >= MAX_LABEL as usize {
-        return Err(scene_error(scene, "scene".into(), "objects", format!("more than {} objects", MAX_LABEL - 1)));
+        return Err(scene_error(
+            scene,
+            "scene".into(),
+            "objects",
+            format!("more than {} objects", MAX_LABEL - 1),
+        ));
     }
     for (fi, floor) in scene.floors.iter().enumerate() {
         if !floor.elevation.is_finite() {
-            return Err(scene_error(scene, format!("floor {fi}"), "elevation", "is not a finite number"));
+            return Err(scene_error(
+                scene,
+                format!("floor {fi}"),
+                "elevation",
+                "is not a finite number",
+            ));
         }
         if floor.rooms.len() >= u16::MAX as usize {
             return Err(scene_error(scene, format!("floor {fi}"), "rooms", "too many rooms"));
@@ -183,7 +206,12 @@ fn validate_scene(scene: &Scene) -> Result<(), TruthError> {
         let item = format!("stair '{}'", s.id);
         let n = scene.floors.len();
         if s.lower_floor >= n || s.upper_floor >= n || s.lower_floor == s.upper_floor {
-            return Err(scene_error(scene, item, "lower_floor/upper_floor", format!("must be two different floors below {n}")));
+            return Err(scene_error(
+                scene,
+                item,
+                "lower_floor/upper_floor",
+                format!("must be two different floors below {n}"),
+            ));
         }
         let sane = finite(&s.bottom)
             && s.yaw.is_finite()
@@ -193,7 +221,12 @@ fn validate_scene(scene: &Scene) -> Result<(), TruthError> {
             && s.run > 0.0
             && s.rise.is_finite();
         if !sane {
-            return Err(scene_error(scene, item, "bottom/yaw/width/run/rise", "must be finite, width and run positive"));
+            return Err(scene_error(
+                scene,
+                item,
+                "bottom/yaw/width/run/rise",
+                "must be finite, width and run positive",
+            ));
         }
     }
     Ok(())
@@ -220,7 +253,12 @@ fn grid_for(scene: &Scene, config: &TruthConfig) -> Result<GridGeometry, TruthEr
         s.footprint().iter().for_each(|&p| add(p));
     }
     if !min[0].is_finite() {
-        return Err(scene_error(scene, "scene".into(), "rooms", "no floor has a room, wall or stair"));
+        return Err(scene_error(
+            scene,
+            "scene".into(),
+            "rooms",
+            "no floor has a room, wall or stair",
+        ));
     }
     let g = GridGeometry::covering(min, max, config.cell, config.margin);
     if g.len() > config.max_cells_per_floor {
@@ -228,7 +266,13 @@ fn grid_for(scene: &Scene, config: &TruthConfig) -> Result<GridGeometry, TruthEr
             scene,
             "scene".into(),
             "rooms/walls",
-            format!("plan is {:.1} x {:.1} m: {} cells a floor, more than the limit {}", max[0] - min[0], max[1] - min[1], g.len(), config.max_cells_per_floor),
+            format!(
+                "plan is {:.1} x {:.1} m: {} cells a floor, more than the limit {}",
+                max[0] - min[0],
+                max[1] - min[1],
+                g.len(),
+                config.max_cells_per_floor
+            ),
         ));
     }
     Ok(g)
@@ -255,7 +299,10 @@ fn build_floor(scene: &Scene, fi: usize, g: GridGeometry, config: &TruthConfig, 
         }
         let along = |t: f32| {
             let k = t / len;
-            [wall.a[0] + (wall.b[0] - wall.a[0]) * k, wall.a[1] + (wall.b[1] - wall.a[1]) * k]
+            [
+                wall.a[0] + (wall.b[0] - wall.a[0]) * k,
+                wall.a[1] + (wall.b[1] - wall.a[1]) * k,
+            ]
         };
         let mut cuts: Vec<(f32, f32)> = wall
             .openings
@@ -308,7 +355,12 @@ fn build_floor(scene: &Scene, fi: usize, g: GridGeometry, config: &TruthConfig, 
             paint_polygon(&g, &fr.rect(0.0, run, hw, hw + fw), &mut fence, true);
             paint_polygon(&g, &fr.rect(0.0, run, -hw - fw, -hw), &mut fence, true);
             let band = TOP_BAND_CELLS * cell;
-            paint_polygon(&g, &fr.rect(run, run + band, -hw - 2.0 * fw, hw + 2.0 * fw), &mut top_band, true);
+            paint_polygon(
+                &g,
+                &fr.rect(run, run + band, -hw - 2.0 * fw, hw + 2.0 * fw),
+                &mut top_band,
+                true,
+            );
         }
         if s.upper_floor == fi {
             paint_polygon(&g, &s.footprint(), &mut stairwell, si as u16 + 1);
@@ -341,7 +393,9 @@ fn build_floor(scene: &Scene, fi: usize, g: GridGeometry, config: &TruthConfig, 
     }
 
     // erode free space by the agent radius
-    let obstacle: Vec<bool> = (0..n).map(|i| !free[i] || walls[i] || blocking[i] || fence[i]).collect();
+    let obstacle: Vec<bool> = (0..n)
+        .map(|i| !free[i] || walls[i] || blocking[i] || fence[i])
+        .collect();
     let d2 = squared_distance_to(g.width, g.height, &obstacle);
     let clear = config.agent_radius / cell + 0.5;
     let clear2 = clear * clear;

@@ -19,7 +19,7 @@ mod layers;
 mod raster;
 mod stairs;
 
-pub use check::{check_scene, CheckReport, Problem};
+pub use check::{CheckReport, Problem, check_scene};
 pub use config::{TruthConfig, TruthError};
 pub use field::DistanceField;
 pub use goals::GoalRegion;

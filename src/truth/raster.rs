@@ -191,7 +191,12 @@ mod tests {
 
     #[test]
     fn square_fills_the_cells_whose_centres_it_holds() {
-        let g = GridGeometry { origin: [0.0, 0.0], cell: 1.0, width: 10, height: 10 };
+        let g = GridGeometry {
+            origin: [0.0, 0.0],
+            cell: 1.0,
+            width: 10,
+            height: 10,
+        };
         let mut m = vec![false; 100];
         paint_polygon(&g, &[[2.0, 2.0], [5.0, 2.0], [5.0, 4.0], [2.0, 4.0]], &mut m, true);
         assert_eq!(m.iter().filter(|&&b| b).count(), 6);
@@ -204,7 +209,10 @@ mod tests {
         let mask: Vec<bool> = (0..w * h).map(|i| (i * 37 + 5) % 7 == 0).collect();
         let sat = SummedArea::new(w, h, |i| mask[i]);
         for (c0, r0, c1, r1) in [(0, 0, 12, 8), (3, 2, 3, 2), (1, 4, 10, 7), (5, 0, 12, 3)] {
-            let want = (r0..=r1).flat_map(|r| (c0..=c1).map(move |c| r * w + c)).filter(|&i| mask[i]).count();
+            let want = (r0..=r1)
+                .flat_map(|r| (c0..=c1).map(move |c| r * w + c))
+                .filter(|&i| mask[i])
+                .count();
             assert_eq!(sat.count(c0, r0, c1, r1) as usize, want);
         }
     }

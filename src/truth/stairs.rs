@@ -55,7 +55,12 @@ impl StairFrame {
 
     /// The plan rectangle `t0..t1` by `u0..u1`, counter-clockwise.
     pub fn rect(&self, t0: f32, t1: f32, u0: f32, u1: f32) -> [[f32; 2]; 4] {
-        [self.world(t0, u0), self.world(t1, u0), self.world(t1, u1), self.world(t0, u1)]
+        [
+            self.world(t0, u0),
+            self.world(t1, u0),
+            self.world(t1, u1),
+            self.world(t0, u1),
+        ]
     }
 
     /// Walking length of a plan step `(dx, dy)` taken on the stair: the part

@@ -15,19 +15,42 @@ fn rect(x0: f32, y0: f32, x1: f32, y1: f32) -> Vec<[f32; 2]> {
 }
 
 fn room(id: &str, t: RoomType, p: Vec<[f32; 2]>) -> Room {
-    Room { id: id.into(), room_type: t, polygon: p }
+    Room {
+        id: id.into(),
+        room_type: t,
+        polygon: p,
+    }
 }
 
 fn door(start: f32, end: f32) -> Opening {
-    Opening { kind: OpeningKind::Door, start, end, bottom: 0.0, top: 2.05 }
+    Opening {
+        kind: OpeningKind::Door,
+        start,
+        end,
+        bottom: 0.0,
+        top: 2.05,
+    }
 }
 
 fn window(start: f32, end: f32) -> Opening {
-    Opening { kind: OpeningKind::Window, start, end, bottom: 0.9, top: 2.0 }
+    Opening {
+        kind: OpeningKind::Window,
+        start,
+        end,
+        bottom: 0.9,
+        top: 2.0,
+    }
 }
 
 fn wall(id: &str, a: [f32; 2], b: [f32; 2], h: f32, openings: Vec<Opening>) -> Wall {
-    Wall { id: id.into(), a, b, thickness: 0.12, height: h, openings }
+    Wall {
+        id: id.into(),
+        a,
+        b,
+        thickness: 0.12,
+        height: h,
+        openings,
+    }
 }
 
 fn obj(id: &str, c: Category, xy: [f32; 2], floor_z: f32, yaw: f32, shape: Option<ShapeKind>) -> Object {
@@ -71,12 +94,24 @@ pub fn hand_house() -> Scene {
         room("hallway", RoomType::Hallway, rect(7.0, 4.0, 10.0, 8.0)),
     ];
     let ground_walls = vec![
-        wall("s", [0.0, 0.0], [10.0, 0.0], h0, vec![window(1.5, 3.0), door(4.5, 5.4), window(7.5, 9.0)]),
+        wall(
+            "s",
+            [0.0, 0.0],
+            [10.0, 0.0],
+            h0,
+            vec![window(1.5, 3.0), door(4.5, 5.4), window(7.5, 9.0)],
+        ),
         wall("e", [10.0, 0.0], [10.0, 8.0], h0, vec![window(1.0, 2.5)]),
         wall("n", [10.0, 8.0], [0.0, 8.0], h0, vec![window(7.0, 8.5)]),
         wall("w", [0.0, 8.0], [0.0, 0.0], h0, vec![window(5.0, 7.0)]),
         wall("i1", [6.0, 0.0], [6.0, 4.0], h0, vec![door(2.6, 3.5)]),
-        wall("i2", [0.0, 4.0], [10.0, 4.0], h0, vec![door(3.8, 4.7), door(5.6, 6.4), door(7.8, 9.0)]),
+        wall(
+            "i2",
+            [0.0, 4.0],
+            [10.0, 4.0],
+            h0,
+            vec![door(3.8, 4.7), door(5.6, 6.4), door(7.8, 9.0)],
+        ),
         wall("i3", [5.0, 4.0], [5.0, 8.0], h0, vec![]),
         wall("i4", [7.0, 4.0], [7.0, 8.0], h0, vec![]),
     ];
@@ -141,7 +176,13 @@ pub fn hand_house() -> Scene {
         id: "hand_house".into(),
         source: SceneSource::Native,
         floors: vec![
-            Floor { elevation: 0.0, ceiling_height: h0, rooms: ground_rooms, walls: ground_walls, objects },
+            Floor {
+                elevation: 0.0,
+                ceiling_height: h0,
+                rooms: ground_rooms,
+                walls: ground_walls,
+                objects,
+            },
             upper,
         ],
         stairs: vec![stair],

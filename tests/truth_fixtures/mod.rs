@@ -5,7 +5,11 @@
 use pigeon::scene::{Category, Floor, Object, Opening, OpeningKind, Room, RoomType, Scene, SceneSource, Stair, Wall};
 
 pub fn room(id: &str, t: RoomType, x0: f32, y0: f32, x1: f32, y1: f32) -> Room {
-    Room { id: id.into(), room_type: t, polygon: vec![[x0, y0], [x1, y0], [x1, y1], [x0, y1]] }
+    Room {
+        id: id.into(),
+        room_type: t,
+        polygon: vec![[x0, y0], [x1, y0], [x1, y1], [x0, y1]],
+    }
 }
 
 pub fn wall(id: &str, a: [f32; 2], b: [f32; 2], doors: &[(f32, f32)]) -> Wall {
@@ -17,7 +21,13 @@ pub fn wall(id: &str, a: [f32; 2], b: [f32; 2], doors: &[(f32, f32)]) -> Wall {
         height: 2.5,
         openings: doors
             .iter()
-            .map(|&(s, e)| Opening { kind: OpeningKind::Door, start: s, end: e, bottom: 0.0, top: 2.0 })
+            .map(|&(s, e)| Opening {
+                kind: OpeningKind::Door,
+                start: s,
+                end: e,
+                bottom: 0.0,
+                top: 2.0,
+            })
             .collect(),
     }
 }
@@ -33,15 +43,35 @@ pub fn box_walls(prefix: &str, x0: f32, y0: f32, x1: f32, y1: f32) -> Vec<Wall> 
 }
 
 pub fn object(id: &str, c: Category, center: [f32; 3], size: [f32; 3], yaw: f32) -> Object {
-    Object { id: id.into(), category: c, center, size, yaw, shape: None, source_type: None }
+    Object {
+        id: id.into(),
+        category: c,
+        center,
+        size,
+        yaw,
+        shape: None,
+        source_type: None,
+    }
 }
 
 pub fn scene(id: &str, floors: Vec<Floor>, stairs: Vec<Stair>) -> Scene {
-    Scene { format_version: 1, id: id.into(), source: SceneSource::Native, floors, stairs }
+    Scene {
+        format_version: 1,
+        id: id.into(),
+        source: SceneSource::Native,
+        floors,
+        stairs,
+    }
 }
 
 pub fn floor(elevation: f32, rooms: Vec<Room>, walls: Vec<Wall>, objects: Vec<Object>) -> Floor {
-    Floor { elevation, ceiling_height: 2.5, rooms, walls, objects }
+    Floor {
+        elevation,
+        ceiling_height: 2.5,
+        rooms,
+        walls,
+        objects,
+    }
 }
 
 /// One empty w x h room with a small plant at `goal`.
@@ -50,7 +80,13 @@ pub fn open_room(w: f32, h: f32, goal: [f32; 2]) -> Scene {
         0.0,
         vec![room("r", RoomType::LivingRoom, 0.0, 0.0, w, h)],
         box_walls("w", 0.0, 0.0, w, h),
-        vec![object("plant", Category::Plant, [goal[0], goal[1], 0.5], [0.1, 0.1, 1.0], 0.0)],
+        vec![object(
+            "plant",
+            Category::Plant,
+            [goal[0], goal[1], 0.5],
+            [0.1, 0.1, 1.0],
+            0.0,
+        )],
     );
     scene("open", vec![f], vec![])
 }
@@ -64,7 +100,13 @@ pub fn wall_corner(goal: [f32; 2]) -> Scene {
         0.0,
         vec![room("r", RoomType::LivingRoom, 0.0, 0.0, 10.0, 10.0)],
         walls,
-        vec![object("plant", Category::Plant, [goal[0], goal[1], 0.5], [0.1, 0.1, 1.0], 0.0)],
+        vec![object(
+            "plant",
+            Category::Plant,
+            [goal[0], goal[1], 0.5],
+            [0.1, 0.1, 1.0],
+            0.0,
+        )],
     );
     scene("corner", vec![f], vec![])
 }
@@ -82,7 +124,13 @@ pub fn two_rooms(door: bool) -> Scene {
             room("right", RoomType::Bathroom, 5.0, 0.0, 10.0, 4.0),
         ],
         walls,
-        vec![object("toilet", Category::Toilet, [9.6, 2.0, 0.375], [0.7, 0.4, 0.75], std::f32::consts::PI)],
+        vec![object(
+            "toilet",
+            Category::Toilet,
+            [9.6, 2.0, 0.375],
+            [0.7, 0.4, 0.75],
+            std::f32::consts::PI,
+        )],
     );
     scene("two-rooms", vec![f], vec![])
 }

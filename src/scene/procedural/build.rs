@@ -17,9 +17,7 @@ use super::rect::Rect;
 use super::stairs::{HallSide, PlacedStair, draw_dims, place_stairs};
 use super::walls::{Segment, segments};
 use crate::scene::category::{Category, HM3D_GOALS, RoomType};
-use crate::scene::model::{
-    Floor, Object, Opening, Room, SCENE_FORMAT_VERSION, Scene, SceneSource, Wall,
-};
+use crate::scene::model::{Floor, Object, Opening, Room, SCENE_FORMAT_VERSION, Scene, SceneSource, Wall};
 use crate::scene::validate::validate;
 
 /// Depth of the keep-clear zone on each side of a door.
@@ -35,14 +33,8 @@ pub fn attempt(seed: u64, attempt: u64, cfg: &ProceduralConfig) -> Option<Scene>
     rng.set_stream(attempt);
     let mut program = draw_program(&mut rng, cfg);
     let floors = program.len();
-    let t = round_to(
-        rng.random_range(cfg.wall_thickness.min..=cfg.wall_thickness.max),
-        0.01,
-    );
-    let ceiling = round_to(
-        rng.random_range(cfg.ceiling_height.min..=cfg.ceiling_height.max),
-        0.05,
-    );
+    let t = round_to(rng.random_range(cfg.wall_thickness.min..=cfg.wall_thickness.max), 0.01);
+    let ceiling = round_to(rng.random_range(cfg.ceiling_height.min..=cfg.ceiling_height.max), 0.05);
     let rise = ceiling + round_to(rng.random_range(0.15..0.25f32), 0.05);
     let dims = (floors > 1).then(|| draw_dims(&mut rng, rise));
     let plan = lay_out(&mut rng, &mut program, cfg, t, dims.as_ref())?;
@@ -65,11 +57,7 @@ pub fn attempt(seed: u64, attempt: u64, cfg: &ProceduralConfig) -> Option<Scene>
         (Some(_), None) => return None,
         _ => Vec::new(),
     };
-    let has_kitchen = plan
-        .floors
-        .iter()
-        .flatten()
-        .any(|r| r.ty == RoomType::Kitchen);
+    let has_kitchen = plan.floors.iter().flatten().any(|r| r.ty == RoomType::Kitchen);
 
     let mut scene_floors = Vec::with_capacity(floors);
     for (k, rooms) in plan.floors.iter().enumerate() {
@@ -146,11 +134,7 @@ fn rooms_cut_off(stairs: &[PlacedStair], floors: &[Vec<PlanRoom>], t: f32) -> us
     let mut count = 0;
     for s in stairs {
         for k in [s.stair.lower_floor, s.stair.upper_floor] {
-            let Some(hall) = floors[k]
-                .iter()
-                .find(|r| r.ty == RoomType::Hallway)
-                .map(|r| r.rect)
-            else {
+            let Some(hall) = floors[k].iter().find(|r| r.ty == RoomType::Hallway).map(|r| r.rect) else {
                 continue;
             };
             for room in floors[k].iter().filter(|r| r.ty != RoomType::Hallway) {
@@ -185,8 +169,7 @@ fn door_blocks(
     let (Some(hall), true) = (hall, seg.horizontal) else {
         return Vec::new();
     };
-    let touches_hall = rooms[seg.a].ty == RoomType::Hallway
-        || seg.b.is_some_and(|b| rooms[b].ty == RoomType::Hallway);
+    let touches_hall = rooms[seg.a].ty == RoomType::Hallway || seg.b.is_some_and(|b| rooms[b].ty == RoomType::Hallway);
     if !touches_hall {
         return Vec::new();
     }
@@ -278,12 +261,7 @@ fn room_space(
         let r = fp
             .iter()
             .fold(Rect::new(fp[0][0], fp[0][1], fp[0][0], fp[0][1]), |r, p| {
-                Rect::new(
-                    r.x0.min(p[0]),
-                    r.y0.min(p[1]),
-                    r.x1.max(p[0]),
-                    r.y1.max(p[1]),
-                )
+                Rect::new(r.x0.min(p[0]), r.y0.min(p[1]), r.x1.max(p[0]), r.y1.max(p[1]))
             });
         if r.overlaps(&room.rect, 0.0) {
             obstacles.push(r);
@@ -300,11 +278,7 @@ fn to_object(p: &Piece, k: usize, n: usize, elevation: f32) -> Object {
     Object {
         id: format!("f{k}_{}_{n}", p.category.name()),
         category: p.category,
-        center: [
-            p.center[0],
-            p.center[1],
-            elevation + p.lift + p.height * 0.5,
-        ],
+        center: [p.center[0], p.center[1], elevation + p.lift + p.height * 0.5],
         size: [p.along, p.depth, p.height],
         yaw: p.facing.yaw(),
         shape: None,

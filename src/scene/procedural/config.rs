@@ -44,14 +44,8 @@ impl Default for ProceduralConfig {
         ProceduralConfig {
             floors: None,
             rooms: CountRange { min: 3, max: 12 },
-            floor_area: SpanRange {
-                min: 40.0,
-                max: 250.0,
-            },
-            wall_thickness: SpanRange {
-                min: 0.10,
-                max: 0.15,
-            },
+            floor_area: SpanRange { min: 40.0, max: 250.0 },
+            wall_thickness: SpanRange { min: 0.10, max: 0.15 },
             ceiling_height: SpanRange { min: 2.6, max: 2.8 },
             clutter: 0.5,
         }
@@ -87,10 +81,7 @@ impl ProceduralConfig {
         }
         let r = self.rooms;
         if r.min > r.max || r.min < 3 || r.max > 12 {
-            return err(
-                "rooms",
-                format!("{}..={} is not a range within 3..=12", r.min, r.max),
-            );
+            return err("rooms", format!("{}..={} is not a range within 3..=12", r.min, r.max));
         }
         if let Some(f) = self.floors
             && r.max < 3 * f

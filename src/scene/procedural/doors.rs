@@ -54,13 +54,7 @@ fn pair_weight(a: RoomType, b: RoomType, shared_bath: bool) -> Option<f32> {
 }
 
 /// Where on `seg` a door of width `dw` may start, avoiding `blocked` spans.
-fn door_start(
-    rng: &mut ChaCha8Rng,
-    seg: &Segment,
-    dw: f32,
-    thickness: f32,
-    blocked: &[(f32, f32)],
-) -> Option<f32> {
+fn door_start(rng: &mut ChaCha8Rng, seg: &Segment, dw: f32, thickness: f32, blocked: &[(f32, f32)]) -> Option<f32> {
     let lo = seg.lo + thickness * 0.5 + END_MARGIN;
     let hi = seg.hi - thickness * 0.5 - END_MARGIN - dw;
     if hi < lo {
@@ -72,11 +66,7 @@ fn door_start(
             0..=5 => {
                 // homes put doors near a corner more often than centred
                 let jitter = rng.random_range(0.0..0.3f32).min(hi - lo);
-                if rng.random_bool(0.5) {
-                    lo + jitter
-                } else {
-                    hi - jitter
-                }
+                if rng.random_bool(0.5) { lo + jitter } else { hi - jitter }
             }
             _ => rng.random_range(lo..=hi),
         };
@@ -265,10 +255,7 @@ pub fn place_windows(
             let clash = doors
                 .iter()
                 .any(|d| d.segment == si && u0 < d.u1 + 0.3 && d.u0 - 0.3 < u1);
-            if !clash
-                && u0 >= seg.lo + thickness * 0.5 + 0.2
-                && u1 <= seg.hi - thickness * 0.5 - 0.2
-            {
+            if !clash && u0 >= seg.lo + thickness * 0.5 + 0.2 && u1 <= seg.hi - thickness * 0.5 - 0.2 {
                 out.push(PlacedOpening {
                     segment: si,
                     kind: OpeningKind::Window,

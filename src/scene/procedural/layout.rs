@@ -63,10 +63,7 @@ pub fn lay_out(
         }
     };
     let (dlo, dhi) = if hallway { (3.2, 4.6) } else { (3.0, 5.0) };
-    let mut depths = [
-        snap(rng.random_range(dlo..dhi)),
-        snap(rng.random_range(dlo..dhi)),
-    ];
+    let mut depths = [snap(rng.random_range(dlo..dhi)), snap(rng.random_range(dlo..dhi))];
 
     let mut total_rooms: usize = program.iter().map(|f| f.room_count()).sum();
     // filling may add at most two rooms to the drawn count
@@ -155,8 +152,7 @@ pub fn lay_out(
                         rooms: band.iter().flatten().copied().collect(),
                     };
                     let ty = extra_type(rng, &fp, k == 0, floors == 1);
-                    let area = ((lens[k] - len) * depths[b])
-                        .clamp(4.0, target_area(rng, ty, false).max(6.0));
+                    let area = ((lens[k] - len) * depths[b]).clamp(4.0, target_area(rng, ty, false).max(6.0));
                     band[b].push(RoomSpec { ty, area });
                     total_rooms += 1;
                     grew = true;
@@ -191,11 +187,7 @@ pub fn lay_out(
                     baths -= 1;
                 }
                 RoomType::Laundry | RoomType::Storage => {
-                    room.ty = if k == 0 {
-                        RoomType::Office
-                    } else {
-                        RoomType::Bedroom
-                    };
+                    room.ty = if k == 0 { RoomType::Office } else { RoomType::Bedroom };
                 }
                 _ => {}
             }
@@ -212,11 +204,7 @@ pub fn lay_out(
     let area = (lens[0] + end_w) * depth;
     let (amin, amax) = (cfg.floor_area.min, cfg.floor_area.max);
     if area < amin || area > amax {
-        let target = if area < amin {
-            amin * 1.02
-        } else {
-            amax * 0.98
-        };
+        let target = if area < amin { amin * 1.02 } else { amax * 0.98 };
         let s = (target / area).sqrt();
         depths = [snap(depths[0] * s), snap(depths[1] * s)];
         depth = depths[0] + hw + depths[1];
@@ -237,11 +225,7 @@ pub fn lay_out(
         return None;
     }
     let band_y = [(0.0, depths[0]), (depths[0] + hw, depth)];
-    let hall_x0 = if end_w > 0.0 && end_side_west {
-        end_w
-    } else {
-        0.0
-    };
+    let hall_x0 = if end_w > 0.0 && end_side_west { end_w } else { 0.0 };
     let shortest = lens.iter().copied().fold(f32::INFINITY, f32::min);
     // the stretch of hallway every floor has: where the stairs go
     let hall = hallway.then(|| Rect::new(hall_x0, depths[0], hall_x0 + shortest, depths[0] + hw));

@@ -118,8 +118,7 @@ pub fn draw_program(rng: &mut ChaCha8Rng, cfg: &ProceduralConfig) -> Vec<FloorPr
             .min_by(|&a, &b| program[a].area().total_cmp(&program[b].area()))
             .unwrap_or(0);
         let ty = extra_type(rng, &program[k], k == 0, false);
-        let first =
-            ty == RoomType::Bedroom && program.iter().all(|f| f.count(RoomType::Bedroom) == 0);
+        let first = ty == RoomType::Bedroom && program.iter().all(|f| f.count(RoomType::Bedroom) == 0);
         program[k].rooms.push(RoomSpec {
             ty,
             area: target_area(rng, ty, first),

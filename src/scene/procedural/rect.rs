@@ -58,10 +58,7 @@ impl Rect {
 
     /// Whether `o` lies inside `self` (with `tol` slack).
     pub fn contains(&self, o: &Rect, tol: f32) -> bool {
-        o.x0 >= self.x0 - tol
-            && o.x1 <= self.x1 + tol
-            && o.y0 >= self.y0 - tol
-            && o.y1 <= self.y1 + tol
+        o.x0 >= self.x0 - tol && o.x1 <= self.x1 + tol && o.y0 >= self.y0 - tol && o.y1 <= self.y1 + tol
     }
 
     pub fn contains_point(&self, p: [f32; 2]) -> bool {

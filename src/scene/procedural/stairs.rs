@@ -119,11 +119,7 @@ pub fn place_stairs(
             HallSide::North => hall.y1 - offset,
         };
         let east = up_east == (lower % 2 == 0);
-        let (bx, yaw) = if east {
-            (x0, 0.0)
-        } else {
-            (x1, std::f32::consts::PI)
-        };
+        let (bx, yaw) = if east { (x0, 0.0) } else { (x1, std::f32::consts::PI) };
         out.push(PlacedStair {
             stair: Stair {
                 id: format!("stair_{lower}"),

@@ -28,11 +28,7 @@ impl Segment {
 
     /// Plan point at position `u` along the segment's axis.
     pub fn point(&self, u: f32) -> [f32; 2] {
-        if self.horizontal {
-            [u, self.c]
-        } else {
-            [self.c, u]
-        }
+        if self.horizontal { [u, self.c] } else { [self.c, u] }
     }
 
     /// Plan point at `u` along the wall, `off` away from the centre line

@@ -41,7 +41,11 @@ pub enum AssetDbError {
     #[error("{path}: cannot read the ProcTHOR asset database: {source}")]
     Io { path: PathBuf, source: std::io::Error },
     #[error("{path}: not a ProcTHOR asset database: {field}: {message}")]
-    Format { path: PathBuf, field: String, message: String },
+    Format {
+        path: PathBuf,
+        field: String,
+        message: String,
+    },
 }
 
 #[derive(Deserialize)]

@@ -20,7 +20,7 @@ use super::polygon::plan_polygon;
 use super::schema::{House, HouseObject, Vec3};
 use super::walls::WallSet;
 use crate::scene::category::{Category, RoomType};
-use crate::scene::model::{Floor, Object, OpeningKind, Room, Scene, SceneSource, SCENE_FORMAT_VERSION};
+use crate::scene::model::{Floor, Object, OpeningKind, Room, SCENE_FORMAT_VERSION, Scene, SceneSource};
 
 /// Convert `house` to a one-floor scene named `id`.
 pub fn convert_house(house: &House, assets: &AssetDb, id: String, source: SceneSource) -> Result<Scene, FieldError> {
@@ -85,7 +85,10 @@ pub fn convert_house(house: &House, assets: &AssetDb, id: String, source: SceneS
 fn unknown_asset(field: String, asset_id: &str, assets: &AssetDb) -> FieldError {
     FieldError::new(
         field,
-        format!("unknown assetId '{asset_id}' (not in the asset database {})", assets.path().display()),
+        format!(
+            "unknown assetId '{asset_id}' (not in the asset database {})",
+            assets.path().display()
+        ),
     )
 }
 
@@ -199,9 +202,15 @@ mod tests {
     fn a_bat_lying_on_its_side_is_long_in_plan() {
         // a bat is tall in its own frame (Unity y); tilted 90° about z it lies along x
         let (size, _) = plan_box([0.08, 0.96, 0.09], &rot(0.0, 0.0, 90.0));
-        assert!((size[0] - 0.96).abs() < 1e-5 && (size[2] - 0.08).abs() < 1e-5, "{size:?}");
+        assert!(
+            (size[0] - 0.96).abs() < 1e-5 && (size[2] - 0.08).abs() < 1e-5,
+            "{size:?}"
+        );
         let (size, _) = plan_box([0.08, 0.96, 0.09], &rot(90.0, 0.0, 0.0));
-        assert!((size[1] - 0.96).abs() < 1e-5 && (size[2] - 0.09).abs() < 1e-5, "{size:?}");
+        assert!(
+            (size[1] - 0.96).abs() < 1e-5 && (size[2] - 0.09).abs() < 1e-5,
+            "{size:?}"
+        );
     }
 
     #[test]

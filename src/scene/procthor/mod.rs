@@ -18,7 +18,7 @@ mod walls;
 
 use std::path::Path;
 
-pub use assets::{locate as locate_asset_db, Asset, AssetDb, AssetDbError, ASSET_DB_ENV, ASSET_DB_HINT};
+pub use assets::{ASSET_DB_ENV, ASSET_DB_HINT, Asset, AssetDb, AssetDbError, locate as locate_asset_db};
 pub use convert::typed_id_prefix;
 pub use error::{FieldError, HouseRef, ImportError};
 pub use reader::{HouseReader, HouseText};
@@ -136,7 +136,13 @@ fn file_stem(file: &str) -> String {
 fn sanitise_id(id: &str) -> String {
     let s: String = id
         .chars()
-        .map(|c| if c.is_ascii_alphanumeric() || matches!(c, '-' | '_' | '.') { c } else { '_' })
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || matches!(c, '-' | '_' | '.') {
+                c
+            } else {
+                '_'
+            }
+        })
         .collect();
     if s.is_empty() || s.starts_with('.') {
         format!("house{s}")

@@ -10,7 +10,10 @@ use super::schema::Vec3;
 /// one region).
 pub fn plan_polygon(points: &[Vec3], field: &str) -> Result<Vec<[f32; 2]>, FieldError> {
     if let Some(i) = points.iter().position(|p| !(p.x.is_finite() && p.z.is_finite())) {
-        return Err(FieldError::new(format!("{field}[{i}]"), "coordinate is not a finite number"));
+        return Err(FieldError::new(
+            format!("{field}[{i}]"),
+            "coordinate is not a finite number",
+        ));
     }
     let mut plan: Vec<[f64; 2]> = Vec::with_capacity(points.len());
     for p in points {

@@ -48,8 +48,14 @@ fn quantise(p: [f64; 2]) -> (i64, i64) {
 /// Plan end points and height of a face: `polygon[0]` to the next vertex at
 /// another plan position (normally `polygon[1]`), height from the y range.
 fn face_geometry(polygon: &[Vec3], field: &str) -> Result<([f64; 2], [f64; 2], f64), FieldError> {
-    if let Some(i) = polygon.iter().position(|p| !(p.x.is_finite() && p.y.is_finite() && p.z.is_finite())) {
-        return Err(FieldError::new(format!("{field}.polygon[{i}]"), "coordinate is not a finite number"));
+    if let Some(i) = polygon
+        .iter()
+        .position(|p| !(p.x.is_finite() && p.y.is_finite() && p.z.is_finite()))
+    {
+        return Err(FieldError::new(
+            format!("{field}.polygon[{i}]"),
+            "coordinate is not a finite number",
+        ));
     }
     let first = polygon
         .first()
@@ -60,13 +66,19 @@ fn face_geometry(polygon: &[Vec3], field: &str) -> Result<([f64; 2], [f64; 2], f
         .map(|p| [p.x, p.z])
         .find(|p| (p[0] - a[0]).hypot(p[1] - a[1]) > 1e-4)
         .ok_or_else(|| {
-            FieldError::new(format!("{field}.polygon"), "all vertices share one plan point; the wall has no length")
+            FieldError::new(
+                format!("{field}.polygon"),
+                "all vertices share one plan point; the wall has no length",
+            )
         })?;
-    let (lo, hi) = polygon
-        .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| (lo.min(p.y), hi.max(p.y)));
+    let (lo, hi) = polygon.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
+        (lo.min(p.y), hi.max(p.y))
+    });
     if hi - lo <= 1e-4 {
-        return Err(FieldError::new(format!("{field}.polygon"), "all vertices are at one height; the wall has no height"));
+        return Err(FieldError::new(
+            format!("{field}.polygon"),
+            "all vertices are at one height; the wall has no height",
+        ));
     }
     Ok((a, b, hi - lo))
 }
@@ -80,7 +92,10 @@ impl WallSet {
         for (i, face) in faces.iter().enumerate() {
             let field = format!("walls[{i}]");
             if set.faces.contains_key(&face.id) {
-                return Err(FieldError::new(format!("{field}.id"), format!("duplicate wall id '{}'", face.id)));
+                return Err(FieldError::new(
+                    format!("{field}.id"),
+                    format!("duplicate wall id '{}'", face.id),
+                ));
             }
             let (a, b, height) = face_geometry(&face.polygon, &field)?;
             let (ka, kb) = (quantise(a), quantise(b));
@@ -90,7 +105,12 @@ impl WallSet {
                 Some(&(w, first_a)) => {
                     let wall = &mut set.walls[w];
                     wall.height = wall.height.max(height as f32);
-                    Face { wall: w, reversed: first_a != ka, length, height }
+                    Face {
+                        wall: w,
+                        reversed: first_a != ka,
+                        length,
+                        height,
+                    }
                 }
                 None => {
                     let w = set.walls.len();
@@ -103,7 +123,12 @@ impl WallSet {
                         openings: Vec::new(),
                     });
                     by_key.insert(key, (w, ka));
-                    Face { wall: w, reversed: false, length, height }
+                    Face {
+                        wall: w,
+                        reversed: false,
+                        length,
+                        height,
+                    }
                 }
             };
             set.faces.insert(face.id.clone(), placed);
@@ -113,7 +138,13 @@ impl WallSet {
 
     /// Cut `opening` (the `index`-th of `doors` or `windows`, named by `list`)
     /// into the wall holding its `wall0` face.
-    pub fn add_opening(&mut self, opening: &HouseOpening, kind: OpeningKind, list: &str, index: usize) -> Result<(), FieldError> {
+    pub fn add_opening(
+        &mut self,
+        opening: &HouseOpening,
+        kind: OpeningKind,
+        list: &str,
+        index: usize,
+    ) -> Result<(), FieldError> {
         let field = format!("{list}[{index}]");
         let face = *self.faces.get(&opening.wall0).ok_or_else(|| {
             FieldError::new(
@@ -139,7 +170,10 @@ impl WallSet {
             ));
         }
         if let Some(i) = hole.iter().position(|p| !(p.x.is_finite() && p.y.is_finite())) {
-            return Err(FieldError::new(format!("{field}.holePolygon[{i}]"), "coordinate is not a finite number"));
+            return Err(FieldError::new(
+                format!("{field}.holePolygon[{i}]"),
+                "coordinate is not a finite number",
+            ));
         }
         let (x0, x1, y0, y1) = hole.iter().fold(
             (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY),
@@ -168,7 +202,10 @@ impl WallSet {
             OpeningKind::Window => (y0.max(0.0), y1.min(face.height)),
         };
         if top - bottom < 1e-3 {
-            return Err(FieldError::new(format!("{field}.holePolygon"), "has no height inside the wall"));
+            return Err(FieldError::new(
+                format!("{field}.holePolygon"),
+                "has no height inside the wall",
+            ));
         }
         let wall = &mut self.walls[face.wall];
         wall.openings.push(Opening {

@@ -31,7 +31,11 @@ pub async fn openapi() -> Response {
 
 /// 404 in the error shape.
 pub async fn not_found(uri: Uri) -> ApiError {
-    ApiError::new(StatusCode::NOT_FOUND, ErrorCode::NotFound, format!("no route {}; see GET /openapi.json", uri.path()))
+    ApiError::new(
+        StatusCode::NOT_FOUND,
+        ErrorCode::NotFound,
+        format!("no route {}; see GET /openapi.json", uri.path()),
+    )
 }
 
 /// 405 in the error shape.
@@ -45,6 +49,8 @@ pub async fn method_not_allowed(uri: Uri) -> ApiError {
 
 fn with_type(body: String, content_type: &'static str) -> Response {
     let mut response = (StatusCode::OK, body).into_response();
-    response.headers_mut().insert(header::CONTENT_TYPE, HeaderValue::from_static(content_type));
+    response
+        .headers_mut()
+        .insert(header::CONTENT_TYPE, HeaderValue::from_static(content_type));
     response
 }

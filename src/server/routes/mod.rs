@@ -29,7 +29,11 @@ where
     if body.len() >= app.parallel_min_bytes {
         // FIFO admission: one large body at a time, with all cores (see LARGE_BODIES_AT_ONCE).
         let permit = app.large_body_gate.clone().acquire_owned().await.map_err(|e| {
-            ApiError::new(StatusCode::INTERNAL_SERVER_ERROR, ErrorCode::Internal, format!("scoring gate closed: {e}"))
+            ApiError::new(
+                StatusCode::INTERNAL_SERVER_ERROR,
+                ErrorCode::Internal,
+                format!("scoring gate closed: {e}"),
+            )
         })?;
         let (done, answer) = tokio::sync::oneshot::channel();
         rayon::spawn(move || {
@@ -40,8 +44,16 @@ where
         });
         match answer.await {
             Ok(Ok(answer)) => answer,
-            Ok(Err(_)) => Err(ApiError::new(StatusCode::INTERNAL_SERVER_ERROR, ErrorCode::Internal, "scoring task panicked")),
-            Err(e) => Err(ApiError::new(StatusCode::INTERNAL_SERVER_ERROR, ErrorCode::Internal, format!("scoring task failed: {e}"))),
+            Ok(Err(_)) => Err(ApiError::new(
+                StatusCode::INTERNAL_SERVER_ERROR,
+                ErrorCode::Internal,
+                "scoring task panicked",
+            )),
+            Err(e) => Err(ApiError::new(
+                StatusCode::INTERNAL_SERVER_ERROR,
+                ErrorCode::Internal,
+                format!("scoring task failed: {e}"),
+            )),
         }
     } else {
         work(&app, &body, Turn { permit: None })
@@ -77,9 +89,15 @@ pub(crate) fn json_response<T: Serialize>(value: &T) -> Result<Response, ApiErro
 pub(crate) fn json_response_sized<T: Serialize>(value: &T, capacity: usize) -> Result<Response, ApiError> {
     let mut bytes = Vec::with_capacity(capacity);
     serde_json::to_writer(&mut bytes, value).map_err(|e| {
-        ApiError::new(StatusCode::INTERNAL_SERVER_ERROR, ErrorCode::Internal, format!("could not encode the answer: {e}"))
+        ApiError::new(
+            StatusCode::INTERNAL_SERVER_ERROR,
+            ErrorCode::Internal,
+            format!("could not encode the answer: {e}"),
+        )
     })?;
     let mut response = (StatusCode::OK, bytes).into_response();
-    response.headers_mut().insert(header::CONTENT_TYPE, HeaderValue::from_static("application/json"));
+    response
+        .headers_mut()
+        .insert(header::CONTENT_TYPE, HeaderValue::from_static("application/json"));
     Ok(response)
 }

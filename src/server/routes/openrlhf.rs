@@ -60,7 +60,10 @@ pub async fn get_reward(State(app): State<Arc<AppState>>, JsonBytes(body): JsonB
         if request.labels.len() != n {
             return Err(ApiError::bad_request(
                 ErrorCode::LengthMismatch,
-                format!("{n} queries but {} labels; set --data.label_key to the pigeon answer column", request.labels.len()),
+                format!(
+                    "{n} queries but {} labels; set --data.label_key to the pigeon answer column",
+                    request.labels.len()
+                ),
             )
             .at_field("labels"));
         }
@@ -75,14 +78,23 @@ pub async fn get_reward(State(app): State<Arc<AppState>>, JsonBytes(body): JsonB
             .query
             .iter()
             .enumerate()
-            .map(|(i, q)| app.template.extract_response(q, request.prompts.get(i).and_then(|p| p.as_str())))
+            .map(|(i, q)| {
+                app.template
+                    .extract_response(q, request.prompts.get(i).and_then(|p| p.as_str()))
+            })
             .collect();
         let pairs: Vec<Pair> = responses
             .iter()
             .zip(&request.labels)
-            .map(|(response, label)| Pair { response: JsonStr::Plain(response), ground_truth: label })
+            .map(|(response, label)| Pair {
+                response: JsonStr::Plain(response),
+                ground_truth: label,
+            })
             .collect();
-        let origin = Origin { field: "labels", indexed: true };
+        let origin = Origin {
+            field: "labels",
+            indexed: true,
+        };
         let scores = score_pairs(&pairs, &app.reward, origin, turn.parallel(), &app.totals);
         turn.end();
         let scores = scores?;

@@ -9,8 +9,8 @@ use serde::{Deserialize, Serialize};
 
 use super::{json_response, json_response_sized, run_sized};
 use crate::reward::Score;
-use crate::server::body::{JsonBytes, parse};
 use crate::server::batch_parse::parse_batch;
+use crate::server::body::{JsonBytes, parse};
 use crate::server::error::{ApiError, ErrorCode};
 use crate::server::ground_truth::GroundTruth;
 use crate::server::json_string::JsonStr;
@@ -63,15 +63,24 @@ pub async fn rewards(State(app): State<Arc<AppState>>, JsonBytes(body): JsonByte
         // Fast path; a body it refuses is parsed by the derived BatchRequest for the error.
         let Some(batch) = parse_batch(bytes) else {
             parse::<BatchRequest>(bytes, &["items"])?;
-            return Err(ApiError::bad_request(ErrorCode::InvalidJson, "request body is not a valid batch"));
+            return Err(ApiError::bad_request(
+                ErrorCode::InvalidJson,
+                "request body is not a valid batch",
+            ));
         };
         let config = app.request_config(batch.config.as_ref())?;
         let pairs: Vec<Pair> = batch
             .items
             .iter()
-            .map(|item| Pair { response: batch.text(&item.response), ground_truth: &item.ground_truth })
+            .map(|item| Pair {
+                response: batch.text(&item.response),
+                ground_truth: &item.ground_truth,
+            })
             .collect();
-        let origin = Origin { field: "ground_truth", indexed: true };
+        let origin = Origin {
+            field: "ground_truth",
+            indexed: true,
+        };
         let results = score_pairs(&pairs, &config, origin, turn.parallel(), &app.totals);
         turn.end();
         let results = results?;
@@ -87,8 +96,14 @@ pub async fn reward(State(app): State<Arc<AppState>>, JsonBytes(body): JsonBytes
     run_sized(app, body, |app, bytes, _turn| {
         let request: SingleRequest = parse(bytes, &[])?;
         let config = app.request_config(request.config.as_ref())?;
-        let pair = [Pair { response: JsonStr::Plain(&request.response), ground_truth: &request.ground_truth }];
-        let origin = Origin { field: "ground_truth", indexed: false };
+        let pair = [Pair {
+            response: JsonStr::Plain(&request.response),
+            ground_truth: &request.ground_truth,
+        }];
+        let origin = Origin {
+            field: "ground_truth",
+            indexed: false,
+        };
         let mut results = score_pairs(&pair, &config, origin, false, &app.totals)?;
         match results.pop() {
             Some(score) => json_response(&score),

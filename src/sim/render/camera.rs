@@ -176,7 +176,14 @@ impl Pose {
                 z = elevation + stair.rise * along / stair.run.max(1e-6);
             }
         }
-        Some(Pose { x, y, floor, z, yaw, pitch: 0.0 })
+        Some(Pose {
+            x,
+            y,
+            floor,
+            z,
+            yaw,
+            pitch: 0.0,
+        })
     }
 }
 
@@ -186,8 +193,18 @@ mod tests {
 
     #[test]
     fn render_axes_are_orthonormal_and_right_handed() {
-        let cam = Camera { pitch_deg: 20.0, ..Camera::default() };
-        let pose = Pose { x: 1.0, y: 2.0, floor: 0, z: 0.0, yaw: 0.7, pitch: 0.3 };
+        let cam = Camera {
+            pitch_deg: 20.0,
+            ..Camera::default()
+        };
+        let pose = Pose {
+            x: 1.0,
+            y: 2.0,
+            floor: 0,
+            z: 0.0,
+            yaw: 0.7,
+            pitch: 0.3,
+        };
         let f = cam.frame(&pose);
         for (a, b) in [(f.right, f.down), (f.down, f.forward), (f.right, f.forward)] {
             assert!(a.dot(b).abs() < 1e-6);
@@ -199,7 +216,14 @@ mod tests {
     #[test]
     fn render_projecting_a_pixel_ray_lands_on_its_pixel() {
         let cam = Camera::default();
-        let pose = Pose { x: 0.0, y: 0.0, floor: 0, z: 0.0, yaw: 1.0, pitch: -0.2 };
+        let pose = Pose {
+            x: 0.0,
+            y: 0.0,
+            floor: 0,
+            z: 0.0,
+            yaw: 1.0,
+            pitch: -0.2,
+        };
         let (o, d) = cam.pixel_ray(&pose, 100, 400);
         let (c, r, z) = cam.project(&pose, o + d * 3.0).unwrap();
         assert!((c - 100.5).abs() < 1e-3 && (r - 400.5).abs() < 1e-3 && (z - 3.0).abs() < 1e-4);

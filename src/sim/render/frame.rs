@@ -13,11 +13,23 @@ pub struct Layers {
 
 impl Layers {
     /// RGB, depth and instance ids.
-    pub const ALL: Layers = Layers { rgb: true, depth: true, instance: true };
+    pub const ALL: Layers = Layers {
+        rgb: true,
+        depth: true,
+        instance: true,
+    };
     /// Depth only (the agent's mapping input; the fastest mode).
-    pub const DEPTH: Layers = Layers { rgb: false, depth: true, instance: false };
+    pub const DEPTH: Layers = Layers {
+        rgb: false,
+        depth: true,
+        instance: false,
+    };
     /// RGB and depth, what the agent itself sees.
-    pub const RGB_DEPTH: Layers = Layers { rgb: true, depth: true, instance: false };
+    pub const RGB_DEPTH: Layers = Layers {
+        rgb: true,
+        depth: true,
+        instance: false,
+    };
 }
 
 /// A rendered frame, borrowed from the [`super::Renderer`] that drew it (its

@@ -62,7 +62,11 @@ impl SceneMesh {
             b.end();
         }
         let mut mesh = b.mesh;
-        mesh.colour_lut = mesh.triangles.iter().map(|t| u32::from_le_bytes([t.colour[0], t.colour[1], t.colour[2], 0])).collect();
+        mesh.colour_lut = mesh
+            .triangles
+            .iter()
+            .map(|t| u32::from_le_bytes([t.colour[0], t.colour[1], t.colour[2], 0]))
+            .collect();
         let bg = palette::BACKGROUND;
         mesh.colour_lut.push(u32::from_le_bytes([bg[0], bg[1], bg[2], 0]));
         mesh.instance_lut = mesh.triangles.iter().map(|t| t.instance).chain([0]).collect();
@@ -119,7 +123,9 @@ impl MeshBuilder {
 
     /// Close the current chunk (empty chunks are dropped).
     pub fn end(&mut self) {
-        let Some((v0, t0)) = self.chunk_start.take() else { return };
+        let Some((v0, t0)) = self.chunk_start.take() else {
+            return;
+        };
         let (v1, t1) = (self.mesh.positions.len() as u32, self.mesh.triangles.len() as u32);
         if t1 == t0 {
             return;
@@ -130,7 +136,12 @@ impl MeshBuilder {
             lo = lo.min(*p);
             hi = hi.max(*p);
         }
-        self.mesh.chunks.push(Chunk { lo, hi, verts: v0..v1, tris: t0..t1 });
+        self.mesh.chunks.push(Chunk {
+            lo,
+            hi,
+            verts: v0..v1,
+            tris: t0..t1,
+        });
     }
 
     fn vertex(&mut self, p: Vec3) -> u32 {
@@ -164,7 +175,11 @@ impl MeshBuilder {
         let mut n = Vec3::ZERO;
         for i in 0..p.len() {
             let (a, b) = (p[i], p[(i + 1) % p.len()]);
-            n += Vec3::new((a.y - b.y) * (a.z + b.z), (a.z - b.z) * (a.x + b.x), (a.x - b.x) * (a.y + b.y));
+            n += Vec3::new(
+                (a.y - b.y) * (a.z + b.z),
+                (a.z - b.z) * (a.x + b.x),
+                (a.x - b.x) * (a.y + b.y),
+            );
         }
         let Some(n) = unit_facing(n, facing) else {
             return;
@@ -196,16 +211,63 @@ impl MeshBuilder {
         let ax = Vec3::new(c, s, 0.0);
         let ay = Vec3::new(-s, c, 0.0);
         let az = Vec3::Z;
-        let corner = |sx: f32, sy: f32, sz: f32| {
-            b.centre + ax * (sx * b.half.x) + ay * (sy * b.half.y) + az * (sz * b.half.z)
-        };
+        let corner =
+            |sx: f32, sy: f32, sz: f32| b.centre + ax * (sx * b.half.x) + ay * (sy * b.half.y) + az * (sz * b.half.z);
         let faces: [(Vec3, [Vec3; 4]); 6] = [
-            (-ax, [corner(-1., -1., -1.), corner(-1., 1., -1.), corner(-1., 1., 1.), corner(-1., -1., 1.)]),
-            (ax, [corner(1., -1., -1.), corner(1., 1., -1.), corner(1., 1., 1.), corner(1., -1., 1.)]),
-            (-ay, [corner(-1., -1., -1.), corner(1., -1., -1.), corner(1., -1., 1.), corner(-1., -1., 1.)]),
-            (ay, [corner(-1., 1., -1.), corner(1., 1., -1.), corner(1., 1., 1.), corner(-1., 1., 1.)]),
-            (-az, [corner(-1., -1., -1.), corner(1., -1., -1.), corner(1., 1., -1.), corner(-1., 1., -1.)]),
-            (az, [corner(-1., -1., 1.), corner(1., -1., 1.), corner(1., 1., 1.), corner(-1., 1., 1.)]),
+            (
+                -ax,
+                [
+                    corner(-1., -1., -1.),
+                    corner(-1., 1., -1.),
+                    corner(-1., 1., 1.),
+                    corner(-1., -1., 1.),
+                ],
+            ),
+            (
+                ax,
+                [
+                    corner(1., -1., -1.),
+                    corner(1., 1., -1.),
+                    corner(1., 1., 1.),
+                    corner(1., -1., 1.),
+                ],
+            ),
+            (
+                -ay,
+                [
+                    corner(-1., -1., -1.),
+                    corner(1., -1., -1.),
+                    corner(1., -1., 1.),
+                    corner(-1., -1., 1.),
+                ],
+            ),
+            (
+                ay,
+                [
+                    corner(-1., 1., -1.),
+                    corner(1., 1., -1.),
+                    corner(1., 1., 1.),
+                    corner(-1., 1., 1.),
+                ],
+            ),
+            (
+                -az,
+                [
+                    corner(-1., -1., -1.),
+                    corner(1., -1., -1.),
+                    corner(1., 1., -1.),
+                    corner(-1., 1., -1.),
+                ],
+            ),
+            (
+                az,
+                [
+                    corner(-1., -1., 1.),
+                    corner(1., -1., 1.),
+                    corner(1., 1., 1.),
+                    corner(-1., 1., 1.),
+                ],
+            ),
         ];
         for (k, (n, q)) in faces.into_iter().enumerate() {
             self.polygon(&q, n, colours[k], instance);
@@ -241,7 +303,12 @@ impl MeshBuilder {
         };
         let centre = bottom + Vec3::Z * (height * 0.5);
         for k in 0..sides {
-            let q = [ring(r0, 0.0, k), ring(r0, 0.0, k + 1), ring(r1, height, k + 1), ring(r1, height, k)];
+            let q = [
+                ring(r0, 0.0, k),
+                ring(r0, 0.0, k + 1),
+                ring(r1, height, k + 1),
+                ring(r1, height, k),
+            ];
             let mid = (q[0] + q[1] + q[2] + q[3]) * 0.25;
             let out = mid - centre;
             let facing = Vec3::new(out.x, out.y, 0.0);
@@ -302,4 +369,3 @@ fn unit_facing(n: Vec3, facing: Vec3) -> Option<Vec3> {
     let n = n / len;
     Some(if n.dot(facing) < 0.0 { -n } else { n })
 }
-

@@ -18,8 +18,8 @@ mod structure;
 mod viewpoints;
 
 pub use camera::{Camera, CameraFrame, Pose};
-pub use frame::{instance_pixel_counts, instance_pixel_counts_into, FrameRef, Layers};
+pub use frame::{FrameRef, Layers, instance_pixel_counts, instance_pixel_counts_into};
 pub use mesh::SceneMesh;
-pub use raster::Renderer;
 pub use polygon::contains as room_contains;
+pub use raster::Renderer;
 pub use viewpoints::{is_clear, looking_at, viewpoints, wander};

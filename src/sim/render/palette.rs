@@ -87,14 +87,38 @@ pub enum FloorPattern {
 /// carpet in bedrooms, concrete in storage.
 pub fn floor_pattern(room: RoomType) -> FloorPattern {
     match room {
-        RoomType::LivingRoom => FloorPattern::Planks { width: 0.18, a: [168, 116, 72], b: [150, 102, 62] },
-        RoomType::DiningRoom => FloorPattern::Planks { width: 0.18, a: [130, 86, 52], b: [116, 76, 46] },
-        RoomType::Hallway => FloorPattern::Planks { width: 0.15, a: [182, 148, 104], b: [166, 134, 94] },
+        RoomType::LivingRoom => FloorPattern::Planks {
+            width: 0.18,
+            a: [168, 116, 72],
+            b: [150, 102, 62],
+        },
+        RoomType::DiningRoom => FloorPattern::Planks {
+            width: 0.18,
+            a: [130, 86, 52],
+            b: [116, 76, 46],
+        },
+        RoomType::Hallway => FloorPattern::Planks {
+            width: 0.15,
+            a: [182, 148, 104],
+            b: [166, 134, 94],
+        },
         RoomType::Office => FloorPattern::Plain([112, 118, 128]),
         RoomType::Bedroom => FloorPattern::Plain([176, 160, 138]),
-        RoomType::Kitchen => FloorPattern::Tiles { size: 0.45, a: [214, 210, 200], b: [150, 146, 140] },
-        RoomType::Bathroom => FloorPattern::Tiles { size: 0.3, a: [226, 232, 236], b: [120, 156, 184] },
-        RoomType::Laundry => FloorPattern::Tiles { size: 0.4, a: [200, 204, 206], b: [170, 174, 178] },
+        RoomType::Kitchen => FloorPattern::Tiles {
+            size: 0.45,
+            a: [214, 210, 200],
+            b: [150, 146, 140],
+        },
+        RoomType::Bathroom => FloorPattern::Tiles {
+            size: 0.3,
+            a: [226, 232, 236],
+            b: [120, 156, 184],
+        },
+        RoomType::Laundry => FloorPattern::Tiles {
+            size: 0.4,
+            a: [200, 204, 206],
+            b: [170, 174, 178],
+        },
         RoomType::Storage => FloorPattern::Plain([140, 138, 132]),
         RoomType::Other => FloorPattern::Plain([160, 150, 130]),
     }
@@ -131,7 +155,18 @@ pub const BLACK: [u8; 3] = [28, 28, 32];
 pub const SCREEN: [u8; 3] = [24, 34, 52];
 pub const LEAF: [u8; 3] = [64, 138, 60];
 pub const TERRACOTTA: [u8; 3] = [178, 92, 58];
-pub const FABRICS: [[u8; 3]; 6] =
-    [[92, 102, 132], [128, 62, 58], [86, 118, 92], [150, 140, 120], [70, 74, 80], [168, 120, 70]];
-pub const BEDDING: [[u8; 3]; 5] =
-    [[76, 110, 170], [180, 80, 80], [96, 150, 110], [220, 200, 150], [150, 110, 170]];
+pub const FABRICS: [[u8; 3]; 6] = [
+    [92, 102, 132],
+    [128, 62, 58],
+    [86, 118, 92],
+    [150, 140, 120],
+    [70, 74, 80],
+    [168, 120, 70],
+];
+pub const BEDDING: [[u8; 3]; 5] = [
+    [76, 110, 170],
+    [180, 80, 80],
+    [96, 150, 110],
+    [220, 200, 150],
+    [150, 110, 170],
+];

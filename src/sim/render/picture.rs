@@ -19,7 +19,8 @@ pub fn rgb_image(frame: &FrameRef<'_>) -> Result<RgbImage> {
 pub fn turbo(x: f32) -> [u8; 3] {
     let x = x.clamp(0.0, 1.0);
     let r = 0.135_721_38 + x * (4.615_392_6 + x * (-42.660_32 + x * (132.131_08 + x * (-152.942_39 + x * 59.286_38))));
-    let g = 0.091_402_61 + x * (2.194_188_4 + x * (4.842_966_6 + x * (-14.185_033 + x * (4.277_298_6 + x * 2.829_566))));
+    let g =
+        0.091_402_61 + x * (2.194_188_4 + x * (4.842_966_6 + x * (-14.185_033 + x * (4.277_298_6 + x * 2.829_566))));
     let b = 0.106_673_3 + x * (12.641_946 + x * (-60.582_05 + x * (110.362_77 + x * (-89.903_11 + x * 27.348_25))));
     [r, g, b].map(|c| (c.clamp(0.0, 1.0) * 255.0).round() as u8)
 }
@@ -45,7 +46,11 @@ pub fn instance_colour(id: u32) -> [u8; 3] {
     }
     let h = palette::mix32(id.wrapping_mul(0x9e37_79b9));
     // keep every channel away from black so small objects stay visible
-    [(h & 0xff) as u8 | 0x30, ((h >> 8) & 0xff) as u8 | 0x30, ((h >> 16) & 0xff) as u8 | 0x30]
+    [
+        (h & 0xff) as u8 | 0x30,
+        ((h >> 8) & 0xff) as u8 | 0x30,
+        ((h >> 16) & 0xff) as u8 | 0x30,
+    ]
 }
 
 /// Instance ids as hashed colours.
@@ -64,8 +69,13 @@ pub fn instance_image(width: u32, height: u32, ids: &[u32]) -> Result<RgbImage> 
 /// Write a PNG next to its destination and rename it into place, so a reader
 /// never sees a half-written picture.
 pub fn save_png(img: &RgbImage, path: &Path) -> Result<()> {
-    let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    let name = path.file_name().with_context(|| format!("{} is not a file path", path.display()))?;
+    let dir = path
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    let name = path
+        .file_name()
+        .with_context(|| format!("{} is not a file path", path.display()))?;
     let tmp = dir.join(format!(".{}.tmp", name.to_string_lossy()));
     if let Err(err) = img.save_with_format(&tmp, image::ImageFormat::Png) {
         let _ = std::fs::remove_file(&tmp);
@@ -81,7 +91,10 @@ pub fn contact_sheet(tiles: &[(RgbImage, String)], columns: usize, tile_width: u
     use ab_glyph::{FontRef, PxScale};
     use imageproc::drawing::draw_text_mut;
 
-    anyhow::ensure!(!tiles.is_empty() && columns > 0, "a contact sheet needs at least one picture");
+    anyhow::ensure!(
+        !tiles.is_empty() && columns > 0,
+        "a contact sheet needs at least one picture"
+    );
     let font = FontRef::try_from_slice(include_bytes!("../../../assets/fonts/DejaVuSans-Bold.ttf"))
         .context("loading the vendored font")?;
     let (w0, h0) = tiles[0].0.dimensions();

@@ -17,7 +17,10 @@ pub use crate::scene::geometry::signed_area;
 pub fn triangulate(poly: &[[f32; 2]]) -> Vec<[[f32; 2]; 3]> {
     let mut pts: Vec<[f32; 2]> = Vec::with_capacity(poly.len());
     for &p in poly {
-        if pts.last().is_none_or(|q: &[f32; 2]| (q[0] - p[0]).abs() + (q[1] - p[1]).abs() > 1e-6) {
+        if pts
+            .last()
+            .is_none_or(|q: &[f32; 2]| (q[0] - p[0]).abs() + (q[1] - p[1]).abs() > 1e-6)
+        {
             pts.push(p);
         }
     }

@@ -164,7 +164,11 @@ impl Renderer {
             return; // back face or edge-on
         }
         let (near, far) = (self.camera.near, self.camera.far);
-        let p = [self.cam[tri.v[0] as usize], self.cam[tri.v[1] as usize], self.cam[tri.v[2] as usize]];
+        let p = [
+            self.cam[tri.v[0] as usize],
+            self.cam[tri.v[1] as usize],
+            self.cam[tri.v[2] as usize],
+        ];
         if p[0].z < near && p[1].z < near && p[2].z < near {
             return;
         }
@@ -242,7 +246,11 @@ impl Renderer {
             return;
         }
         let edge = |a: [f32; 2], b: [f32; 2]| {
-            let slope = if b[1] > a[1] { (b[0] - a[0]) / (b[1] - a[1]) } else { 0.0 };
+            let slope = if b[1] > a[1] {
+                (b[0] - a[0]) / (b[1] - a[1])
+            } else {
+                0.0
+            };
             (a, slope)
         };
         let long = edge(top, bot);
@@ -294,7 +302,12 @@ fn span_visible(z: &mut [f32], t: &mut [u32], x: &[f32], a: f32, c: f32, index: 
             tb[l] = (tb[l] & !mask) | (index & mask);
         }
     }
-    for ((zp, tp), &xp) in zc.into_remainder().iter_mut().zip(tc.into_remainder().iter_mut()).zip(xc.remainder()) {
+    for ((zp, tp), &xp) in zc
+        .into_remainder()
+        .iter_mut()
+        .zip(tc.into_remainder().iter_mut())
+        .zip(xc.remainder())
+    {
         let iz = a * xp + c;
         let mask = ((iz > *zp) as u32).wrapping_neg();
         *zp = if iz > *zp { iz } else { *zp };
@@ -339,9 +352,20 @@ mod tests {
 
     #[test]
     fn render_an_empty_mesh_is_all_background() {
-        let camera = Camera { width: 8, height: 6, ..Camera::default() };
+        let camera = Camera {
+            width: 8,
+            height: 6,
+            ..Camera::default()
+        };
         let mut r = Renderer::new(&camera);
-        let pose = Pose { x: 0.0, y: 0.0, floor: 0, z: 0.0, yaw: 0.0, pitch: 0.0 };
+        let pose = Pose {
+            x: 0.0,
+            y: 0.0,
+            floor: 0,
+            z: 0.0,
+            yaw: 0.0,
+            pitch: 0.0,
+        };
         let frame = r.render(&SceneMesh::default(), &pose, Layers::ALL);
         assert!(frame.depth.iter().all(|d| d.is_infinite()));
         assert!(frame.instance.iter().all(|&i| i == 0));

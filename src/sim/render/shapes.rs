@@ -39,7 +39,11 @@ impl Local {
         let yaw = o.yaw + quarter_turns as f32 * std::f32::consts::FRAC_PI_2;
         let (s, c) = yaw.sin_cos();
         let size = o.size.map(|v| if v.is_finite() { v.max(0.01) } else { 0.01 });
-        let (l, d) = if quarter_turns % 2 == 1 { (size[1], size[0]) } else { (size[0], size[1]) };
+        let (l, d) = if quarter_turns % 2 == 1 {
+            (size[1], size[0])
+        } else {
+            (size[0], size[1])
+        };
         Local {
             origin: Vec3::new(o.center[0], o.center[1], o.center[2] - size[2] * 0.5),
             ax: Vec3::new(c, s, 0.0),
@@ -66,13 +70,31 @@ impl Local {
         }
         let centre = self.point((x0 + x1) * 0.5, (y0 + y1) * 0.5, (z0 + z1) * 0.5);
         let half = Vec3::new((x1 - x0) * 0.5, (y1 - y0) * 0.5, (z1 - z0) * 0.5);
-        b.cuboid(Obb { centre, half, yaw: self.yaw }, colour, self.id);
+        b.cuboid(
+            Obb {
+                centre,
+                half,
+                yaw: self.yaw,
+            },
+            colour,
+            self.id,
+        );
     }
 
     /// An upright frustum centred at local `(x, y)`, radii as fractions are
     /// already in metres.
     #[allow(clippy::too_many_arguments)]
-    fn frustum(&self, b: &mut MeshBuilder, x: f32, y: f32, z0: f32, z1: f32, r0: [f32; 2], r1: [f32; 2], colour: [u8; 3]) {
+    fn frustum(
+        &self,
+        b: &mut MeshBuilder,
+        x: f32,
+        y: f32,
+        z0: f32,
+        z1: f32,
+        r0: [f32; 2],
+        r1: [f32; 2],
+        colour: [u8; 3],
+    ) {
         if z1 - z0 < 1e-4 {
             return;
         }
@@ -99,7 +121,12 @@ pub(crate) fn add_object(b: &mut MeshBuilder, o: &Object, instance: u32) {
     // their front at -y; both are turned onto "front at local +y"
     let turns = match shape {
         ShapeKind::Bed | ShapeKind::Toilet => 1,
-        ShapeKind::Bathtub | ShapeKind::Plant | ShapeKind::Table | ShapeKind::Lamp | ShapeKind::Stool | ShapeKind::Ball => 0,
+        ShapeKind::Bathtub
+        | ShapeKind::Plant
+        | ShapeKind::Table
+        | ShapeKind::Lamp
+        | ShapeKind::Stool
+        | ShapeKind::Ball => 0,
         _ => 2,
     };
     let f = Local::turned(o, instance, turns);
@@ -134,12 +161,30 @@ fn bed(b: &mut MeshBuilder, f: &Local, h: u32) {
     f.part(b, [-hl, -hl + board], [-hd, hd], [0.0, ht], scale(wood, 0.85));
     f.part(b, [hl - board * 0.7, hl], [-hd, hd], [0.0, (top * 0.95).min(ht)], wood);
     let sheet = [238, 236, 228];
-    f.part(b, [-hl + board, hl - board * 0.7], [-hd + 0.03, hd - 0.03], [base_top, top], sheet);
+    f.part(
+        b,
+        [-hl + board, hl - board * 0.7],
+        [-hd + 0.03, hd - 0.03],
+        [base_top, top],
+        sheet,
+    );
     let blanket = vary(pick(&pal::BEDDING, h), h >> 5);
     let cover_from = -hl + board + 0.42 * (f.l - board);
-    f.part(b, [cover_from, hl - board * 0.7 + 0.005], [-hd + 0.01, hd - 0.01], [base_top + 0.02, top + 0.025], blanket);
+    f.part(
+        b,
+        [cover_from, hl - board * 0.7 + 0.005],
+        [-hd + 0.01, hd - 0.01],
+        [base_top + 0.02, top + 0.025],
+        blanket,
+    );
     let fold = mix(blanket, [250, 250, 250], 0.35);
-    f.part(b, [cover_from - 0.005, cover_from + 0.12], [-hd + 0.008, hd - 0.008], [base_top + 0.03, top + 0.035], fold);
+    f.part(
+        b,
+        [cover_from - 0.005, cover_from + 0.12],
+        [-hd + 0.008, hd - 0.008],
+        [base_top + 0.03, top + 0.035],
+        fold,
+    );
     let pillow_top = (top + 0.1).min(ht);
     let (px0, px1) = (-hl + board + 0.05, -hl + board + 0.05 + (0.38f32).min(0.2 * f.l));
     let pillow = [246, 246, 250];
@@ -159,19 +204,43 @@ fn sofa(b: &mut MeshBuilder, f: &Local, h: u32) {
     let back = (0.22f32).min(0.3 * f.d);
     let leg = 0.08f32.min(0.1 * ht);
     let seat = 0.5 * ht;
-    f.part(b, [-hl + 0.03, hl - 0.03], [-hd + 0.03, hd - 0.03], [0.0, leg], pal::DARK_WOOD);
+    f.part(
+        b,
+        [-hl + 0.03, hl - 0.03],
+        [-hd + 0.03, hd - 0.03],
+        [0.0, leg],
+        pal::DARK_WOOD,
+    );
     f.part(b, [-hl + arm, hl - arm], [-hd, hd - back], [leg, seat - 0.1 * ht], dark);
     f.part(b, [-hl, -hl + arm], [-hd, hd], [leg, 0.7 * ht], fabric);
     f.part(b, [hl - arm, hl], [-hd, hd], [leg, 0.7 * ht], fabric);
     f.part(b, [-hl + arm, hl - arm], [hd - back, hd], [leg, ht], fabric);
-    let n = if f.l > 1.4 { 3 } else if f.l > 0.9 { 2 } else { 1 };
+    let n = if f.l > 1.4 {
+        3
+    } else if f.l > 0.9 {
+        2
+    } else {
+        1
+    };
     let inner = f.l - 2.0 * arm;
     let w = inner / n as f32;
     for i in 0..n {
         let x0 = -hl + arm + w * i as f32;
         let c = if i % 2 == 0 { fabric } else { scale(fabric, 0.95) };
-        f.part(b, [x0 + 0.01, x0 + w - 0.01], [-hd + 0.01, hd - back], [seat - 0.1 * ht, seat], c);
-        f.part(b, [x0 + 0.02, x0 + w - 0.02], [hd - back - 0.1, hd - back], [seat, 0.9 * ht], scale(fabric, 1.06));
+        f.part(
+            b,
+            [x0 + 0.01, x0 + w - 0.01],
+            [-hd + 0.01, hd - back],
+            [seat - 0.1 * ht, seat],
+            c,
+        );
+        f.part(
+            b,
+            [x0 + 0.02, x0 + w - 0.02],
+            [hd - back - 0.1, hd - back],
+            [seat, 0.9 * ht],
+            scale(fabric, 1.06),
+        );
     }
 }
 
@@ -183,17 +252,35 @@ fn chair(b: &mut MeshBuilder, f: &Local, h: u32) {
     let seat = 0.5 * ht;
     for (x, y) in [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)] {
         let (cx, cy) = (x * (hl - leg), y * (hd - leg));
-        f.part(b, [cx - leg * 0.5, cx + leg * 0.5], [cy - leg * 0.5, cy + leg * 0.5], [0.0, seat - 0.04], wood);
+        f.part(
+            b,
+            [cx - leg * 0.5, cx + leg * 0.5],
+            [cy - leg * 0.5, cy + leg * 0.5],
+            [0.0, seat - 0.04],
+            wood,
+        );
     }
     f.part(b, [-hl, hl], [-hd, hd], [seat - 0.04, seat], wood);
-    f.part(b, [-hl + 0.02, hl - 0.02], [-hd + 0.02, hd - 0.06], [seat, seat + 0.03], seat_c);
+    f.part(
+        b,
+        [-hl + 0.02, hl - 0.02],
+        [-hd + 0.02, hd - 0.06],
+        [seat, seat + 0.03],
+        seat_c,
+    );
     let back = 0.04f32.min(0.1 * f.d);
     for x in [-1.0, 1.0] {
         let cx = x * (hl - leg);
         f.part(b, [cx - leg * 0.5, cx + leg * 0.5], [hd - back, hd], [seat, ht], wood);
     }
     f.part(b, [-hl, hl], [hd - back, hd], [seat + 0.55 * (ht - seat), ht], wood);
-    f.part(b, [-hl + leg, hl - leg], [hd - back * 0.8, hd - back * 0.2], [seat + 0.2 * (ht - seat), seat + 0.3 * (ht - seat)], wood);
+    f.part(
+        b,
+        [-hl + leg, hl - leg],
+        [hd - back * 0.8, hd - back * 0.2],
+        [seat + 0.2 * (ht - seat), seat + 0.3 * (ht - seat)],
+        wood,
+    );
 }
 
 fn toilet(b: &mut MeshBuilder, f: &Local, _h: u32) {
@@ -201,12 +288,33 @@ fn toilet(b: &mut MeshBuilder, f: &Local, _h: u32) {
     let white = pal::PORCELAIN;
     let tank = 0.24 * f.l;
     f.part(b, [-hl, -hl + tank], [-hd, hd], [0.5 * ht, 0.95 * ht], white);
-    f.part(b, [-hl - 0.005, -hl + tank + 0.01], [-hd, hd], [0.95 * ht, ht], scale(white, 0.97));
-    f.part(b, [-hl + 0.04, 0.2 * f.l], [-0.22 * f.d, 0.22 * f.d], [0.0, 0.4 * ht], white);
+    f.part(
+        b,
+        [-hl - 0.005, -hl + tank + 0.01],
+        [-hd, hd],
+        [0.95 * ht, ht],
+        scale(white, 0.97),
+    );
+    f.part(
+        b,
+        [-hl + 0.04, 0.2 * f.l],
+        [-0.22 * f.d, 0.22 * f.d],
+        [0.0, 0.4 * ht],
+        white,
+    );
     let cx = 0.08 * f.l;
     let r = [hl - cx - 0.01, 0.46 * f.d];
     f.frustum(b, cx, 0.0, 0.25 * ht, 0.52 * ht, [r[0] * 0.7, r[1] * 0.7], r, white);
-    f.frustum(b, cx, 0.0, 0.52 * ht, 0.56 * ht, [r[0] * 0.98, r[1] * 0.98], [r[0] * 0.98, r[1] * 0.98], [214, 214, 212]);
+    f.frustum(
+        b,
+        cx,
+        0.0,
+        0.52 * ht,
+        0.56 * ht,
+        [r[0] * 0.98, r[1] * 0.98],
+        [r[0] * 0.98, r[1] * 0.98],
+        [214, 214, 212],
+    );
 }
 
 fn tv(b: &mut MeshBuilder, f: &Local, _h: u32) {
@@ -215,7 +323,13 @@ fn tv(b: &mut MeshBuilder, f: &Local, _h: u32) {
     let on_stand = f.d >= 0.12 && ht > 0.5 * f.l;
     let panel_bottom = if on_stand { 0.38 * ht } else { 0.0 };
     let py = if on_stand { 0.0 } else { hd - thick };
-    f.part(b, [-hl, hl], [py - thick * 0.5, py + thick * 0.5], [panel_bottom, ht], pal::BLACK);
+    f.part(
+        b,
+        [-hl, hl],
+        [py - thick * 0.5, py + thick * 0.5],
+        [panel_bottom, ht],
+        pal::BLACK,
+    );
     let bezel = 0.025f32.min(0.05 * f.l);
     f.part(
         b,
@@ -226,7 +340,13 @@ fn tv(b: &mut MeshBuilder, f: &Local, _h: u32) {
     );
     if on_stand {
         f.part(b, [-0.25 * f.l, 0.25 * f.l], [-hd, hd], [0.0, 0.025], [50, 50, 54]);
-        f.part(b, [-0.03, 0.03], [py + 0.0, py + thick * 0.5 + 0.02], [0.025, panel_bottom + 0.05], [60, 60, 64]);
+        f.part(
+            b,
+            [-0.03, 0.03],
+            [py + 0.0, py + thick * 0.5 + 0.02],
+            [0.025, panel_bottom + 0.05],
+            [60, 60, 64],
+        );
     }
 }
 
@@ -234,30 +354,84 @@ fn plant(b: &mut MeshBuilder, f: &Local, h: u32) {
     let (hl, hd, ht) = (f.hl(), f.hd(), f.h);
     let pot_h = 0.3 * ht;
     let pot = vary(pick(&[pal::TERRACOTTA, [220, 220, 214], [70, 74, 84]], h), h);
-    f.frustum(b, 0.0, 0.0, 0.0, pot_h, [0.26 * f.l, 0.26 * f.d], [0.34 * f.l, 0.34 * f.d], pot);
-    f.frustum(b, 0.0, 0.0, pot_h - 0.02, pot_h, [0.31 * f.l, 0.31 * f.d], [0.31 * f.l, 0.31 * f.d], [70, 50, 36]);
+    f.frustum(
+        b,
+        0.0,
+        0.0,
+        0.0,
+        pot_h,
+        [0.26 * f.l, 0.26 * f.d],
+        [0.34 * f.l, 0.34 * f.d],
+        pot,
+    );
+    f.frustum(
+        b,
+        0.0,
+        0.0,
+        pot_h - 0.02,
+        pot_h,
+        [0.31 * f.l, 0.31 * f.d],
+        [0.31 * f.l, 0.31 * f.d],
+        [70, 50, 36],
+    );
     f.part(b, [-0.02, 0.02], [-0.02, 0.02], [pot_h, 0.55 * ht], [80, 96, 50]);
     let leaf = vary(pal::LEAF, h >> 3);
     let fol_h = ht - pot_h;
-    f.ellipsoid(b, [0.0, 0.0, pot_h + 0.55 * fol_h], [hl * 0.95, hd * 0.95, 0.45 * fol_h], leaf);
-    f.ellipsoid(b, [0.18 * f.l, -0.1 * f.d, pot_h + 0.35 * fol_h], [hl * 0.6, hd * 0.6, 0.3 * fol_h], scale(leaf, 0.85));
-    f.ellipsoid(b, [-0.15 * f.l, 0.12 * f.d, pot_h + 0.75 * fol_h], [hl * 0.55, hd * 0.55, 0.25 * fol_h], scale(leaf, 1.12));
+    f.ellipsoid(
+        b,
+        [0.0, 0.0, pot_h + 0.55 * fol_h],
+        [hl * 0.95, hd * 0.95, 0.45 * fol_h],
+        leaf,
+    );
+    f.ellipsoid(
+        b,
+        [0.18 * f.l, -0.1 * f.d, pot_h + 0.35 * fol_h],
+        [hl * 0.6, hd * 0.6, 0.3 * fol_h],
+        scale(leaf, 0.85),
+    );
+    f.ellipsoid(
+        b,
+        [-0.15 * f.l, 0.12 * f.d, pot_h + 0.75 * fol_h],
+        [hl * 0.55, hd * 0.55, 0.25 * fol_h],
+        scale(leaf, 1.12),
+    );
 }
 
 fn table(b: &mut MeshBuilder, f: &Local, h: u32, category: Category) {
     let (hl, hd, ht) = (f.hl(), f.hd(), f.h);
-    let wood = vary(pick(&[pal::WOOD, [176, 132, 86], pal::DARK_WOOD, [210, 206, 198]], h), h);
+    let wood = vary(
+        pick(&[pal::WOOD, [176, 132, 86], pal::DARK_WOOD, [210, 206, 198]], h),
+        h,
+    );
     let top = 0.04f32.min(0.1 * ht);
     let leg = 0.06f32.min(0.12 * f.l.min(f.d));
     f.part(b, [-hl, hl], [-hd, hd], [ht - top, ht], wood);
-    f.part(b, [-hl + leg, hl - leg], [-hd + leg, hd - leg], [ht - top - 0.07, ht - top], scale(wood, 0.85));
+    f.part(
+        b,
+        [-hl + leg, hl - leg],
+        [-hd + leg, hd - leg],
+        [ht - top - 0.07, ht - top],
+        scale(wood, 0.85),
+    );
     for (x, y) in [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)] {
         let (cx, cy) = (x * (hl - leg), y * (hd - leg));
-        f.part(b, [cx - leg * 0.5, cx + leg * 0.5], [cy - leg * 0.5, cy + leg * 0.5], [0.0, ht - top], scale(wood, 0.9));
+        f.part(
+            b,
+            [cx - leg * 0.5, cx + leg * 0.5],
+            [cy - leg * 0.5, cy + leg * 0.5],
+            [0.0, ht - top],
+            scale(wood, 0.9),
+        );
     }
     if category == Category::Desk {
         // a drawer block under one end reads as a desk
-        f.part(b, [hl - 0.4f32.min(0.35 * f.l), hl - leg], [-hd + leg, hd - leg], [0.1 * ht, ht - top], scale(wood, 0.92));
+        f.part(
+            b,
+            [hl - 0.4f32.min(0.35 * f.l), hl - leg],
+            [-hd + leg, hd - leg],
+            [0.1 * ht, ht - top],
+            scale(wood, 0.92),
+        );
     }
 }
 
@@ -276,7 +450,13 @@ fn fronts(b: &mut MeshBuilder, f: &Local, x: [f32; 2], z: [f32; 2], colour: [u8;
             f.part(b, [x[0] + gap, x[1] - gap], [y_panel, y_face], [z0, z1], colour);
             let mz = (z0 + z1) * 0.5;
             let mx = (x[0] + x[1]) * 0.5;
-            f.part(b, [mx - 0.08, mx + 0.08], [y_handle, y_panel], [mz - 0.012, mz + 0.012], handle);
+            f.part(
+                b,
+                [mx - 0.08, mx + 0.08],
+                [y_handle, y_panel],
+                [mz - 0.012, mz + 0.012],
+                handle,
+            );
         }
     } else {
         let n = (width / 0.45).round().max(1.0) as usize;
@@ -286,22 +466,49 @@ fn fronts(b: &mut MeshBuilder, f: &Local, x: [f32; 2], z: [f32; 2], colour: [u8;
             f.part(b, [x0, x1], [y_panel, y_face], [z[0] + gap, z[1] - gap], colour);
             let hx = if i % 2 == 0 { x1 - 0.05 } else { x0 + 0.05 };
             let hz = z[1] - 0.12f32.min(0.25 * (z[1] - z[0]));
-            f.part(b, [hx - 0.012, hx + 0.012], [y_handle, y_panel], [hz - 0.07, hz], handle);
+            f.part(
+                b,
+                [hx - 0.012, hx + 0.012],
+                [y_handle, y_panel],
+                [hz - 0.07, hz],
+                handle,
+            );
         }
     }
 }
 
 fn cabinet(b: &mut MeshBuilder, f: &Local, h: u32, category: Category) {
     let (hl, hd, ht) = (f.hl(), f.hd(), f.h);
-    let body = vary(pick(&[[236, 232, 222], pal::WOOD, [176, 132, 86], [120, 130, 140]], h), h);
+    let body = vary(
+        pick(&[[236, 232, 222], pal::WOOD, [176, 132, 86], [120, 130, 140]], h),
+        h,
+    );
     let plinth = 0.06f32.min(0.1 * ht);
-    f.part(b, [-hl + 0.02, hl - 0.02], [-hd + 0.05, hd], [0.0, plinth], scale(body, 0.6));
+    f.part(
+        b,
+        [-hl + 0.02, hl - 0.02],
+        [-hd + 0.05, hd],
+        [0.0, plinth],
+        scale(body, 0.6),
+    );
     if category == Category::Stove {
         let steel = [200, 200, 204];
         f.part(b, [-hl, hl], [-hd + 0.03, hd], [plinth, ht - 0.02], steel);
         f.part(b, [-hl, hl], [-hd + 0.03, hd], [ht - 0.02, ht - 0.008], pal::BLACK);
-        f.part(b, [-hl + 0.06, hl - 0.06], [-hd + 0.015, -hd + 0.03], [plinth + 0.08, ht - 0.2], [40, 40, 44]);
-        f.part(b, [-hl + 0.08, hl - 0.08], [-hd, -hd + 0.015], [ht - 0.16, ht - 0.13], pal::METAL);
+        f.part(
+            b,
+            [-hl + 0.06, hl - 0.06],
+            [-hd + 0.015, -hd + 0.03],
+            [plinth + 0.08, ht - 0.2],
+            [40, 40, 44],
+        );
+        f.part(
+            b,
+            [-hl + 0.08, hl - 0.08],
+            [-hd, -hd + 0.015],
+            [ht - 0.16, ht - 0.13],
+            pal::METAL,
+        );
         for (x, y) in [(-0.22, -0.2), (0.22, -0.2), (-0.22, 0.22), (0.22, 0.22)] {
             let r = 0.09f32.min(0.15 * f.l);
             f.frustum(b, x * f.l, y * f.d, ht - 0.012, ht, [r, r], [r, r], [70, 70, 70]);
@@ -317,7 +524,13 @@ fn sink(b: &mut MeshBuilder, f: &Local, h: u32) {
     let (hl, hd, ht) = (f.hl(), f.hd(), f.h);
     let body = vary(pick(&[[236, 232, 222], [176, 132, 86], [90, 110, 130]], h), h);
     let top = 0.86 * ht;
-    f.part(b, [-hl + 0.02, hl - 0.02], [-hd + 0.05, hd], [0.0, 0.06], scale(body, 0.6));
+    f.part(
+        b,
+        [-hl + 0.02, hl - 0.02],
+        [-hd + 0.05, hd],
+        [0.0, 0.06],
+        scale(body, 0.6),
+    );
     f.part(b, [-hl, hl], [-hd + 0.03, hd], [0.06, top - 0.04], body);
     fronts(b, f, [-hl, hl], [0.06, top - 0.05], scale(body, 1.05), false);
     let white = pal::PORCELAIN;
@@ -327,10 +540,22 @@ fn sink(b: &mut MeshBuilder, f: &Local, h: u32) {
     f.part(b, [-hl, hl], [hd - back, hd], [top - 0.04, top], white);
     f.part(b, [-hl, -hl + rim], [-hd + rim, hd - back], [top - 0.04, top], white);
     f.part(b, [hl - rim, hl], [-hd + rim, hd - back], [top - 0.04, top], white);
-    f.part(b, [-hl + rim, hl - rim], [-hd + rim, hd - back], [top - 0.16, top - 0.13], [200, 206, 212]);
+    f.part(
+        b,
+        [-hl + rim, hl - rim],
+        [-hd + rim, hd - back],
+        [top - 0.16, top - 0.13],
+        [200, 206, 212],
+    );
     let fy = hd - back * 0.5;
     f.part(b, [-0.015, 0.015], [fy - 0.015, fy + 0.015], [top, ht], pal::METAL);
-    f.part(b, [-0.015, 0.015], [fy - 0.12f32.min(back + 0.05), fy], [ht - 0.03, ht], pal::METAL);
+    f.part(
+        b,
+        [-0.015, 0.015],
+        [fy - 0.12f32.min(back + 0.05), fy],
+        [ht - 0.03, ht],
+        pal::METAL,
+    );
 }
 
 fn refrigerator(b: &mut MeshBuilder, f: &Local, h: u32) {
@@ -338,20 +563,53 @@ fn refrigerator(b: &mut MeshBuilder, f: &Local, h: u32) {
     let body = vary(pick(&[[232, 234, 236], [190, 192, 196], [40, 40, 44]], h), h);
     f.part(b, [-hl, hl], [-hd + 0.04, hd], [0.0, ht], scale(body, 0.96));
     let split = 0.64 * ht;
-    f.part(b, [-hl + 0.005, hl - 0.005], [-hd + 0.02, -hd + 0.04], [0.02, split - 0.008], body);
-    f.part(b, [-hl + 0.005, hl - 0.005], [-hd + 0.02, -hd + 0.04], [split + 0.008, ht - 0.01], body);
+    f.part(
+        b,
+        [-hl + 0.005, hl - 0.005],
+        [-hd + 0.02, -hd + 0.04],
+        [0.02, split - 0.008],
+        body,
+    );
+    f.part(
+        b,
+        [-hl + 0.005, hl - 0.005],
+        [-hd + 0.02, -hd + 0.04],
+        [split + 0.008, ht - 0.01],
+        body,
+    );
     let hx = hl - 0.07;
     let handle = if body[0] < 100 { pal::METAL } else { [120, 122, 128] };
-    f.part(b, [hx - 0.015, hx + 0.015], [-hd, -hd + 0.02], [split - 0.45f32.min(0.3 * ht), split - 0.08], handle);
-    f.part(b, [hx - 0.015, hx + 0.015], [-hd, -hd + 0.02], [split + 0.06, split + 0.3f32.min(0.25 * ht)], handle);
+    f.part(
+        b,
+        [hx - 0.015, hx + 0.015],
+        [-hd, -hd + 0.02],
+        [split - 0.45f32.min(0.3 * ht), split - 0.08],
+        handle,
+    );
+    f.part(
+        b,
+        [hx - 0.015, hx + 0.015],
+        [-hd, -hd + 0.02],
+        [split + 0.06, split + 0.3f32.min(0.25 * ht)],
+        handle,
+    );
 }
 
 fn counter(b: &mut MeshBuilder, f: &Local, h: u32) {
     let (hl, hd, ht) = (f.hl(), f.hd(), f.h);
-    let body = vary(pick(&[[236, 232, 222], [176, 132, 86], [96, 120, 110], [70, 80, 96]], h), h);
+    let body = vary(
+        pick(&[[236, 232, 222], [176, 132, 86], [96, 120, 110], [70, 80, 96]], h),
+        h,
+    );
     let stone = vary(pick(&[[70, 70, 74], [220, 216, 206], [150, 140, 128]], h >> 6), h >> 11);
     let top = 0.04f32.min(0.08 * ht);
-    f.part(b, [-hl + 0.02, hl - 0.02], [-hd + 0.07, hd], [0.0, 0.08], scale(body, 0.6));
+    f.part(
+        b,
+        [-hl + 0.02, hl - 0.02],
+        [-hd + 0.07, hd],
+        [0.0, 0.08],
+        scale(body, 0.6),
+    );
     f.part(b, [-hl, hl], [-hd + 0.05, hd], [0.08, ht - top], body);
     fronts(b, f, [-hl, hl], [0.08, ht - top - 0.01], scale(body, 1.05), false);
     // the fronts sit 2 cm further back than on a cabinet, under the overhanging top
@@ -368,24 +626,58 @@ fn bathtub(b: &mut MeshBuilder, f: &Local, _h: u32) {
     f.part(b, [-hl, hl], [hd - wall, hd], [floor_top, ht], white);
     f.part(b, [-hl, -hl + wall], [-hd + wall, hd - wall], [floor_top, ht], white);
     f.part(b, [hl - wall, hl], [-hd + wall, hd - wall], [floor_top, ht], white);
-    f.part(b, [-hl + wall, hl - wall], [-hd + wall, hd - wall], [floor_top, floor_top + 0.01], [196, 214, 226]);
-    f.part(b, [-hl + wall * 0.2, -hl + wall * 0.8], [-0.02, 0.02], [ht - 0.001, ht], pal::METAL);
+    f.part(
+        b,
+        [-hl + wall, hl - wall],
+        [-hd + wall, hd - wall],
+        [floor_top, floor_top + 0.01],
+        [196, 214, 226],
+    );
+    f.part(
+        b,
+        [-hl + wall * 0.2, -hl + wall * 0.8],
+        [-0.02, 0.02],
+        [ht - 0.001, ht],
+        pal::METAL,
+    );
 }
 
 fn shelf(b: &mut MeshBuilder, f: &Local, h: u32) {
     let (hl, hd, ht) = (f.hl(), f.hd(), f.h);
-    let wood = vary(pick(&[pal::WOOD, [236, 232, 222], pal::DARK_WOOD, [176, 132, 86]], h), h);
+    let wood = vary(
+        pick(&[pal::WOOD, [236, 232, 222], pal::DARK_WOOD, [176, 132, 86]], h),
+        h,
+    );
     let side = 0.03f32.min(0.1 * f.l);
     let board = 0.025f32.min(0.1 * ht);
     f.part(b, [-hl, -hl + side], [-hd, hd], [0.0, ht], wood);
     f.part(b, [hl - side, hl], [-hd, hd], [0.0, ht], wood);
-    f.part(b, [-hl + side, hl - side], [hd - 0.015, hd], [0.0, ht], scale(wood, 0.8));
+    f.part(
+        b,
+        [-hl + side, hl - side],
+        [hd - 0.015, hd],
+        [0.0, ht],
+        scale(wood, 0.8),
+    );
     let n = ((ht / 0.38).round() as usize).max(1);
     let gap = ht / n as f32;
-    let books = [[160, 40, 40], [40, 80, 150], [220, 190, 90], [50, 120, 70], [230, 230, 220], [110, 60, 120]];
+    let books = [
+        [160, 40, 40],
+        [40, 80, 150],
+        [220, 190, 90],
+        [50, 120, 70],
+        [230, 230, 220],
+        [110, 60, 120],
+    ];
     for i in 0..=n {
         let z = (gap * i as f32).min(ht - board);
-        f.part(b, [-hl + side, hl - side], [-hd, hd - 0.015], [z, z + board], scale(wood, 0.95));
+        f.part(
+            b,
+            [-hl + side, hl - side],
+            [-hd, hd - 0.015],
+            [z, z + board],
+            scale(wood, 0.95),
+        );
         if i == n {
             break;
         }
@@ -413,7 +705,16 @@ fn lamp(b: &mut MeshBuilder, f: &Local, h: u32) {
     f.frustum(b, 0.0, 0.0, 0.0, 0.03, [0.6 * hl, 0.6 * hd], [0.5 * hl, 0.5 * hd], base);
     f.part(b, [-0.012, 0.012], [-0.012, 0.012], [0.03, 0.72 * ht], base);
     let shade = vary([236, 218, 170], h >> 4);
-    f.frustum(b, 0.0, 0.0, 0.7 * ht, ht, [0.98 * hl, 0.98 * hd], [0.6 * hl, 0.6 * hd], shade);
+    f.frustum(
+        b,
+        0.0,
+        0.0,
+        0.7 * ht,
+        ht,
+        [0.98 * hl, 0.98 * hd],
+        [0.6 * hl, 0.6 * hd],
+        shade,
+    );
 }
 
 fn stool(b: &mut MeshBuilder, f: &Local, h: u32) {
@@ -422,10 +723,31 @@ fn stool(b: &mut MeshBuilder, f: &Local, h: u32) {
     let leg = 0.035f32.min(0.1 * f.l);
     for (x, y) in [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)] {
         let (cx, cy) = (x * 0.55 * hl, y * 0.55 * hd);
-        f.part(b, [cx - leg * 0.5, cx + leg * 0.5], [cy - leg * 0.5, cy + leg * 0.5], [0.0, ht - 0.05], scale(wood, 0.85));
+        f.part(
+            b,
+            [cx - leg * 0.5, cx + leg * 0.5],
+            [cy - leg * 0.5, cy + leg * 0.5],
+            [0.0, ht - 0.05],
+            scale(wood, 0.85),
+        );
     }
-    f.part(b, [-0.55 * hl, 0.55 * hl], [-0.55 * hd, 0.55 * hd], [0.3 * ht, 0.3 * ht + 0.02], scale(wood, 0.85));
-    f.frustum(b, 0.0, 0.0, ht - 0.05, ht, [0.95 * hl, 0.95 * hd], [0.98 * hl, 0.98 * hd], wood);
+    f.part(
+        b,
+        [-0.55 * hl, 0.55 * hl],
+        [-0.55 * hd, 0.55 * hd],
+        [0.3 * ht, 0.3 * ht + 0.02],
+        scale(wood, 0.85),
+    );
+    f.frustum(
+        b,
+        0.0,
+        0.0,
+        ht - 0.05,
+        ht,
+        [0.95 * hl, 0.95 * hd],
+        [0.98 * hl, 0.98 * hd],
+        wood,
+    );
 }
 
 fn ball(b: &mut MeshBuilder, f: &Local, h: u32, category: Category) {
@@ -466,8 +788,20 @@ fn plain_box(b: &mut MeshBuilder, f: &Local, h: u32, category: Category) {
             f.part(b, [-hl + m, hl - m], [hd - 0.003, hd], [m, ht - m], canvas);
         }
         Category::Fireplace => {
-            f.part(b, [-hl, hl], [-hd + 0.004, hd], [0.0, ht], vary(box_colour(category), h));
-            f.part(b, [-0.3 * f.l, 0.3 * f.l], [-hd, -hd + 0.004], [0.05, 0.55 * ht], [30, 24, 22]);
+            f.part(
+                b,
+                [-hl, hl],
+                [-hd + 0.004, hd],
+                [0.0, ht],
+                vary(box_colour(category), h),
+            );
+            f.part(
+                b,
+                [-0.3 * f.l, 0.3 * f.l],
+                [-hd, -hd + 0.004],
+                [0.05, 0.55 * ht],
+                [30, 24, 22],
+            );
         }
         Category::Shower => {
             f.part(b, [-hl, hl], [-hd, hd], [0.0, 0.08f32.min(ht)], pal::PORCELAIN);
@@ -475,7 +809,13 @@ fn plain_box(b: &mut MeshBuilder, f: &Local, h: u32, category: Category) {
             f.part(b, [-hl, hl], [hd - 0.02, hd], [0.08, ht], glass);
             f.part(b, [-hl, -hl + 0.02], [-hd, hd - 0.02], [0.08, ht], scale(glass, 0.95));
             f.part(b, [hl - 0.02, hl], [-hd, hd - 0.02], [0.08, ht], scale(glass, 0.95));
-            f.part(b, [-0.06, 0.06], [hd - 0.12, hd - 0.02], [ht - 0.28, ht - 0.25], pal::METAL);
+            f.part(
+                b,
+                [-0.06, 0.06],
+                [hd - 0.12, hd - 0.02],
+                [ht - 0.28, ht - 0.25],
+                pal::METAL,
+            );
         }
         _ => f.part(b, [-hl, hl], [-hd, hd], [0.0, ht], vary(box_colour(category), h)),
     }

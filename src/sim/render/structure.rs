@@ -18,10 +18,18 @@ const CORNER_EPS: f32 = 0.02;
 
 pub(crate) fn add_structure(b: &mut MeshBuilder, scene: &Scene) {
     for (f, floor) in scene.floors.iter().enumerate() {
-        let holes_below: Vec<Convex> =
-            scene.stairs.iter().filter(|s| s.upper_floor == f).map(|s| s.footprint().to_vec()).collect();
-        let holes_above: Vec<Convex> =
-            scene.stairs.iter().filter(|s| s.lower_floor == f).map(|s| s.footprint().to_vec()).collect();
+        let holes_below: Vec<Convex> = scene
+            .stairs
+            .iter()
+            .filter(|s| s.upper_floor == f)
+            .map(|s| s.footprint().to_vec())
+            .collect();
+        let holes_above: Vec<Convex> = scene
+            .stairs
+            .iter()
+            .filter(|s| s.lower_floor == f)
+            .map(|s| s.footprint().to_vec())
+            .collect();
         for room in &floor.rooms {
             if room.polygon.len() < 3 {
                 continue;
@@ -123,8 +131,15 @@ fn sides(floor: &Floor, wall: &Wall, u: f32) -> (Option<RoomType>, Option<RoomTy
     let n = [-d[1], d[0]];
     let off = wall.thickness * 0.5 + 0.05;
     let at = |s: f32| {
-        let p = [wall.a[0] + d[0] * u + n[0] * off * s, wall.a[1] + d[1] * u + n[1] * off * s];
-        floor.rooms.iter().find(|r| polygon::contains(&r.polygon, p)).map(|r| r.room_type)
+        let p = [
+            wall.a[0] + d[0] * u + n[0] * off * s,
+            wall.a[1] + d[1] * u + n[1] * off * s,
+        ];
+        floor
+            .rooms
+            .iter()
+            .find(|r| polygon::contains(&r.polygon, p))
+            .map(|r| r.room_type)
     };
     (at(-1.0), at(1.0))
 }
@@ -133,7 +148,10 @@ fn sides(floor: &Floor, wall: &Wall, u: f32) -> (Option<RoomType>, Option<RoomTy
 /// ending at the same point.
 fn end_extension(floor: &Floor, wall: &Wall, end: [f32; 2]) -> f32 {
     let near = |p: [f32; 2]| (p[0] - end[0]).abs() < CORNER_EPS && (p[1] - end[1]).abs() < CORNER_EPS;
-    let meets = floor.walls.iter().any(|w| !std::ptr::eq(w, wall) && (near(w.a) || near(w.b)));
+    let meets = floor
+        .walls
+        .iter()
+        .any(|w| !std::ptr::eq(w, wall) && (near(w.a) || near(w.b)));
     if meets { wall.thickness * 0.5 } else { 0.0 }
 }
 
@@ -152,7 +170,15 @@ fn add_wall(b: &mut MeshBuilder, floor: &Floor, wall: &Wall) {
     let mut openings: Vec<_> = wall
         .openings
         .iter()
-        .map(|o| (o.kind, o.start.clamp(0.0, len), o.end.clamp(0.0, len), o.bottom.clamp(0.0, h), o.top.clamp(0.0, h)))
+        .map(|o| {
+            (
+                o.kind,
+                o.start.clamp(0.0, len),
+                o.end.clamp(0.0, len),
+                o.bottom.clamp(0.0, h),
+                o.top.clamp(0.0, h),
+            )
+        })
         .filter(|o| o.2 - o.1 > 1e-3 && o.4 - o.3 > 1e-3)
         .collect();
     openings.sort_by(|x, y| x.1.total_cmp(&y.1));
@@ -166,7 +192,11 @@ fn add_wall(b: &mut MeshBuilder, floor: &Floor, wall: &Wall) {
         let (cr, cl) = (palette::wall_colour(right), palette::wall_colour(left));
         let reveal = palette::mix(cr, cl, 0.5);
         let centre = a + dir * ((u0 + u1) * 0.5) + Vec3::Z * ((h0 + h1) * 0.5);
-        let obb = Obb { centre, half: Vec3::new((u1 - u0) * 0.5, t * 0.5, (h1 - h0) * 0.5), yaw };
+        let obb = Obb {
+            centre,
+            half: Vec3::new((u1 - u0) * 0.5, t * 0.5, (h1 - h0) * 0.5),
+            yaw,
+        };
         b.cuboid_faces(obb, [reveal, reveal, cr, cl, reveal, palette::CEILING], 0);
     };
 
@@ -206,11 +236,33 @@ fn add_frame(b: &mut MeshBuilder, a: Vec3, dir: Vec3, yaw: f32, t: f32, h: f32, 
             return;
         }
         let centre = a + dir * ((u0 + u1) * 0.5) + Vec3::Z * ((h0 + h1) * 0.5);
-        b.cuboid(Obb { centre, half: Vec3::new((u1 - u0) * 0.5, half_depth, (h1 - h0) * 0.5), yaw }, colour, 0);
+        b.cuboid(
+            Obb {
+                centre,
+                half: Vec3::new((u1 - u0) * 0.5, half_depth, (h1 - h0) * 0.5),
+                yaw,
+            },
+            colour,
+            0,
+        );
     };
     let head_top = (top + w).min(h);
-    part(b, s - w, s, bottom - if kind == OpeningKind::Window { w } else { 0.0 }, head_top, depth);
-    part(b, e, e + w, bottom - if kind == OpeningKind::Window { w } else { 0.0 }, head_top, depth);
+    part(
+        b,
+        s - w,
+        s,
+        bottom - if kind == OpeningKind::Window { w } else { 0.0 },
+        head_top,
+        depth,
+    );
+    part(
+        b,
+        e,
+        e + w,
+        bottom - if kind == OpeningKind::Window { w } else { 0.0 },
+        head_top,
+        depth,
+    );
     part(b, s - w, e + w, top, head_top, depth);
     if kind == OpeningKind::Window {
         part(b, s - w - 0.03, e + w + 0.03, bottom - w, bottom, depth + 0.04);
@@ -233,7 +285,11 @@ fn add_stair(b: &mut MeshBuilder, stair: &crate::scene::Stair, elevation: f32) {
     for i in 0..stair.steps {
         let top = riser * (i + 1) as f32;
         let centre = base + dir * (tread * (i as f32 + 0.5)) + Vec3::Z * (top * 0.5);
-        let obb = Obb { centre, half: Vec3::new(tread * 0.5, stair.width * 0.5, top * 0.5), yaw: stair.yaw };
+        let obb = Obb {
+            centre,
+            half: Vec3::new(tread * 0.5, stair.width * 0.5, top * 0.5),
+            yaw: stair.yaw,
+        };
         let side = palette::scale(palette::STAIR, 0.9);
         b.cuboid_faces(obb, [palette::STAIR_NOSE, side, side, side, side, palette::STAIR], 0);
     }

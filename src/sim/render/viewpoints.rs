@@ -15,7 +15,11 @@ const CLEARANCE: f32 = 0.3;
 fn segment_distance(p: [f32; 2], a: [f32; 2], b: [f32; 2]) -> f32 {
     let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
     let len2 = dx * dx + dy * dy;
-    let t = if len2 > 0.0 { (((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / len2).clamp(0.0, 1.0) } else { 0.0 };
+    let t = if len2 > 0.0 {
+        (((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / len2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
     let (qx, qy) = (a[0] + dx * t - p[0], a[1] + dy * t - p[1]);
     (qx * qx + qy * qy).sqrt()
 }
@@ -27,7 +31,10 @@ pub fn is_clear(scene: &Scene, floor: usize, p: [f32; 2]) -> bool {
     if !f.rooms.iter().any(|r| polygon::contains(&r.polygon, p)) {
         return false;
     }
-    if f.walls.iter().any(|w| segment_distance(p, w.a, w.b) < w.thickness * 0.5 + CLEARANCE) {
+    if f.walls
+        .iter()
+        .any(|w| segment_distance(p, w.a, w.b) < w.thickness * 0.5 + CLEARANCE)
+    {
         return false;
     }
     let blocked = f.objects.iter().any(|o| {
@@ -48,7 +55,10 @@ pub fn is_clear(scene: &Scene, floor: usize, p: [f32; 2]) -> bool {
 
 fn centroid(poly: &[[f32; 2]]) -> [f32; 2] {
     let n = poly.len() as f32;
-    [poly.iter().map(|p| p[0]).sum::<f32>() / n, poly.iter().map(|p| p[1]).sum::<f32>() / n]
+    [
+        poly.iter().map(|p| p[0]).sum::<f32>() / n,
+        poly.iter().map(|p| p[1]).sum::<f32>() / n,
+    ]
 }
 
 /// `count` standing poses spread over every floor's rooms (rooms drawn in
@@ -61,7 +71,11 @@ pub fn viewpoints(scene: &Scene, count: usize, seed: u64) -> Vec<Pose> {
         .floors
         .iter()
         .enumerate()
-        .flat_map(|(k, f)| f.rooms.iter().map(move |r| (k, &r.polygon, polygon::signed_area(&r.polygon).abs())))
+        .flat_map(|(k, f)| {
+            f.rooms
+                .iter()
+                .map(move |r| (k, &r.polygon, polygon::signed_area(&r.polygon).abs()))
+        })
         .filter(|r| r.1.len() >= 3 && r.2 > 0.0)
         .collect();
     let total: f32 = rooms.iter().map(|r| r.2).sum();
@@ -117,13 +131,19 @@ pub fn looking_at(scene: &Scene, index: usize) -> Option<Pose> {
     let front = object.yaw + std::f32::consts::FRAC_PI_2;
     let reach = 0.5 * object.size[0].max(object.size[1]);
     let centre = [object.center[0], object.center[1]];
-    let room = scene.floors[floor].rooms.iter().find(|r| polygon::contains(&r.polygon, centre))?;
+    let room = scene.floors[floor]
+        .rooms
+        .iter()
+        .find(|r| polygon::contains(&r.polygon, centre))?;
     for distance in [1.6f32, 2.0, 2.5, 1.3, 3.0] {
         for turn in [0.0f32, 0.35, -0.35, 0.7, -0.7, 1.05, -1.05] {
             let a = front + turn;
             let d = distance + reach;
             let p = [object.center[0] + d * a.cos(), object.center[1] + d * a.sin()];
-            if !polygon::contains(&room.polygon, p) || !is_clear(scene, floor, p) || wall_between(scene, floor, p, centre) {
+            if !polygon::contains(&room.polygon, p)
+                || !is_clear(scene, floor, p)
+                || wall_between(scene, floor, p, centre)
+            {
                 continue;
             }
             let yaw = (object.center[1] - p[1]).atan2(object.center[0] - p[0]);
@@ -190,7 +210,10 @@ pub fn wander(scene: &Scene, start: Pose, frames: usize, step: f32) -> Vec<Pose>
         turned = false;
         let (s, c) = pose.yaw.sin_cos();
         if let Some(next) = Pose::standing(scene, pose.floor, pose.x + c * advance, pose.y + s * advance, pose.yaw) {
-            pose = Pose { pitch: start.pitch, ..next };
+            pose = Pose {
+                pitch: start.pitch,
+                ..next
+            };
         }
     }
     out

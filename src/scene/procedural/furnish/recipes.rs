@@ -120,23 +120,13 @@ fn living_room(job: &mut RoomJob<'_>) -> bool {
 /// A TV against a wall and a sofa facing it, a coffee table between.
 fn tv_and_sofa(job: &mut RoomJob<'_>) -> bool {
     let tv = [jitter(job.rng, 1.2, 0.15), 0.4, jitter(job.rng, 1.1, 0.08)];
-    let sofa = [
-        job.rng.random_range(1.7..2.3f32),
-        jitter(job.rng, 0.9, 0.08),
-        0.85,
-    ];
+    let sofa = [job.rng.random_range(1.7..2.3f32), jitter(job.rng, 0.9, 0.08), 0.85];
     let clear = job.space.clear;
     let frames = wall_spots(job.rng, &clear, tv[0], 4);
     for frame in frames {
         let n = job.space.pieces.len();
-        let tv_piece = Piece::from_back(
-            Category::TvMonitor,
-            "tv_on_stand",
-            tv,
-            frame.facing,
-            frame.back,
-        )
-        .with_front(0.6);
+        let tv_piece =
+            Piece::from_back(Category::TvMonitor, "tv_on_stand", tv, frame.facing, frame.back).with_front(0.6);
         // try to keep the TV aligned with the room's middle
         if !job.space.try_place(vec![tv_piece]) {
             continue;
@@ -155,28 +145,19 @@ fn tv_and_sofa(job: &mut RoomJob<'_>) -> bool {
             let b = tv[1] + gap + sofa[1];
             let back = frame.point(0.0, b);
             let sofa_piece =
-                Piece::from_back(Category::Sofa, "sofa", sofa, frame.facing.opposite(), back)
-                    .with_front(0.35);
+                Piece::from_back(Category::Sofa, "sofa", sofa, frame.facing.opposite(), back).with_front(0.35);
             if job.space.try_place(vec![sofa_piece]) {
                 if gap >= 1.75 {
                     let ct = [jitter(job.rng, 1.0, 0.1), 0.55, 0.45];
                     let ct_back = frame.point(0.0, tv[1] + gap - 0.4);
-                    let table = Piece::from_back(
-                        Category::Table,
-                        "coffee_table",
-                        ct,
-                        frame.facing.opposite(),
-                        ct_back,
-                    );
+                    let table = Piece::from_back(Category::Table, "coffee_table", ct, frame.facing.opposite(), ct_back);
                     job.space.try_place(vec![table]);
                 }
                 // nothing else goes between the TV and the sofa
                 let half = sofa[0].max(tv[0]) * 0.5;
                 let p = frame.point(-half, tv[1]);
                 let q = frame.point(half, tv[1] + gap);
-                job.space.pieces[n]
-                    .reserve
-                    .push(Rect::new(p[0], p[1], q[0], q[1]));
+                job.space.pieces[n].reserve.push(Rect::new(p[0], p[1], q[0], q[1]));
                 return true;
             }
         }
@@ -248,12 +229,7 @@ fn place_run(job: &mut RoomJob<'_>, run: &[RunPiece]) -> bool {
 
 /// A table somewhere in the room with chairs around it facing it; at least
 /// `min_chairs` must fit or nothing is placed.
-fn table_with_chairs(
-    job: &mut RoomJob<'_>,
-    c: Category,
-    size: [f32; 3],
-    min_chairs: usize,
-) -> bool {
+fn table_with_chairs(job: &mut RoomJob<'_>, c: Category, size: [f32; 3], min_chairs: usize) -> bool {
     let clear = job.space.clear;
     let chair = [0.46, 0.46, 0.9];
     for attempt in 0..24 {
@@ -279,10 +255,7 @@ fn table_with_chairs(
             ]
         };
         let v = facing.vector();
-        let back = [
-            center[0] - v[0] * size[1] * 0.5,
-            center[1] - v[1] * size[1] * 0.5,
-        ];
+        let back = [center[0] - v[0] * size[1] * 0.5, center[1] - v[1] * size[1] * 0.5];
         let table = Piece::from_back(
             c,
             if c == Category::DiningTable {
@@ -357,12 +330,7 @@ fn dining_room(job: &mut RoomJob<'_>) -> bool {
     let mut ok = false;
     for len in [1.8, 1.6, 1.4, 1.2] {
         let size = [jitter(job.rng, len, 0.03), jitter(job.rng, 0.9, 0.05), 0.75];
-        if table_with_chairs(
-            job,
-            Category::DiningTable,
-            size,
-            4.min((len / 0.4) as usize),
-        ) {
+        if table_with_chairs(job, Category::DiningTable, size, 4.min((len / 0.4) as usize)) {
             ok = true;
             break;
         }
@@ -372,12 +340,7 @@ fn dining_room(job: &mut RoomJob<'_>) -> bool {
     }
     if job.maybe(0.5) {
         let s = job.size(Category::Cabinet, 0.15);
-        job.on_wall(
-            Category::Cabinet,
-            "sideboard",
-            [s[0] * 1.5, s[1], s[2]],
-            0.6,
-        );
+        job.on_wall(Category::Cabinet, "sideboard", [s[0] * 1.5, s[1], s[2]], 0.6);
     }
     if job.maybe(0.6) {
         job.plant();
@@ -397,8 +360,7 @@ fn bedroom(job: &mut RoomJob<'_>) -> bool {
     'bed: for &w in widths.iter().skip(start) {
         let size = [w, jitter(job.rng, 2.05, 0.02), 0.55];
         for frame in wall_spots(job.rng, &clear, w, 6) {
-            let bed = Piece::from_back(Category::Bed, "bed", size, frame.facing, frame.back)
-                .with_front(0.5);
+            let bed = Piece::from_back(Category::Bed, "bed", size, frame.facing, frame.back).with_front(0.5);
             let (hw, len) = (w * 0.5, size[1]);
             // room to get in: both sides, else one side (bed in a corner)
             let sides = [
@@ -417,13 +379,7 @@ fn bedroom(job: &mut RoomJob<'_>) -> bool {
                     for s in [1.0f32, -1.0] {
                         let ns = [0.45, 0.4, 0.55];
                         let back = f.point(s * (hw + 0.05 + ns[0] * 0.5), 0.0);
-                        let p = Piece::from_back(
-                            Category::Cabinet,
-                            "nightstand",
-                            ns,
-                            frame.facing,
-                            back,
-                        );
+                        let p = Piece::from_back(Category::Cabinet, "nightstand", ns, frame.facing, back);
                         job.space.try_place(vec![p]);
                     }
                     placed = true;
@@ -450,23 +406,13 @@ fn bedroom(job: &mut RoomJob<'_>) -> bool {
 }
 
 fn desk_with_chair(job: &mut RoomJob<'_>) -> bool {
-    let desk = [
-        job.rng.random_range(1.0..1.5f32),
-        jitter(job.rng, 0.65, 0.08),
-        0.75,
-    ];
+    let desk = [job.rng.random_range(1.0..1.5f32), jitter(job.rng, 0.65, 0.08), 0.75];
     let chair = [0.5, 0.5, 0.95];
     let clear = job.space.clear;
     for frame in wall_spots(job.rng, &clear, desk[0], 4) {
         let d = Piece::from_back(Category::Desk, "desk", desk, frame.facing, frame.back);
         let back = frame.point(0.0, desk[1] + 0.15 + chair[1]);
-        let mut c = Piece::from_back(
-            Category::Chair,
-            "desk_chair",
-            chair,
-            frame.facing.opposite(),
-            back,
-        );
+        let mut c = Piece::from_back(Category::Chair, "desk_chair", chair, frame.facing.opposite(), back);
         let behind = c.local_rect(-0.3, 0.3, -0.4, 0.0);
         c.reserve.push(behind);
         if job.space.try_place(vec![d, c]) {
@@ -484,19 +430,13 @@ fn bathroom(job: &mut RoomJob<'_>) -> bool {
     let clear = job.space.clear;
     let long = clear.width().max(clear.height());
     let tub = [jitter(job.rng, 1.7, 0.03), 0.75, 0.55];
-    let bathed = long >= tub[0] + 0.05
-        && job.rng.random_bool(0.6)
-        && job.in_corner(Category::Bathtub, "bathtub", tub);
+    let bathed = long >= tub[0] + 0.05 && job.rng.random_bool(0.6) && job.in_corner(Category::Bathtub, "bathtub", tub);
     if !bathed {
         job.in_corner(Category::Shower, "shower", [0.9, 0.9, 2.0]);
     }
     if job.maybe(0.3) {
         let s = job.size(Category::GarbageCan, 0.1);
-        job.in_corner(
-            Category::GarbageCan,
-            "bin",
-            [s[0] * 0.7, s[1] * 0.7, s[2] * 0.7],
-        );
+        job.in_corner(Category::GarbageCan, "bin", [s[0] * 0.7, s[1] * 0.7, s[2] * 0.7]);
     }
     ok
 }

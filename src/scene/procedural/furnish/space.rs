@@ -87,10 +87,7 @@ impl Frame {
     pub fn point(&self, a: f32, b: f32) -> [f32; 2] {
         let v = self.facing.vector();
         let l = self.facing.left().vector();
-        [
-            self.back[0] + l[0] * a + v[0] * b,
-            self.back[1] + l[1] * a + v[1] * b,
-        ]
+        [self.back[0] + l[0] * a + v[0] * b, self.back[1] + l[1] * a + v[1] * b]
     }
 }
 
@@ -209,12 +206,7 @@ pub struct Space {
 }
 
 impl Space {
-    pub fn new(
-        clear: Rect,
-        keepout: Vec<Rect>,
-        obstacles: Vec<Rect>,
-        seeds: Vec<[f32; 2]>,
-    ) -> Space {
+    pub fn new(clear: Rect, keepout: Vec<Rect>, obstacles: Vec<Rect>, seeds: Vec<[f32; 2]>) -> Space {
         let nx = (clear.width() / CELL).ceil().max(1.0) as usize;
         let ny = (clear.height() / CELL).ceil().max(1.0) as usize;
         Space {
@@ -255,12 +247,7 @@ impl Space {
             if !self.clear.contains(&r, 1e-4) {
                 return false;
             }
-            if self
-                .keepout
-                .iter()
-                .chain(&self.obstacles)
-                .any(|z| z.overlaps(&r, 1e-4))
-            {
+            if self.keepout.iter().chain(&self.obstacles).any(|z| z.overlaps(&r, 1e-4)) {
                 return false;
             }
             for q in self.pieces.iter().chain(group[..k].iter()) {
@@ -270,9 +257,7 @@ impl Space {
                 }
             }
             for z in &p.reserve {
-                if !self.clear.contains(z, 1e-4)
-                    || self.obstacles.iter().any(|o| o.overlaps(z, 1e-4))
-                {
+                if !self.clear.contains(z, 1e-4) || self.obstacles.iter().any(|o| o.overlaps(z, 1e-4)) {
                     return false;
                 }
                 if self
