@@ -25,14 +25,15 @@ pub fn scan_batch<'a>(b: &'a [u8], out: &mut ArenaBatch<'a>) -> Option<()> {
     // One pass over the whole body instead of one per string: invalid UTF-8
     // anywhere is an error for serde too.
     let text = std::str::from_utf8(b).ok()?;
-    if b.len() >= SPLIT_MIN_BYTES && rayon::current_num_threads() > 1 {
-        if let Some(at) = split_point(b) {
-            if scan_halves(text, at, out).is_some() {
-                return Some(());
-            }
-            out.items.clear();
-            out.config = None;
+    if b.len() >= SPLIT_MIN_BYTES
+        && rayon::current_num_threads() > 1
+        && let Some(at) = split_point(b)
+    {
+        if scan_halves(text, at, out).is_some() {
+            return Some(());
         }
+        out.items.clear();
+        out.config = None;
     }
     let mut s = Scanner::at(text, 0);
     let mut keys = s.header(&mut out.config)?;
