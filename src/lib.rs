@@ -5,7 +5,10 @@
 //! simulator -> agent <-> policy -> dataset; `reward` and `server` score what a
 //! trainer samples; `cli` is the command line over all of them.
 
+pub mod agent;
 pub mod cli;
+pub mod grid;
+pub mod policy;
 pub mod reward;
 pub mod scene;
 pub mod server;

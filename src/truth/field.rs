@@ -6,7 +6,7 @@ use crate::scene::Category;
 use std::sync::Arc;
 
 use super::graph::{DialResult, NavGraph, Packed, is_reached, packed_dist};
-use super::grid::GridGeometry;
+use crate::grid::GridGeometry;
 
 /// Metres to the nearest goal for every cell of every floor, plus which
 /// object instance that nearest goal belongs to. Built once per (scene,

@@ -18,10 +18,10 @@ use std::collections::HashMap;
 
 use crate::scene::Scene;
 
-use super::grid::GridGeometry;
 use super::layers::{BORDER_CELLS, FloorLayers};
 use super::raster::SummedArea;
 use super::stairs::StairFrame;
+use crate::grid::GridGeometry;
 
 /// Chamfer costs of a straight, diagonal and knight step.
 const COST: [u32; 3] = [21, 30, 47];

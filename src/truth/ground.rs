@@ -9,9 +9,9 @@ use super::config::{TruthConfig, TruthError};
 use super::field::DistanceField;
 use super::goals::{GoalRegion, goal_region};
 use super::graph::NavGraph;
-use super::grid::GridGeometry;
 use super::layers::{FloorLayers, build_floors};
 use super::raster::SummedArea;
+use crate::grid::GridGeometry;
 
 type FieldSlot = Arc<OnceLock<Arc<DistanceField>>>;
 

@@ -4,9 +4,9 @@ use crate::scene::{OpeningKind, RoomType, Scene};
 
 use super::config::{TruthConfig, TruthError};
 use super::graph::{MAX_LABEL, MAX_STAIRS};
-use super::grid::GridGeometry;
 use super::raster::{paint_polygon, segment_rect, squared_distance_to};
 use super::stairs::StairFrame;
+use crate::grid::GridGeometry;
 
 /// Width of the fence drawn along stair sides and stairwell edges, in cells.
 const FENCE_CELLS: f32 = 1.0;

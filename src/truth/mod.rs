@@ -13,16 +13,16 @@ mod config;
 mod field;
 mod goals;
 mod graph;
-pub mod grid;
+
 mod ground;
 mod layers;
 mod raster;
 mod stairs;
 
+pub use crate::grid::GridGeometry;
 pub use check::{CheckReport, Problem, check_scene};
 pub use config::{TruthConfig, TruthError};
 pub use field::DistanceField;
 pub use goals::GoalRegion;
-pub use grid::GridGeometry;
 pub use ground::GroundTruth;
 pub use layers::FloorLayers;

@@ -5,7 +5,7 @@
 //! share an edge (rooms meeting at a wall centre line) never both claim a cell
 //! twice and never leave a gap.
 
-use super::grid::GridGeometry;
+use crate::grid::GridGeometry;
 
 /// Call `span(row, c0, c1)` for every run of cells (inclusive columns) whose
 /// centres lie inside the polygon (even-odd rule, any orientation).

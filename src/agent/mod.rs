@@ -1,0 +1,15 @@
+//! The PIGEON agent (SPEC §6): online maps from depth, Points of Interest,
+//! memory, markers and decisions, driving a robot through [`Observation`]s in
+//! and [`Command`]s out.
+//!
+//! The agent sees only what a robot sees. It must not name ground truth or
+//! scene geometry; `tests/agent_boundary.rs` fails the build if a file here
+//! does. Its grids come from the neutral [`crate::grid`] module.
+
+pub mod config;
+pub mod decision;
+mod observation;
+
+pub use config::AgentConfig;
+pub use decision::{Candidate, Choice, Confirm, Decision, ImageSource, PoiKind, Policy, Reply, Task};
+pub use observation::{Body, CameraAxes, CameraPose, Command, Detection, Intrinsics, Mask, Observation};
