@@ -65,11 +65,7 @@ impl Intrinsics {
         let u = (col as f32 + 0.5 - self.cx) / self.fx;
         let v = (row as f32 + 0.5 - self.cy) / self.fy;
         let a = pose.axes();
-        let mut p = pose.position;
-        for k in 0..3 {
-            p[k] += depth * (a.forward[k] + a.right[k] * u + a.down[k] * v);
-        }
-        p
+        std::array::from_fn(|k| pose.position[k] + depth * (a.forward[k] + a.right[k] * u + a.down[k] * v))
     }
 }
 
