@@ -12,4 +12,4 @@ mod observation;
 
 pub use config::AgentConfig;
 pub use decision::{Candidate, Choice, Confirm, Decision, ImageSource, PoiKind, Policy, Reply, Task};
-pub use observation::{Body, CameraAxes, CameraPose, Command, Detection, Intrinsics, Mask, Observation};
+pub use observation::{Body, CameraAxes, CameraPose, Command, Detection, Intrinsics, Label, Mask, Observation};

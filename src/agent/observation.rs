@@ -177,11 +177,20 @@ impl Mask {
     }
 }
 
+/// What a detector says it sees: an object category, or stairs (a detector
+/// class of their own, as in the paper, though no object is a stair).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Label {
+    Object(Category),
+    Stairs,
+}
+
 /// One object a detector reports in an image.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Detection {
     /// What the detector thinks it is (possibly wrong: a sofa may be called a bed).
-    pub category: Category,
+    pub label: Label,
     /// Detector confidence in `[0, 1]`.
     pub confidence: f32,
     pub mask: Mask,
