@@ -1,0 +1,33 @@
+//! What a policy with ground truth may ask: the questions SPEC §7's targets
+//! are made of. The simulator's `sim::Judge` answers them from ground truth;
+//! tests answer them from small tables.
+
+use crate::agent::CameraPose;
+
+/// Ground-truth answers about candidates and views, for one episode's goal.
+pub trait Verifier {
+    /// Geodesic metres from a plan point on the floor at height `floor_z` to
+    /// the nearest goal (through stairs if need be); `None` when unreachable.
+    fn distance(&self, point: [f32; 2], floor_z: f32) -> Option<f32>;
+    /// Can a goal be reached from `point` without leaving its floor?
+    fn goal_reachable_on_floor(&self, point: [f32; 2], floor_z: f32) -> bool;
+    /// Pixels of the goal category seen from this camera pose.
+    fn goal_pixels(&self, pose: &CameraPose) -> u32;
+    /// Pixels of one view (width x height).
+    fn image_pixels(&self) -> u32;
+}
+
+impl<V: Verifier + ?Sized> Verifier for &V {
+    fn distance(&self, point: [f32; 2], floor_z: f32) -> Option<f32> {
+        (**self).distance(point, floor_z)
+    }
+    fn goal_reachable_on_floor(&self, point: [f32; 2], floor_z: f32) -> bool {
+        (**self).goal_reachable_on_floor(point, floor_z)
+    }
+    fn goal_pixels(&self, pose: &CameraPose) -> u32 {
+        (**self).goal_pixels(pose)
+    }
+    fn image_pixels(&self) -> u32 {
+        (**self).image_pixels()
+    }
+}
