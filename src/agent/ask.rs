@@ -1,0 +1,231 @@
+//! The five decisions (SPEC §7): which views to show, which markers to draw,
+//! the prompt, and what the agent does with the reply.
+
+use image::RgbImage;
+
+use super::decision::{Candidate, Choice, Confirm, Decision, ImageSource, PoiKind, Policy, Reply, Task};
+use super::markers;
+use super::navigator::Agent;
+use super::poi::{Poi, dist};
+
+/// Cells around a PoI that a stagnation review's views should cover, metres.
+const REVIEW_RADIUS: f32 = 1.5;
+
+/// Explored cells are sampled every this many cells (each way) when a floor
+/// summary asks which views cover the floor.
+const SUMMARY_CELL_STRIDE: usize = 4;
+
+impl Agent {
+    /// `frontier_select`: where to explore next. `None` when no frontier is left.
+    pub(super) fn ask_frontier_select(&mut self, policy: &mut dyn Policy) -> Option<u32> {
+        self.select(Task::FrontierSelect, PoiKind::Frontier, policy)
+    }
+
+    /// `stair_select`: which stair to take. `None` when no stair is known.
+    pub(super) fn ask_stair_select(&mut self, policy: &mut dyn Policy) -> Option<u32> {
+        self.select(Task::StairSelect, PoiKind::Stair, policy)
+    }
+
+    /// Offer the n_prox nearest PoIs of `kind` as numbered markers in the
+    /// views that show them; a lone candidate is taken without asking.
+    fn select(&mut self, task: Task, kind: PoiKind, policy: &mut dyn Policy) -> Option<u32> {
+        let (here, _) = self.here();
+        let level = self.map().level_z();
+        let map = self.map();
+        let mut pois: Vec<Poi> = self.pois.nearest(kind, self.floor, here, usize::MAX);
+        pois.retain(|p| !map.is_banned(p.point));
+        pois.truncate(self.config.n_prox);
+        match pois.len() {
+            0 => return None,
+            1 => return Some(pois[0].id),
+            _ => {}
+        }
+        let points: Vec<[f32; 3]> = pois.iter().map(|p| [p.point[0], p.point[1], level]).collect();
+        let plan = markers::choose_views(&self.memory, &points, self.config.max_views, self.config.marker_edge_margin);
+        // Number the candidates that some view shows, nearest first.
+        let shown: Vec<usize> = (0..pois.len()).filter(|&i| plan.iter().any(|v| v.shows(i))).collect();
+        if shown.len() < 2 {
+            return Some(shown.first().map_or(pois[0].id, |&i| pois[i].id));
+        }
+        let number = |i: usize| shown.iter().position(|&k| k == i).map(|k| k as u32 + 1);
+        let mut images = Vec::new();
+        let mut sources = Vec::new();
+        for view in &plan {
+            let marks: Vec<(u32, (f32, f32))> =
+                view.markers.iter().filter_map(|&(i, at)| number(i).map(|n| (n, at))).collect();
+            let mut img = self.memory.image(view.view);
+            markers::draw_markers(&mut img, &marks);
+            images.push(img);
+            sources.push(self.memory.source(view.view));
+        }
+        let candidates: Vec<Candidate> = shown
+            .iter()
+            .enumerate()
+            .map(|(k, &i)| candidate(&pois[i], k as u32 + 1, level))
+            .collect();
+        let markers: Vec<u32> = candidates.iter().map(|c| c.marker).collect();
+        let reply = self.ask(task, images, sources, candidates, None, policy);
+        let pick = self.selected(reply.choice, &markers).unwrap_or(0);
+        let chosen = &pois[shown[pick]];
+        if kind == PoiKind::Frontier {
+            // a chosen frontier PoI is walked to, then dropped (SPEC §6)
+            self.waypoint = Some(chosen.point);
+        }
+        Some(chosen.id)
+    }
+
+    /// `floor_switch`: has this floor shown enough? True sends the agent to a stair.
+    pub(super) fn ask_floor_switch(&mut self, policy: &mut dyn Policy) -> bool {
+        let step = self.step;
+        self.floors[self.floor].last_switch_question = Some(step);
+        let map = self.map();
+        let g = *map.geometry();
+        let mut cells = Vec::new();
+        for row in (0..g.height).step_by(SUMMARY_CELL_STRIDE) {
+            for col in (0..g.width).step_by(SUMMARY_CELL_STRIDE) {
+                let i = g.index(col, row);
+                if map.is_explored(i) {
+                    cells.push(i);
+                }
+            }
+        }
+        let views = self.memory.cover(map, &cells, self.config.n_floor);
+        if views.is_empty() {
+            return false;
+        }
+        let images = views.iter().map(|&v| self.memory.image(v)).collect();
+        let sources = views.iter().map(|&v| self.memory.source(v)).collect();
+        let reply = self.ask(Task::FloorSwitch, images, sources, Vec::new(), None, policy);
+        matches!(reply.choice, Choice::YesNo(true))
+    }
+
+    /// `object_confirm`: is this object the goal? The reply scales its
+    /// confidence; `active` when the agent walked up to look.
+    pub(super) fn ask_object_confirm(&mut self, object: u32, active: bool, policy: &mut dyn Policy) {
+        if self.confirmations >= self.config.t_con || (active && self.active_confirmations >= self.config.t_acon) {
+            self.objects.mark_reviewed(object);
+            return;
+        }
+        let Some(obj) = self.objects.get(object) else { return };
+        let center = obj.center;
+        let cells = obj.cells(self.map().geometry());
+        let mut views = Vec::new();
+        if active && let Some(last) = self.memory.len().checked_sub(1) {
+            views.push(last);
+        }
+        for v in self.memory.cover(self.map(), &cells, self.config.max_views) {
+            if views.len() < self.config.max_views && !views.contains(&v) {
+                views.push(v);
+            }
+        }
+        if views.is_empty() {
+            self.objects.mark_reviewed(object);
+            return;
+        }
+        self.confirmations += 1;
+        if active {
+            self.active_confirmations += 1;
+        }
+        let images = views.iter().map(|&v| self.memory.image(v)).collect();
+        let sources = views.iter().map(|&v| self.memory.source(v)).collect();
+        let (here, _) = self.here();
+        let level = self.map().level_z();
+        let spot = Candidate {
+            marker: 1,
+            kind: PoiKind::SuspectObject,
+            point: here,
+            floor_z: level,
+            stair_direction: 0,
+        };
+        let reply = self.ask(Task::ObjectConfirm, images, sources, vec![spot], Some(center), policy);
+        let answer = match reply.choice {
+            Choice::Confirm(c) => c,
+            _ => Confirm::Unconfirmed,
+        };
+        self.objects.apply_confirmation(object, answer, &self.config);
+        self.objects.mark_reviewed(object);
+        if self.objects.is_target(object, self.goal, self.config.tau_target) {
+            self.target = Some(object);
+        }
+    }
+
+    /// `stagnation_ban`: the walk to `poi` has stalled; ban it and its
+    /// surroundings? Returns whether it was banned.
+    pub(super) fn ask_stagnation_ban(&mut self, poi: &Poi, policy: &mut dyn Policy) -> bool {
+        let level = self.map().level_z();
+        let (here, _) = self.here();
+        let other = self
+            .pois
+            .iter()
+            .filter(|p| p.floor == self.floor && p.id != poi.id && p.kind != PoiKind::Stair)
+            .filter(|p| dist(p.point, poi.point) > self.config.r_ban)
+            .min_by(|a, b| dist(a.point, here).total_cmp(&dist(b.point, here)))
+            .cloned();
+        let mut candidates = vec![candidate(poi, 1, level)];
+        if let Some(o) = &other {
+            candidates.push(candidate(o, 2, level));
+        }
+        let g = *self.map().geometry();
+        let cells = super::memory::disk_cells(&g, poi.point, REVIEW_RADIUS);
+        let views = self.memory.cover(self.map(), &cells, self.config.max_views.saturating_sub(1).max(1));
+        let mut images = vec![self.map_picture(Some(poi.point), 480)];
+        let mut sources = vec![ImageSource::Map];
+        let target = [poi.point[0], poi.point[1], level];
+        for v in views {
+            let mut img = self.memory.image(v);
+            if let Some(at) = self.memory.project(v, target, self.config.marker_edge_margin) {
+                markers::draw_markers(&mut img, &[(1, at)]);
+            }
+            images.push(img);
+            sources.push(self.memory.source(v));
+        }
+        let reply = self.ask(Task::StagnationBan, images, sources, candidates, None, policy);
+        if !matches!(reply.choice, Choice::YesNo(true)) {
+            return false;
+        }
+        let floor = self.floor;
+        let r = self.config.r_ban;
+        self.floors[floor].map.ban_disk(poi.point, r);
+        self.pois.retain(|p| p.floor != floor || p.id == poi.id || dist(p.point, poi.point) > r);
+        self.pois.remove(poi.id);
+        self.stats.bans += 1;
+        true
+    }
+
+    /// Build the decision, ask the policy, count it.
+    fn ask(
+        &mut self,
+        task: Task,
+        images: Vec<RgbImage>,
+        sources: Vec<ImageSource>,
+        candidates: Vec<Candidate>,
+        object_center: Option<[f32; 3]>,
+        policy: &mut dyn Policy,
+    ) -> Reply {
+        let markers: Vec<u32> = candidates.iter().map(|c| c.marker).collect();
+        let prompt = self.prompts.render(task, self.goal, &markers, images.len());
+        let (here, _) = self.here();
+        let decision = Decision {
+            task,
+            goal: self.goal,
+            step: self.step,
+            images,
+            sources,
+            prompt,
+            candidates,
+            object_center,
+            floor_z: self.map().level_z(),
+            agent_point: here,
+        };
+        let reply = policy.decide(&decision);
+        self.count(task);
+        if reply.unreadable {
+            self.stats.unreadable += 1;
+        }
+        reply
+    }
+}
+
+fn candidate(p: &Poi, marker: u32, level: f32) -> Candidate {
+    Candidate { marker, kind: p.kind, point: p.point, floor_z: level, stair_direction: p.stair_direction }
+}

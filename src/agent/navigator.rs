@@ -1,0 +1,500 @@
+//! The agent itself: what it keeps between steps, and the walk from one
+//! Point of Interest to the next (SPEC §6).
+//!
+//! Each step, [`Agent::act`] first takes the observation in (maps, objects,
+//! memory, PoIs: `perceive.rs`), then follows its current mode to one
+//! command. Decisions (`ask.rs`) are asked only at PoIs: after the opening
+//! turn, on reaching a waypoint, when a waypoint stops being worth walking to,
+//! and when a walk stalls.
+
+use std::collections::BTreeMap;
+
+use serde::Serialize;
+
+use super::config::AgentConfig;
+use super::decision::{Choice, PoiKind, Policy, Task};
+use super::maps::FloorMap;
+use super::memory::Memory;
+use super::objects::ObjectMap;
+use super::observation::{Body, Command, Observation};
+use super::planner::{PlanStep, Planner};
+use super::poi::{Poi, PoiSet, dist};
+use super::prompts::Prompts;
+use crate::scene::Category;
+
+/// Turns of the opening full turn in place (12 x 30 degrees).
+const OPENING_TURNS: u32 = 12;
+
+/// How far the feet may be from a floor's level and still be on it, metres.
+const LEVEL_TOLERANCE: f32 = 0.3;
+
+/// Steps a floor-switch question waits before it is asked again on a floor.
+const FLOOR_SWITCH_COOLDOWN: u32 = 40;
+
+/// Steps a climb may take before the stair is given up.
+const MAX_CLIMB_STEPS: u32 = 60;
+
+/// One floor as the agent knows it.
+pub(super) struct Floor {
+    pub map: FloorMap,
+    /// Steps taken on this floor (t of the Stuck Degree).
+    pub steps: u32,
+    /// Step of the last floor-switch question here.
+    pub last_switch_question: Option<u32>,
+}
+
+/// What the agent is doing.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(super) enum Mode {
+    /// Turning in place; the count says how many turns remain.
+    Spin(u32),
+    /// Choose the next waypoint now.
+    Choose,
+    /// Walking to a PoI.
+    GoTo { poi: u32 },
+    /// At a suspect's viewpoint, turning to face it before confirming.
+    Face { object: u32, turns_left: u32 },
+    /// Walking to the target object.
+    Approach { object: u32 },
+    /// Walking up or down a stair along `heading`.
+    Climb { poi: u32, heading: f32, start_z: f32, steps: u32, last_z: f32, settled: u32 },
+    /// Stopped.
+    Done,
+}
+
+/// Why an episode ended, as the agent sees it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum AgentEnd {
+    /// Stopped next to a target object.
+    ReachedTarget,
+    /// Nothing left to explore and no target found.
+    NothingLeft,
+}
+
+/// Counters the episode record reports.
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct AgentStats {
+    /// Decisions asked, by task name.
+    pub decisions: BTreeMap<String, u32>,
+    /// Selections the policy answered 0 or with a number not offered.
+    pub unsure_selections: u32,
+    /// Replies that could not be read.
+    pub unreadable: u32,
+    /// MOVE_FORWARD commands that did not move the robot.
+    pub blocked_moves: u32,
+    /// Floors the agent has stood on.
+    pub floors_visited: u32,
+    /// PoIs banned by a stagnation review.
+    pub bans: u32,
+    pub frontier_pois_made: u32,
+    pub suspect_pois_made: u32,
+    pub stair_pois_made: u32,
+}
+
+/// The PIGEON agent: everything it has seen and decided in one episode.
+pub struct Agent {
+    pub(super) config: AgentConfig,
+    pub(super) body: Body,
+    pub(super) goal: Category,
+    pub(super) prompts: Prompts,
+    pub(super) floors: Vec<Floor>,
+    pub(super) floor: usize,
+    pub(super) objects: ObjectMap,
+    pub(super) memory: Memory,
+    pub(super) pois: PoiSet,
+    pub(super) planner: Planner,
+    pub(super) mode: Mode,
+    /// Observations taken so far (the index of the current one).
+    pub(super) step: u32,
+    /// Plan position, heading, feet height and floor after each observation.
+    pub(super) trajectory: Vec<([f32; 2], f32, f32, usize)>,
+    pub(super) last_command: Option<Command>,
+    /// Confirmations asked (t_con) and active ones (t_acon).
+    pub(super) confirmations: u32,
+    pub(super) active_confirmations: u32,
+    /// Steps walked toward the current PoI, and reviews already held for it.
+    pub(super) steps_toward: u32,
+    pub(super) reviews: u32,
+    pub(super) target: Option<u32>,
+    pub(super) stats: AgentStats,
+    pub(super) end: Option<AgentEnd>,
+    /// The plan point of the PoI last walked to (for pictures).
+    pub(super) waypoint: Option<[f32; 2]>,
+}
+
+impl Agent {
+    /// An agent for one episode looking for `goal`.
+    pub fn new(config: AgentConfig, body: Body, goal: Category, prompts: Prompts) -> Agent {
+        Agent {
+            memory: Memory::new(),
+            objects: ObjectMap::new(),
+            config,
+            body,
+            goal,
+            prompts,
+            floors: Vec::new(),
+            floor: 0,
+            pois: PoiSet::default(),
+            planner: Planner::new(),
+            mode: Mode::Spin(OPENING_TURNS),
+            step: 0,
+            trajectory: Vec::new(),
+            last_command: None,
+            confirmations: 0,
+            active_confirmations: 0,
+            steps_toward: 0,
+            reviews: 0,
+            target: None,
+            stats: AgentStats::default(),
+            end: None,
+            waypoint: None,
+        }
+    }
+
+    /// Take one observation in and say what to do next. Asks `policy` when a
+    /// decision is due. After the agent has stopped it keeps answering STOP.
+    pub fn act(&mut self, obs: &Observation, policy: &mut dyn Policy) -> Command {
+        self.perceive(obs);
+        let command = self.next_command(policy);
+        if command == Command::Stop {
+            self.mode = Mode::Done;
+        }
+        self.last_command = Some(command);
+        self.step += 1;
+        if let Some(f) = self.floors.get_mut(self.floor) {
+            f.steps += 1;
+        }
+        command
+    }
+
+    pub fn stats(&self) -> &AgentStats {
+        &self.stats
+    }
+
+    /// Why the agent stopped, once it has.
+    pub fn end(&self) -> Option<AgentEnd> {
+        self.end
+    }
+
+    pub fn goal(&self) -> Category {
+        self.goal
+    }
+
+    /// The current robot position (plan point) and heading.
+    pub(super) fn here(&self) -> ([f32; 2], f32) {
+        self.trajectory.last().map(|t| (t.0, t.1)).unwrap_or(([0.0, 0.0], 0.0))
+    }
+
+    pub(super) fn feet_z(&self) -> f32 {
+        self.trajectory.last().map(|t| t.2).unwrap_or(0.0)
+    }
+
+    pub(super) fn map(&self) -> &FloorMap {
+        &self.floors[self.floor].map
+    }
+
+    /// Follow the mode to a command; a mode that finishes hands over to the
+    /// next within the same step (a bounded number of times).
+    fn next_command(&mut self, policy: &mut dyn Policy) -> Command {
+        for _ in 0..8 {
+            match self.mode {
+                Mode::Done => return Command::Stop,
+                Mode::Spin(0) => self.mode = Mode::Choose,
+                Mode::Spin(left) => {
+                    self.mode = Mode::Spin(left - 1);
+                    return Command::TurnLeft;
+                }
+                Mode::Choose => self.choose(policy),
+                Mode::GoTo { poi } => {
+                    if let Some(c) = self.go_to(poi, policy) {
+                        return c;
+                    }
+                }
+                Mode::Face { object, turns_left } => {
+                    if let Some(c) = self.face(object, turns_left, policy) {
+                        return c;
+                    }
+                }
+                Mode::Approach { object } => {
+                    if let Some(c) = self.approach(object) {
+                        return c;
+                    }
+                }
+                Mode::Climb { .. } => {
+                    if let Some(c) = self.climb() {
+                        return c;
+                    }
+                }
+            }
+        }
+        // Every mode handed over without a command: look around, which is
+        // always safe and shows the maps something new.
+        Command::TurnLeft
+    }
+
+    /// Pick the next waypoint: the target if there is one, else a suspect's
+    /// viewpoint, else a floor switch or a frontier (decisions).
+    fn choose(&mut self, policy: &mut dyn Policy) {
+        self.waypoint = None;
+        self.steps_toward = 0;
+        self.reviews = 0;
+        if let Some(object) = self.target {
+            self.mode = Mode::Approach { object };
+            return;
+        }
+        let (here, _) = self.here();
+        if let Some(p) = self.pois.nearest(PoiKind::SuspectObject, self.floor, here, 1).first() {
+            self.mode = Mode::GoTo { poi: p.id };
+            return;
+        }
+        if self.floor_switch_due() && self.ask_floor_switch(policy) {
+            if let Some(poi) = self.ask_stair_select(policy) {
+                self.mode = Mode::GoTo { poi };
+                return;
+            }
+        }
+        if let Some(poi) = self.ask_frontier_select(policy) {
+            self.mode = Mode::GoTo { poi };
+            return;
+        }
+        // No frontier left: a stair is the only way on, else give up.
+        if let Some(poi) = self.ask_stair_select(policy) {
+            self.mode = Mode::GoTo { poi };
+            return;
+        }
+        self.end = Some(AgentEnd::NothingLeft);
+        self.mode = Mode::Done;
+    }
+
+    /// Is it time to ask whether to leave this floor (SPEC §6's two degrees)?
+    fn floor_switch_due(&self) -> bool {
+        let f = &self.floors[self.floor];
+        if self.pois.of(PoiKind::Stair, self.floor).next().is_none() {
+            return false;
+        }
+        if f.last_switch_question.is_some_and(|s| self.step < s + FLOOR_SWITCH_COOLDOWN) {
+            return false;
+        }
+        let s = f.map.explored_cells() as f32;
+        let l = f.map.frontier_cells() as f32;
+        if s <= 0.0 {
+            return false;
+        }
+        let exploration = if l > 0.0 { s / l } else { f32::INFINITY };
+        let stuck = f.steps as f32 / s;
+        exploration > self.config.alpha_exp || stuck > self.config.alpha_stuck
+    }
+
+    /// Walk toward a PoI; `None` hands over to the next mode.
+    fn go_to(&mut self, id: u32, policy: &mut dyn Policy) -> Option<Command> {
+        if self.target.is_some() {
+            self.mode = Mode::Choose;
+            return None;
+        }
+        let Some(poi) = self.pois.get(id).cloned() else {
+            // dropped (no longer a frontier): choose again
+            self.mode = Mode::Choose;
+            return None;
+        };
+        if poi.floor != self.floor {
+            self.mode = Mode::Choose;
+            return None;
+        }
+        self.waypoint = Some(poi.point);
+        let (here, yaw) = self.here();
+        let step = self.planner.next(self.map(), here, yaw, poi.point, self.config.reach_radius);
+        match step {
+            PlanStep::Reached => {
+                self.reached(poi);
+                None
+            }
+            PlanStep::Unreachable => {
+                self.pois.remove(id);
+                self.mode = Mode::Choose;
+                None
+            }
+            PlanStep::Command(c) => {
+                self.steps_toward += 1;
+                if self.steps_toward >= self.config.t_stuck * (self.reviews + 1) {
+                    self.reviews += 1;
+                    if self.ask_stagnation_ban(&poi, policy) {
+                        self.mode = Mode::Choose;
+                        return None;
+                    }
+                }
+                Some(c)
+            }
+        }
+    }
+
+    /// Arrived at a PoI: what happens depends on its kind.
+    fn reached(&mut self, poi: Poi) {
+        match poi.kind {
+            PoiKind::Frontier | PoiKind::FloorSummary => {
+                self.pois.remove(poi.id);
+                self.mode = Mode::Choose;
+            }
+            PoiKind::SuspectObject => {
+                self.pois.remove(poi.id);
+                self.mode = match poi.object {
+                    Some(object) => Mode::Face { object, turns_left: 6 },
+                    None => Mode::Choose,
+                };
+            }
+            PoiKind::Stair => {
+                self.mode = Mode::Climb {
+                    poi: poi.id,
+                    heading: poi.heading,
+                    start_z: self.feet_z(),
+                    steps: 0,
+                    last_z: self.feet_z(),
+                    settled: 0,
+                };
+            }
+        }
+    }
+
+    /// Turn to face a suspect object, then ask to confirm it.
+    fn face(&mut self, object: u32, turns_left: u32, policy: &mut dyn Policy) -> Option<Command> {
+        let Some(center) = self.objects.get(object).map(|o| o.center) else {
+            self.mode = Mode::Choose;
+            return None;
+        };
+        let (here, yaw) = self.here();
+        let want = (center[1] - here[1]).atan2(center[0] - here[0]);
+        let err = wrap(want - yaw);
+        let half_turn = self.body.turn_angle_deg.to_radians() * 0.5;
+        if err.abs() > half_turn && turns_left > 0 {
+            self.mode = Mode::Face { object, turns_left: turns_left - 1 };
+            return Some(if err > 0.0 { Command::TurnLeft } else { Command::TurnRight });
+        }
+        self.ask_object_confirm(object, true, policy);
+        self.mode = Mode::Choose;
+        None
+    }
+
+    /// Walk to the target and stop beside it.
+    fn approach(&mut self, object: u32) -> Option<Command> {
+        let Some(obj) = self.objects.get(object) else {
+            self.target = None;
+            self.mode = Mode::Choose;
+            return None;
+        };
+        let (here, yaw) = self.here();
+        let nearest = obj.nearest_point(here);
+        if dist(nearest, here) <= self.config.stop_radius {
+            self.end = Some(AgentEnd::ReachedTarget);
+            return Some(Command::Stop);
+        }
+        self.waypoint = Some(nearest);
+        let reach = (self.config.stop_radius - 0.1).max(0.2);
+        match self.planner.next(self.map(), here, yaw, nearest, reach) {
+            PlanStep::Command(c) => Some(c),
+            PlanStep::Reached => {
+                self.end = Some(AgentEnd::ReachedTarget);
+                Some(Command::Stop)
+            }
+            PlanStep::Unreachable => {
+                // the map says no way there: forget this target
+                self.objects.reject(object);
+                self.target = None;
+                self.mode = Mode::Choose;
+                None
+            }
+        }
+    }
+
+    /// Walk onto the stair and along it until the feet settle on another level.
+    fn climb(&mut self) -> Option<Command> {
+        let Mode::Climb { poi, heading, start_z, steps, last_z, settled } = self.mode else {
+            return None;
+        };
+        let z = self.feet_z();
+        let moved_level = (z - start_z).abs() > 1.0;
+        let settled = if (z - last_z).abs() < 0.01 { settled + 1 } else { 0 };
+        if moved_level && settled >= 1 {
+            self.arrive_on_level(z);
+            self.pois.remove(poi);
+            self.mode = Mode::Spin(OPENING_TURNS);
+            return None;
+        }
+        if steps >= MAX_CLIMB_STEPS {
+            // the stair did not take us anywhere: stop trying it
+            self.pois.remove(poi);
+            self.mode = Mode::Choose;
+            return None;
+        }
+        let (_, yaw) = self.here();
+        let err = wrap(heading - yaw);
+        let half_turn = self.body.turn_angle_deg.to_radians() * 0.5;
+        let blocked = self.last_command == Some(Command::MoveForward) && self.last_move_blocked();
+        let command = if err.abs() > half_turn {
+            if err > 0.0 { Command::TurnLeft } else { Command::TurnRight }
+        } else if blocked && steps % 2 == 1 {
+            // nudged by the stair's side: turn a little and try again
+            Command::TurnLeft
+        } else {
+            Command::MoveForward
+        };
+        self.mode = Mode::Climb { poi, heading, start_z, steps: steps + 1, last_z: z, settled };
+        Some(command)
+    }
+
+    /// Did the last MOVE_FORWARD leave the robot where it was?
+    pub(super) fn last_move_blocked(&self) -> bool {
+        let n = self.trajectory.len();
+        n >= 2 && dist(self.trajectory[n - 1].0, self.trajectory[n - 2].0) < 0.02
+    }
+
+    /// The feet are on a new level: find its floor, or make one.
+    pub(super) fn arrive_on_level(&mut self, z: f32) {
+        let here = self.here().0;
+        self.floor = match self.floors.iter().position(|f| (f.map.level_z() - z).abs() < LEVEL_TOLERANCE) {
+            Some(i) => i,
+            None => {
+                self.floors.push(Floor {
+                    map: FloorMap::new(z, here, &self.config),
+                    steps: 0,
+                    last_switch_question: None,
+                });
+                self.stats.floors_visited += 1;
+                self.floors.len() - 1
+            }
+        };
+        self.planner = Planner::new();
+    }
+
+    /// Count a decision of `task` in the stats.
+    pub(super) fn count(&mut self, task: Task) {
+        *self.stats.decisions.entry(task.as_str().to_string()).or_insert(0) += 1;
+    }
+
+    /// A selection reply as a candidate index, or `None` for 0 / not offered.
+    pub(super) fn selected(&mut self, choice: Choice, markers: &[u32]) -> Option<usize> {
+        match choice {
+            Choice::Select(m) if m > 0 => match markers.iter().position(|&k| k == m) {
+                Some(i) => Some(i),
+                None => {
+                    self.stats.unsure_selections += 1;
+                    None
+                }
+            },
+            _ => {
+                self.stats.unsure_selections += 1;
+                None
+            }
+        }
+    }
+
+    pub(super) fn level_tolerance() -> f32 {
+        LEVEL_TOLERANCE
+    }
+}
+
+/// Wrap an angle into (-pi, pi].
+pub(super) fn wrap(a: f32) -> f32 {
+    use std::f32::consts::{PI, TAU};
+    let w = a.rem_euclid(TAU);
+    if w > PI { w - TAU } else { w }
+}

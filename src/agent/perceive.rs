@@ -1,0 +1,184 @@
+//! One observation into the agent's state: the floor it stands on, the
+//! maps, the fused objects, the memory of views, and the PoIs these imply.
+
+use super::decision::PoiKind;
+use super::navigator::{Agent, Mode};
+use super::observation::{Command, Observation};
+use super::poi::{Poi, dist};
+
+/// Frontier PoIs closer than this to each other are one, metres.
+const FRONTIER_MERGE_RADIUS: f32 = 1.0;
+
+/// A frontier PoI still counts as frontier within this distance of one, metres.
+const FRONTIER_TOLERANCE: f32 = 0.3;
+
+/// Suspect viewpoints stand this far from the object, metres.
+const VIEWPOINT_DISTANCE: f32 = 1.0;
+
+impl Agent {
+    pub(super) fn perceive(&mut self, obs: &Observation) {
+        let pose = obs.pose;
+        let here = [pose.position[0], pose.position[1]];
+        let feet = pose.position[2] - self.body.camera_height;
+        if self.floors.is_empty() {
+            self.arrive_on_level(feet);
+        }
+        let prev = self.trajectory.last().copied();
+        self.trajectory.push((here, pose.yaw, feet, self.floor));
+        if self.last_command == Some(Command::MoveForward)
+            && let Some((p, yaw, _, _)) = prev
+            && dist(p, here) < 0.02
+        {
+            self.stats.blocked_moves += 1;
+            let step = self.body.forward_step;
+            self.floors[self.floor].map.mark_blocked_ahead(p, yaw, step);
+        }
+        self.memory.record(self.step, obs, self.map().level_z());
+        // Mapping assumes the feet are on the floor's level: on a stair they
+        // are not, and the views there would smear the maps.
+        let level = self.map().level_z();
+        if (feet - level).abs() > Self::level_tolerance() || matches!(self.mode, Mode::Climb { .. }) {
+            return;
+        }
+        let touched = self.objects.integrate(obs, self.step, level);
+        self.mark_stairs();
+        let update = {
+            let config = &self.config;
+            let body = &self.body;
+            self.floors[self.floor].map.integrate(obs.depth, &obs.intrinsics, &pose, body, config)
+        };
+        self.update_frontier_pois(&update.new_frontiers);
+        self.update_object_pois(&touched);
+        self.update_stair_pois();
+    }
+
+    /// Stair regions from the detector go into the map's stair layer, so the
+    /// planner may walk onto them.
+    fn mark_stairs(&mut self) {
+        let level = self.map().level_z();
+        let tau = self.config.tau_stair;
+        let cells: Vec<[f32; 2]> = self
+            .objects
+            .stairs(level, tau)
+            .flat_map(|id| self.objects.stair_cells(id).to_vec())
+            .collect();
+        if !cells.is_empty() {
+            self.floors[self.floor].map.mark_stair_cells(&cells);
+        }
+    }
+
+    /// New or grown frontier clusters become PoIs; PoIs whose spot is no
+    /// longer frontier are dropped.
+    fn update_frontier_pois(&mut self, fresh: &[usize]) {
+        let floor = self.floor;
+        let map = &self.floors[floor].map;
+        let points: Vec<[f32; 2]> = fresh
+            .iter()
+            .filter_map(|&i| map.frontiers().get(i))
+            .filter(|f| f.cells as usize >= self.config.min_frontier_cells)
+            .map(|f| f.point)
+            .filter(|&p| !map.is_banned(p))
+            .collect();
+        for point in points {
+            if self.pois.near(PoiKind::Frontier, floor, point, FRONTIER_MERGE_RADIUS).is_some() {
+                continue;
+            }
+            self.pois.add(Poi {
+                id: 0,
+                kind: PoiKind::Frontier,
+                point,
+                floor,
+                object: None,
+                stair_direction: 0,
+                heading: 0.0,
+                facing: 0.0,
+                created: self.step,
+            });
+            self.stats.frontier_pois_made += 1;
+        }
+        let map = &self.floors[floor].map;
+        self.pois.retain(|p| {
+            p.kind != PoiKind::Frontier || p.floor != floor || map.is_frontier(p.point, FRONTIER_TOLERANCE)
+        });
+    }
+
+    /// Objects that may be the goal get a viewpoint PoI; one that is the
+    /// goal beyond doubt becomes the target.
+    fn update_object_pois(&mut self, touched: &[u32]) {
+        let goal = self.goal;
+        for &id in touched {
+            if self.objects.is_target(id, goal, self.config.tau_target) {
+                if self.target.is_none() {
+                    self.target = Some(id);
+                }
+                continue;
+            }
+            let can_confirm = self.confirmations < self.config.t_con;
+            if !can_confirm
+                || !self.objects.is_suspect(id, goal, self.config.tau_sus)
+                || self.pois.for_object(PoiKind::SuspectObject, id).is_some()
+                || self.objects.was_reviewed(id)
+            {
+                continue;
+            }
+            let map = &self.floors[self.floor].map;
+            let geometry = *map.geometry();
+            let free = |i: usize| map.is_traversable(i);
+            let Some((point, facing)) = self.objects.viewpoint(id, &geometry, &free, VIEWPOINT_DISTANCE) else {
+                continue;
+            };
+            self.pois.add(Poi {
+                id: 0,
+                kind: PoiKind::SuspectObject,
+                point,
+                floor: self.floor,
+                object: Some(id),
+                stair_direction: 0,
+                heading: 0.0,
+                facing,
+                created: self.step,
+            });
+            self.stats.suspect_pois_made += 1;
+        }
+    }
+
+    /// The largest stair regions seen from this floor, each with a PoI where
+    /// the explored floor meets it (at most n_stair).
+    fn update_stair_pois(&mut self) {
+        let floor = self.floor;
+        let level = self.map().level_z();
+        let mut stairs: Vec<(u32, usize)> = self
+            .objects
+            .stairs(level, self.config.tau_stair)
+            .map(|id| (id, self.objects.stair_cells(id).len()))
+            .collect();
+        stairs.sort_by(|a, b| b.1.cmp(&a.1).then(a.0.cmp(&b.0)));
+        stairs.truncate(self.config.n_stair);
+        for (id, _) in stairs {
+            if self.pois.for_object(PoiKind::Stair, id).is_some() {
+                continue;
+            }
+            let cells = self.objects.stair_cells(id).to_vec();
+            let Some(center_z) = self.objects.get(id).map(|o| o.center[2]) else {
+                continue;
+            };
+            let map = &self.floors[floor].map;
+            let Some((point, heading)) = map.stair_entry(&cells, self.here().0) else {
+                continue;
+            };
+            let direction = if center_z > level + 0.25 { 1 } else { -1 };
+            self.pois.add(Poi {
+                id: 0,
+                kind: PoiKind::Stair,
+                point,
+                floor,
+                object: Some(id),
+                stair_direction: direction,
+                heading,
+                facing: heading,
+                created: self.step,
+            });
+            self.stats.stair_pois_made += 1;
+        }
+    }
+}

@@ -1,0 +1,291 @@
+//! `pigeon agent run`: drive the PIGEON agent through episodes with a
+//! built-in policy and report how it did.
+//!
+//! Output directory:
+//! - `episodes.jsonl`: one record per episode, in input order
+//!   (schemas/agent-episode.schema.json);
+//! - `summary.json`: success rate, SPL, SoftSPL, distance to goal, decisions
+//!   per task, overall, per goal category and by floor kind
+//!   (schemas/agent-summary.schema.json);
+//! - with `--pictures K`: `pictures/EPISODE/` holds, for the first K
+//!   decisions of the first episodes, the images as the policy saw them, the
+//!   prompt and reply, and the agent's map beside the true BEV map.
+
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use anyhow::{Context, Result, bail};
+use clap::{Args, Subcommand};
+use indicatif::{ProgressBar, ProgressStyle};
+use rayon::prelude::*;
+
+use crate::agent::prompts::Prompts;
+use crate::agent::{AgentConfig, Decision, Reply};
+use crate::cli::scene_input::single_scene;
+use crate::policy::PolicyKind;
+use crate::rollout::{EpisodeRecord, EpisodeSummary, NoObserver, Observer, run_episode};
+use crate::scene::Scene;
+use crate::sim::episode::{Episode, read_episodes, write_jsonl_atomically};
+use crate::sim::render::{SceneMesh, picture};
+use crate::sim::{Env, EnvConfig};
+use crate::truth::{GroundTruth, TruthConfig};
+
+#[derive(Debug, Subcommand)]
+pub enum AgentCommand {
+    /// Run episodes with a built-in policy (oracle, epsilon, random) and
+    /// write per-episode records and a summary.
+    ///
+    /// The agent sees only RGB, depth, pose and the simulated detector's
+    /// output; the policy (oracle and epsilon) answers from ground truth.
+    /// Episodes run in parallel (rayon); the output does not depend on the
+    /// thread count.
+    Run(RunArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct RunArgs {
+    /// Episodes file (JSONL, from `pigeon episodes sample`); each episode's
+    /// `scene_path` names its scene (a native scene JSON or `procedural:SEED`).
+    #[arg(long)]
+    pub episodes: PathBuf,
+    /// Which policy answers the agent's decisions.
+    #[arg(long, value_enum)]
+    pub policy: PolicyKind,
+    /// Mixed into every episode's seed, so one episodes file gives other
+    /// runs for other seeds; the same seed gives the same output.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Agent parameters as TOML (SPEC §6; schemas/agent-config.schema.json).
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Simulator settings as TOML (camera, motion, detector, success_distance).
+    #[arg(long)]
+    pub env: Option<PathBuf>,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Output directory (created if missing).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Write pictures of the first K decisions of each of the first
+    /// --picture-episodes episodes.
+    #[arg(long, default_value_t = 0)]
+    pub pictures: usize,
+    /// How many episodes (from the start of the file) get pictures.
+    #[arg(long, default_value_t = 3)]
+    pub picture_episodes: usize,
+}
+
+pub fn run(command: AgentCommand) -> Result<()> {
+    match command {
+        AgentCommand::Run(args) => run_agent(&args),
+    }
+}
+
+/// A scene with what every episode in it shares.
+struct LoadedScene {
+    scene: Arc<Scene>,
+    truth: Arc<GroundTruth>,
+    mesh: Arc<SceneMesh>,
+}
+
+fn run_agent(args: &RunArgs) -> Result<()> {
+    let episodes = read_episodes(&args.episodes)?;
+    if episodes.is_empty() {
+        bail!("{}: holds no episodes", args.episodes.display());
+    }
+    let config = match &args.config {
+        Some(p) => AgentConfig::from_toml_file(p)?,
+        None => AgentConfig::default(),
+    };
+    let prompts = match &config.prompts_dir {
+        Some(dir) => Prompts::from_dir(dir)?,
+        None => Prompts::builtin(),
+    };
+    let env_config = match &args.env {
+        Some(p) => EnvConfig::from_toml_file(p)?,
+        None => EnvConfig::default(),
+    };
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(args.threads.unwrap_or(0)).build()?;
+    std::fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
+    let scenes = pool.install(|| load_scenes(&episodes, &args.episodes))?;
+
+    let bar = progress(episodes.len() as u64);
+    let successes = AtomicUsize::new(0);
+    let done = AtomicUsize::new(0);
+    let records: Vec<EpisodeRecord> = pool.install(|| {
+        episodes
+            .par_iter()
+            .enumerate()
+            .map(|(i, episode)| {
+                let loaded = &scenes[episode_scene(episode)?];
+                let record = run_one(args, &config, &prompts, &env_config, loaded, episode, i)?;
+                let ok = successes.fetch_add(usize::from(record.metrics.success), Ordering::Relaxed)
+                    + usize::from(record.metrics.success);
+                let n = done.fetch_add(1, Ordering::Relaxed) + 1;
+                bar.set_message(format!("SR {:.2}", ok as f32 / n as f32));
+                bar.inc(1);
+                Ok(record)
+            })
+            .collect::<Result<Vec<_>>>()
+    })?;
+    bar.finish_and_clear();
+
+    write_jsonl_atomically(&args.out.join("episodes.jsonl"), records.iter())?;
+    let summary = EpisodeSummary::of(args.policy.name(), args.seed, &records);
+    let path = args.out.join("summary.json");
+    let tmp = args.out.join(".summary.json.tmp");
+    std::fs::write(&tmp, serde_json::to_string_pretty(&summary)? + "\n")
+        .with_context(|| format!("writing {}", tmp.display()))?;
+    std::fs::rename(&tmp, &path).with_context(|| format!("writing {}", path.display()))?;
+    let o = &summary.overall;
+    eprintln!(
+        "{} episodes, policy {}: success {:.3}, SPL {:.3}, SoftSPL {:.3}, {:.1} policy calls per episode -> {}",
+        o.episodes,
+        summary.policy,
+        o.success_rate,
+        o.spl,
+        o.soft_spl,
+        o.policy_calls_per_episode,
+        args.out.display()
+    );
+    Ok(())
+}
+
+fn episode_scene(episode: &Episode) -> Result<&str> {
+    episode.scene_path.as_deref().with_context(|| {
+        format!("episode {} has no scene_path: this command loads scenes by path", episode.episode_id)
+    })
+}
+
+/// Load every scene the episodes name, once each, with its ground truth and mesh.
+fn load_scenes(episodes: &[Episode], file: &Path) -> Result<HashMap<String, LoadedScene>> {
+    let mut paths: Vec<(&str, &Episode)> = Vec::new();
+    for e in episodes {
+        let p = episode_scene(e)?;
+        if !paths.iter().any(|(q, _)| *q == p) {
+            paths.push((p, e));
+        }
+    }
+    let loaded: Vec<(String, LoadedScene)> = paths
+        .par_iter()
+        .map(|&(path, first)| {
+            let what = || format!("{}: episode {} names scene '{path}'", file.display(), first.episode_id);
+            let scene = single_scene(path).and_then(|r| r.load()).with_context(what)?;
+            if scene.id != first.scene_id {
+                bail!("{}: but that file holds scene {}, not {}", what(), scene.id, first.scene_id);
+            }
+            let truth = GroundTruth::build(&scene, &TruthConfig::default()).with_context(what)?;
+            let mesh = SceneMesh::build(&scene);
+            Ok((
+                path.to_string(),
+                LoadedScene { scene: Arc::new(scene), truth: Arc::new(truth), mesh: Arc::new(mesh) },
+            ))
+        })
+        .collect::<Result<_>>()?;
+    Ok(loaded.into_iter().collect())
+}
+
+fn run_one(
+    args: &RunArgs,
+    config: &AgentConfig,
+    prompts: &Prompts,
+    env_config: &EnvConfig,
+    loaded: &LoadedScene,
+    episode: &Episode,
+    index: usize,
+) -> Result<EpisodeRecord> {
+    let mut episode = episode.clone();
+    episode.seed ^= args.seed.wrapping_mul(0x9e37_79b9_7f4a_7c15);
+    let mut env = Env::new(loaded.scene.clone(), loaded.truth.clone(), loaded.mesh.clone(), env_config)
+        .with_context(|| format!("episode {}", episode.episode_id))?;
+    let judge = env.judge();
+    let mut policy = args.policy.build(Box::new(judge), episode.seed);
+    if args.pictures > 0 && index < args.picture_episodes {
+        let dir = args.out.join("pictures").join(&episode.episode_id);
+        std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+        let mut observer = Pictures { dir, limit: args.pictures, saved: 0, loaded, pending: None, error: None };
+        let record = run_episode(&mut env, &episode, config, prompts, policy.as_mut(), &mut observer)?;
+        if let Some(e) = observer.error {
+            return Err(e);
+        }
+        Ok(record)
+    } else {
+        run_episode(&mut env, &episode, config, prompts, policy.as_mut(), &mut NoObserver)
+    }
+}
+
+/// Saves the first decisions of an episode as pictures.
+struct Pictures<'a> {
+    dir: PathBuf,
+    limit: usize,
+    saved: usize,
+    loaded: &'a LoadedScene,
+    /// The decision just answered, waiting for the agent's map after the step.
+    pending: Option<(String, Decision, Reply)>,
+    error: Option<anyhow::Error>,
+}
+
+impl Observer for Pictures<'_> {
+    fn decision(&mut self, decision: &Decision, reply: &Reply) {
+        if self.saved >= self.limit || self.error.is_some() {
+            return;
+        }
+        self.saved += 1;
+        let stem = format!("d{:02}_step{:03}_{}", self.saved, decision.step, decision.task.as_str());
+        if let Err(e) = self.save_decision(&stem, decision, reply) {
+            self.error = Some(e);
+        }
+        self.pending = Some((stem, decision.clone(), reply.clone()));
+    }
+
+    fn after_step(&mut self, agent: &crate::agent::Agent, _step: u32, _command: crate::agent::Command, _decided: bool) {
+        let Some((stem, _, _)) = self.pending.take() else { return };
+        if self.error.is_some() {
+            return;
+        }
+        let mine = agent.map_picture(None, 600);
+        let truth = crate::truth::bev::render(&self.loaded.scene, &self.loaded.truth, &crate::truth::bev::BevOptions {
+            category: Some(agent.goal()),
+            pixels_per_metre: None,
+        });
+        let result = picture::contact_sheet(
+            &[(mine, "agent's map".to_string()), (truth, "ground truth (not seen by the agent)".to_string())],
+            2,
+            600,
+        )
+        .and_then(|sheet| picture::save_png(&sheet, &self.dir.join(format!("{stem}_map.png"))));
+        if let Err(e) = result {
+            self.error = Some(e);
+        }
+    }
+}
+
+impl Pictures<'_> {
+    fn save_decision(&self, stem: &str, decision: &Decision, reply: &Reply) -> Result<()> {
+        for (k, img) in decision.images.iter().enumerate() {
+            picture::save_png(img, &self.dir.join(format!("{stem}_image{}.png", k + 1)))?;
+        }
+        let text = format!(
+            "task: {}\ngoal: {}\nstep: {}\ncandidates: {}\nreply: {}\n\n{}\n",
+            decision.task.as_str(),
+            decision.goal.name(),
+            decision.step,
+            serde_json::to_string(&decision.candidates)?,
+            serde_json::to_string(reply)?,
+            decision.prompt
+        );
+        let path = self.dir.join(format!("{stem}.txt"));
+        std::fs::write(&path, text).with_context(|| format!("writing {}", path.display()))
+    }
+}
+
+fn progress(len: u64) -> ProgressBar {
+    let bar = ProgressBar::new(len);
+    if let Ok(style) = ProgressStyle::with_template("episodes [{bar:30}] {pos}/{len} {msg} ({elapsed}, eta {eta})") {
+        bar.set_style(style);
+    }
+    bar
+}

@@ -1,0 +1,77 @@
+//! One episode, start to end: the simulator's [`Env`] gives observations,
+//! the [`Agent`] turns them into commands, asking a [`Policy`] at each
+//! decision. `pigeon agent run`, the collector and checkpoint validation all
+//! drive episodes through [`run_episode`], so the agent they measure is one
+//! and the same.
+//!
+//! This module stands between the agent and the world: it may hold ground
+//! truth (through the `Env`), the agent it drives may not.
+
+mod record;
+
+use anyhow::{Context, Result};
+
+use crate::agent::{Agent, AgentConfig, Command, Decision, Policy, Reply, prompts::Prompts};
+use crate::sim::Env;
+use crate::sim::episode::Episode;
+
+pub use record::{EpisodeRecord, EpisodeSummary, GroupSummary, SummaryFile};
+
+/// What a run may watch as it happens: every decision with its reply, and
+/// the agent after each step (for pictures).
+pub trait Observer {
+    /// A decision the policy just answered.
+    fn decision(&mut self, _decision: &Decision, _reply: &Reply) {}
+    /// The agent after the step `step` (0-based) that produced `command`.
+    fn after_step(&mut self, _agent: &Agent, _step: u32, _command: Command, _decided: bool) {}
+}
+
+/// Watches nothing.
+pub struct NoObserver;
+impl Observer for NoObserver {}
+
+/// Passes each decision to the real policy and tells the observer.
+struct Watched<'a> {
+    policy: &'a mut dyn Policy,
+    observer: &'a mut dyn Observer,
+    decided: bool,
+}
+
+impl Policy for Watched<'_> {
+    fn decide(&mut self, decision: &Decision) -> Reply {
+        let reply = self.policy.decide(decision);
+        self.observer.decision(decision, &reply);
+        self.decided = true;
+        reply
+    }
+}
+
+/// Run one episode to its end (STOP or the step limit).
+pub fn run_episode(
+    env: &mut Env,
+    episode: &Episode,
+    config: &AgentConfig,
+    prompts: &Prompts,
+    policy: &mut dyn Policy,
+    observer: &mut dyn Observer,
+) -> Result<EpisodeRecord> {
+    let started = std::time::Instant::now();
+    let mut agent = Agent::new(config.clone(), env.body(), episode.goal_category, prompts.clone());
+    let mut watched = Watched { policy, observer, decided: false };
+    let mut command = {
+        let obs = env.reset(episode).with_context(|| format!("episode {}", episode.episode_id))?;
+        agent.act(&obs, &mut watched)
+    };
+    let mut step = 0u32;
+    loop {
+        let decided = std::mem::take(&mut watched.decided);
+        watched.observer.after_step(&agent, step, command, decided);
+        step += 1;
+        env.step(command).with_context(|| format!("episode {} step {step}", episode.episode_id))?;
+        if env.ended().is_some() {
+            break;
+        }
+        command = agent.act(&env.observation(), &mut watched);
+    }
+    Ok(EpisodeRecord::new(episode, env, &agent, started.elapsed().as_secs_f64()))
+}
