@@ -8,6 +8,7 @@
 
 pub mod config;
 pub mod decision;
+pub mod memory;
 mod observation;
 
 pub use config::AgentConfig;
