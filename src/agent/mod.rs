@@ -9,6 +9,7 @@
 pub mod config;
 pub mod decision;
 pub mod memory;
+pub mod objects;
 mod observation;
 
 pub use config::AgentConfig;
