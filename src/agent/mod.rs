@@ -8,6 +8,7 @@
 
 pub mod config;
 pub mod decision;
+pub mod markers;
 pub mod memory;
 pub mod objects;
 mod observation;
