@@ -12,6 +12,7 @@ pub mod markers;
 pub mod memory;
 pub mod objects;
 mod observation;
+pub mod prompts;
 
 pub use config::AgentConfig;
 pub use decision::{Candidate, Choice, Confirm, Decision, ImageSource, PoiKind, Policy, Reply, Task};
