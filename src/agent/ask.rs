@@ -40,33 +40,22 @@ impl Agent {
             1 => return Some(pois[0].id),
             _ => {}
         }
-        let points: Vec<[f32; 3]> = pois.iter().map(|p| [p.point[0], p.point[1], level]).collect();
-        let plan = markers::choose_views(&self.memory, &points, self.config.max_views, self.config.marker_edge_margin);
-        // Number the candidates that some view shows, nearest first.
-        let shown: Vec<usize> = (0..pois.len()).filter(|&i| plan.iter().any(|v| v.shows(i))).collect();
-        if shown.len() < 2 {
-            return Some(shown.first().map_or(pois[0].id, |&i| pois[i].id));
+        let points: Vec<[f32; 3]> = pois.iter().map(|p| markers::marker_point(p.point, level)).collect();
+        let g = *map.geometry();
+        let is_obstacle = |i: usize| map.is_obstacle(i);
+        let layout =
+            markers::choose_views_for_markers(&self.memory, &g, &is_obstacle, &points, here, level, &self.config);
+        let numbered = layout.numbered();
+        if numbered.len() < 2 {
+            return Some(numbered.first().map_or(pois[0].id, |&(i, _)| pois[i].id));
         }
-        let number = |i: usize| shown.iter().position(|&k| k == i).map(|k| k as u32 + 1);
-        let mut images = Vec::new();
-        let mut sources = Vec::new();
-        for view in &plan {
-            let marks: Vec<(u32, (f32, f32))> =
-                view.markers.iter().filter_map(|&(i, at)| number(i).map(|n| (n, at))).collect();
-            let mut img = self.memory.image(view.view);
-            markers::draw_markers(&mut img, &marks);
-            images.push(img);
-            sources.push(self.memory.source(view.view));
-        }
-        let candidates: Vec<Candidate> = shown
-            .iter()
-            .enumerate()
-            .map(|(k, &i)| candidate(&pois[i], k as u32 + 1, level))
-            .collect();
+        let images = layout.draw(&self.memory);
+        let sources = layout.views.iter().map(|v| self.view_source(v.view)).collect();
+        let candidates: Vec<Candidate> = numbered.iter().map(|&(i, n)| candidate(&pois[i], n, level)).collect();
         let markers: Vec<u32> = candidates.iter().map(|c| c.marker).collect();
         let reply = self.ask(task, images, sources, candidates, None, policy);
         let pick = self.selected(reply.choice, &markers).unwrap_or(0);
-        let chosen = &pois[shown[pick]];
+        let chosen = &pois[numbered[pick].0];
         if kind == PoiKind::Frontier {
             // a chosen frontier PoI is walked to, then dropped (SPEC §6)
             self.waypoint = Some(chosen.point);
@@ -89,12 +78,12 @@ impl Agent {
                 }
             }
         }
-        let views = self.memory.cover(map, &cells, self.config.n_floor);
+        let views = self.cover(&cells, self.config.n_floor);
         if views.is_empty() {
             return false;
         }
-        let images = views.iter().map(|&v| self.memory.image(v)).collect();
-        let sources = views.iter().map(|&v| self.memory.source(v)).collect();
+        let images = views.iter().map(|&v| self.view_image(v)).collect();
+        let sources = views.iter().map(|&v| self.view_source(v)).collect();
         let reply = self.ask(Task::FloorSwitch, images, sources, Vec::new(), None, policy);
         matches!(reply.choice, Choice::YesNo(true))
     }
@@ -103,31 +92,34 @@ impl Agent {
     /// confidence; `active` when the agent walked up to look.
     pub(super) fn ask_object_confirm(&mut self, object: u32, active: bool, policy: &mut dyn Policy) {
         if self.confirmations >= self.config.t_con || (active && self.active_confirmations >= self.config.t_acon) {
-            self.objects.mark_reviewed(object);
+            self.reviewed.insert(object);
             return;
         }
         let Some(obj) = self.objects.get(object) else { return };
-        let center = obj.center;
-        let cells = obj.cells(self.map().geometry());
+        let center = obj.center();
+        let g = *self.map().geometry();
+        let mut cells: Vec<usize> = obj.footprint().iter().filter_map(|&p| g.index_of(p)).collect();
+        cells.sort_unstable();
+        cells.dedup();
         let mut views = Vec::new();
         if active && let Some(last) = self.memory.len().checked_sub(1) {
             views.push(last);
         }
-        for v in self.memory.cover(self.map(), &cells, self.config.max_views) {
+        for v in self.cover(&cells, self.config.max_views) {
             if views.len() < self.config.max_views && !views.contains(&v) {
                 views.push(v);
             }
         }
         if views.is_empty() {
-            self.objects.mark_reviewed(object);
+            self.reviewed.insert(object);
             return;
         }
         self.confirmations += 1;
         if active {
             self.active_confirmations += 1;
         }
-        let images = views.iter().map(|&v| self.memory.image(v)).collect();
-        let sources = views.iter().map(|&v| self.memory.source(v)).collect();
+        let images = views.iter().map(|&v| self.view_image(v)).collect();
+        let sources = views.iter().map(|&v| self.view_source(v)).collect();
         let (here, _) = self.here();
         let level = self.map().level_z();
         let spot = Candidate {
@@ -142,8 +134,8 @@ impl Agent {
             Choice::Confirm(c) => c,
             _ => Confirm::Unconfirmed,
         };
-        self.objects.apply_confirmation(object, answer, &self.config);
-        self.objects.mark_reviewed(object);
+        self.objects.apply_confirmation(object, self.goal, answer, &self.config);
+        self.reviewed.insert(object);
         if self.objects.is_target(object, self.goal, self.config.tau_target) {
             self.target = Some(object);
         }
@@ -167,17 +159,20 @@ impl Agent {
         }
         let g = *self.map().geometry();
         let cells = super::memory::disk_cells(&g, poi.point, REVIEW_RADIUS);
-        let views = self.memory.cover(self.map(), &cells, self.config.max_views.saturating_sub(1).max(1));
+        let views = self.cover(&cells, self.config.max_views.saturating_sub(1).max(1));
         let mut images = vec![self.map_picture(Some(poi.point), 480)];
         let mut sources = vec![ImageSource::Map];
         let target = [poi.point[0], poi.point[1], level];
         for v in views {
-            let mut img = self.memory.image(v);
-            if let Some(at) = self.memory.project(v, target, self.config.marker_edge_margin) {
+            let mut img = self.view_image(v);
+            let map = self.map();
+            let is_obstacle = |i: usize| map.is_obstacle(i);
+            let view = &self.memory.views()[v];
+            if let Some(at) = markers::shows(view, &g, &is_obstacle, target, self.config.marker_edge_margin) {
                 markers::draw_markers(&mut img, &[(1, at)]);
             }
             images.push(img);
-            sources.push(self.memory.source(v));
+            sources.push(self.view_source(v));
         }
         let reply = self.ask(Task::StagnationBan, images, sources, candidates, None, policy);
         if !matches!(reply.choice, Choice::YesNo(true)) {
@@ -203,7 +198,9 @@ impl Agent {
         policy: &mut dyn Policy,
     ) -> Reply {
         let markers: Vec<u32> = candidates.iter().map(|c| c.marker).collect();
-        let prompt = self.prompts.render(task, self.goal, &markers, images.len());
+        let labels = image_labels(&sources);
+        let label_refs: Vec<&str> = labels.iter().map(String::as_str).collect();
+        let prompt = self.prompts.render(task, self.goal, &markers, &label_refs);
         let (here, _) = self.here();
         let decision = Decision {
             task,
@@ -224,6 +221,40 @@ impl Agent {
         }
         reply
     }
+}
+
+impl Agent {
+    /// Up to `k` views of this floor whose frustums (clipped by the obstacles
+    /// as mapped now) cover most of `cells`: the memory complement.
+    fn cover(&self, cells: &[usize], k: usize) -> Vec<usize> {
+        let map = self.map();
+        let g = *map.geometry();
+        self.memory.cover(&g, &|i| map.is_obstacle(i), cells, k, map.level_z())
+    }
+
+    fn view_image(&self, v: usize) -> RgbImage {
+        self.memory.views()[v].image()
+    }
+
+    fn view_source(&self, v: usize) -> ImageSource {
+        let view = &self.memory.views()[v];
+        ImageSource::View { step: view.step, pose: view.pose }
+    }
+}
+
+/// "Map" for the agent's map, "View k" for camera views.
+fn image_labels(sources: &[ImageSource]) -> Vec<String> {
+    let mut k = 0;
+    sources
+        .iter()
+        .map(|s| match s {
+            ImageSource::Map => "Map".to_string(),
+            ImageSource::View { .. } => {
+                k += 1;
+                format!("View {k}")
+            }
+        })
+        .collect()
 }
 
 fn candidate(p: &Poi, marker: u32, level: f32) -> Candidate {

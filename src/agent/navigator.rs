@@ -7,7 +7,7 @@
 //! turn, on reaching a waypoint, when a waypoint stops being worth walking to,
 //! and when a walk stalls.
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, HashSet};
 
 use serde::Serialize;
 
@@ -121,6 +121,10 @@ pub struct Agent {
     pub(super) end: Option<AgentEnd>,
     /// The plan point of the PoI last walked to (for pictures).
     pub(super) waypoint: Option<[f32; 2]>,
+    /// Objects already put to the policy (never asked about twice).
+    pub(super) reviewed: HashSet<u32>,
+    /// Targets the map found no way to (never chosen again).
+    pub(super) unreachable: HashSet<u32>,
 }
 
 impl Agent {
@@ -149,6 +153,8 @@ impl Agent {
             stats: AgentStats::default(),
             end: None,
             waypoint: None,
+            reviewed: HashSet::new(),
+            unreachable: HashSet::new(),
         }
     }
 
@@ -357,7 +363,7 @@ impl Agent {
 
     /// Turn to face a suspect object, then ask to confirm it.
     fn face(&mut self, object: u32, turns_left: u32, policy: &mut dyn Policy) -> Option<Command> {
-        let Some(center) = self.objects.get(object).map(|o| o.center) else {
+        let Some(center) = self.objects.get(object).map(|o| o.center()) else {
             self.mode = Mode::Choose;
             return None;
         };
@@ -382,7 +388,12 @@ impl Agent {
             return None;
         };
         let (here, yaw) = self.here();
-        let nearest = obj.nearest_point(here);
+        let nearest = obj
+            .footprint()
+            .iter()
+            .copied()
+            .min_by(|a, b| dist(*a, here).total_cmp(&dist(*b, here)))
+            .unwrap_or([obj.center()[0], obj.center()[1]]);
         if dist(nearest, here) <= self.config.stop_radius {
             self.end = Some(AgentEnd::ReachedTarget);
             return Some(Command::Stop);
@@ -397,7 +408,7 @@ impl Agent {
             }
             PlanStep::Unreachable => {
                 // the map says no way there: forget this target
-                self.objects.reject(object);
+                self.unreachable.insert(object);
                 self.target = None;
                 self.mode = Mode::Choose;
                 None

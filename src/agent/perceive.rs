@@ -2,9 +2,12 @@
 //! maps, the fused objects, the memory of views, and the PoIs these imply.
 
 use super::decision::PoiKind;
+use super::objects::viewpoint;
+use super::observation::Label;
 use super::navigator::{Agent, Mode};
 use super::observation::{Command, Observation};
 use super::poi::{Poi, dist};
+use super::stairs::stair_entry;
 
 /// Frontier PoIs closer than this to each other are one, metres.
 const FRONTIER_MERGE_RADIUS: f32 = 1.0;
@@ -33,7 +36,7 @@ impl Agent {
             let step = self.body.forward_step;
             self.floors[self.floor].map.mark_blocked_ahead(p, yaw, step);
         }
-        self.memory.record(self.step, obs, self.map().level_z());
+        self.memory.record(obs, self.step, self.map().level_z());
         // Mapping assumes the feet are on the floor's level: on a stair they
         // are not, and the views there would smear the maps.
         let level = self.map().level_z();
@@ -55,16 +58,26 @@ impl Agent {
     /// Stair regions from the detector go into the map's stair layer, so the
     /// planner may walk onto them.
     fn mark_stairs(&mut self) {
-        let level = self.map().level_z();
-        let tau = self.config.tau_stair;
         let cells: Vec<[f32; 2]> = self
-            .objects
-            .stairs(level, tau)
-            .flat_map(|id| self.objects.stair_cells(id).to_vec())
+            .seen_stairs()
+            .iter()
+            .filter_map(|&id| self.objects.stair_cells(id))
+            .flat_map(|c| c.iter().copied())
             .collect();
         if !cells.is_empty() {
             self.floors[self.floor].map.mark_stair_cells(&cells);
         }
+    }
+
+    /// Stairs on this floor's level the detector is sure enough of (tau_stair).
+    pub(super) fn seen_stairs(&self) -> Vec<u32> {
+        let level = self.map().level_z();
+        let tau = self.config.tau_stair;
+        self.objects
+            .stairs()
+            .filter(|o| (o.level_z() - level).abs() < Self::level_tolerance() && o.confidence(Label::Stairs) > tau)
+            .map(|o| o.id())
+            .collect()
     }
 
     /// New or grown frontier clusters become PoIs; PoIs whose spot is no
@@ -107,6 +120,9 @@ impl Agent {
     fn update_object_pois(&mut self, touched: &[u32]) {
         let goal = self.goal;
         for &id in touched {
+            if self.unreachable.contains(&id) {
+                continue;
+            }
             if self.objects.is_target(id, goal, self.config.tau_target) {
                 if self.target.is_none() {
                     self.target = Some(id);
@@ -117,14 +133,15 @@ impl Agent {
             if !can_confirm
                 || !self.objects.is_suspect(id, goal, self.config.tau_sus)
                 || self.pois.for_object(PoiKind::SuspectObject, id).is_some()
-                || self.objects.was_reviewed(id)
+                || self.reviewed.contains(&id)
             {
                 continue;
             }
             let map = &self.floors[self.floor].map;
             let geometry = *map.geometry();
             let free = |i: usize| map.is_traversable(i);
-            let Some((point, facing)) = self.objects.viewpoint(id, &geometry, &free, VIEWPOINT_DISTANCE) else {
+            let Some(obj) = self.objects.get(id) else { continue };
+            let Some((point, facing)) = viewpoint(obj, &geometry, &free, VIEWPOINT_DISTANCE) else {
                 continue;
             };
             self.pois.add(Poi {
@@ -148,9 +165,9 @@ impl Agent {
         let floor = self.floor;
         let level = self.map().level_z();
         let mut stairs: Vec<(u32, usize)> = self
-            .objects
-            .stairs(level, self.config.tau_stair)
-            .map(|id| (id, self.objects.stair_cells(id).len()))
+            .seen_stairs()
+            .into_iter()
+            .map(|id| (id, self.objects.stair_cells(id).map_or(0, <[[f32; 2]]>::len)))
             .collect();
         stairs.sort_by(|a, b| b.1.cmp(&a.1).then(a.0.cmp(&b.0)));
         stairs.truncate(self.config.n_stair);
@@ -158,12 +175,17 @@ impl Agent {
             if self.pois.for_object(PoiKind::Stair, id).is_some() {
                 continue;
             }
-            let cells = self.objects.stair_cells(id).to_vec();
-            let Some(center_z) = self.objects.get(id).map(|o| o.center[2]) else {
-                continue;
-            };
+            let Some(obj) = self.objects.get(id) else { continue };
             let map = &self.floors[floor].map;
-            let Some((point, heading)) = map.stair_entry(&cells, self.here().0) else {
+            let g = *map.geometry();
+            // tread points with the heights the map measured there
+            let points: Vec<[f32; 3]> = obj
+                .footprint()
+                .iter()
+                .filter_map(|&p| g.index_of(p).and_then(|i| map.height(i)).map(|z| [p[0], p[1], z]))
+                .collect();
+            let center_z = obj.center()[2];
+            let Some((point, heading)) = stair_entry(map, &points, level, self.here().0) else {
                 continue;
             };
             let direction = if center_z > level + 0.25 { 1 } else { -1 };

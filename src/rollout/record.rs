@@ -83,7 +83,7 @@ pub struct GroupSummary {
 
 impl GroupSummary {
     pub fn of(records: &[&EpisodeRecord]) -> GroupSummary {
-        let metrics: Vec<EpisodeMetrics> = records.iter().map(|r| r.metrics.clone()).collect();
+        let metrics: Vec<EpisodeMetrics> = records.iter().map(|r| r.metrics).collect();
         let m = MetricsSummary::of(&metrics);
         let n = records.len().max(1) as f32;
         let mut decisions: BTreeMap<String, f32> = BTreeMap::new();
