@@ -10,6 +10,7 @@ pub mod cli;
 pub mod grid;
 pub mod policy;
 pub mod reward;
+pub mod rollout;
 pub mod scene;
 pub mod server;
 pub mod sim;

@@ -4,6 +4,7 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+pub mod agent;
 pub mod bench;
 pub mod bench_procthor;
 pub mod bench_render;
@@ -59,6 +60,9 @@ pub enum Command {
     /// Make ObjectNav episode files (start pose, goal category, seed).
     #[command(subcommand)]
     Episodes(episodes::EpisodesCommand),
+    /// The PIGEON agent: run episodes with a built-in policy, report SR and SPL.
+    #[command(subcommand)]
+    Agent(agent::AgentCommand),
     /// Simulator: render first-person frames of a scene.
     #[command(subcommand)]
     Sim(sim::SimCommand),
@@ -68,7 +72,10 @@ pub enum Command {
 /// and a non-zero exit code.
 pub fn main() -> ExitCode {
     let cli = Cli::parse();
-    init_logging(&cli.log);
+    if let Err(err) = init_logging(&cli.log) {
+        eprintln!("error: {err:#}");
+        return ExitCode::FAILURE;
+    }
     match run(cli.command) {
         Ok(()) => ExitCode::SUCCESS,
         Err(err) => {
@@ -86,15 +93,20 @@ fn run(command: Command) -> anyhow::Result<()> {
         Command::Scene(c) => scene::run(c),
         Command::Episodes(c) => episodes::run(c),
         Command::Sim(command) => sim::run(command),
+        Command::Agent(command) => agent::run(command),
     }
 }
 
-fn init_logging(filter: &str) {
-    let filter =
-        tracing_subscriber::EnvFilter::try_new(filter).unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info"));
+/// Install the log subscriber; a filter that does not parse is an error
+/// naming the bad directive, not a silent fall back to `info`.
+fn init_logging(filter: &str) -> anyhow::Result<()> {
+    let filter = tracing_subscriber::EnvFilter::builder()
+        .parse(filter)
+        .map_err(|e| anyhow::anyhow!("--log (or PIGEON_LOG) '{filter}' is not a log filter: {e}"))?;
     tracing_subscriber::fmt()
         .with_env_filter(filter)
         .with_writer(std::io::stderr)
         .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
         .init();
+    Ok(())
 }

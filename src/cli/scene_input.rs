@@ -30,7 +30,7 @@ impl SceneRef {
     /// Load (or generate) the scene.
     pub fn load(&self) -> Result<Scene> {
         match self {
-            SceneRef::File(p) => native::load(p).map_err(|e| anyhow::anyhow!("{e}")),
+            SceneRef::File(p) => Ok(native::load(p)?),
             SceneRef::Procedural(seed) => try_generate(*seed, &ProceduralConfig::default())
                 .with_context(|| format!("generating procedural:{seed}")),
         }

@@ -47,7 +47,7 @@ impl std::error::Error for ValidationError {}
 #[derive(Debug, thiserror::Error)]
 pub enum SceneError {
     /// The file could not be read or written.
-    #[error("{}: {action}: {source}", path.display())]
+    #[error("{}: {action}", path.display())]
     Io {
         path: PathBuf,
         action: &'static str,

@@ -38,7 +38,7 @@ pub struct AssetDb {
 pub enum AssetDbError {
     #[error("ProcTHOR asset database not found (tried: {tried}); {hint}", hint = ASSET_DB_HINT)]
     NotFound { tried: String },
-    #[error("{path}: cannot read the ProcTHOR asset database: {source}")]
+    #[error("{path}: cannot read the ProcTHOR asset database")]
     Io { path: PathBuf, source: std::io::Error },
     #[error("{path}: not a ProcTHOR asset database: {field}: {message}")]
     Format {
