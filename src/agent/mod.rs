@@ -8,8 +8,14 @@
 
 pub mod config;
 pub mod decision;
+pub mod frontier;
+pub mod map;
 mod observation;
+pub mod planner;
 
 pub use config::AgentConfig;
 pub use decision::{Candidate, Choice, Confirm, Decision, ImageSource, PoiKind, Policy, Reply, Task};
+pub use frontier::Frontier;
+pub use map::{CellBox, FloorMap, MapUpdate, Traversal};
 pub use observation::{Body, CameraAxes, CameraPose, Command, Detection, Intrinsics, Label, Mask, Observation};
+pub use planner::{PlanStep, Planner};
