@@ -8,12 +8,28 @@
 
 pub mod config;
 pub mod decision;
+mod ask;
+pub mod frontier;
+pub mod map;
 pub mod markers;
 pub mod memory;
+mod navigator;
 pub mod objects;
 mod observation;
+mod perceive;
+mod picture;
+pub mod planner;
+mod poi;
 pub mod prompts;
+mod stairs;
 
 pub use config::AgentConfig;
 pub use decision::{Candidate, Choice, Confirm, Decision, ImageSource, PoiKind, Policy, Reply, Task};
+pub use frontier::Frontier;
+pub use map::{CellBox, FloorMap, MapUpdate, Traversal};
+pub use navigator::{Agent, AgentEnd, AgentStats};
 pub use observation::{Body, CameraAxes, CameraPose, Command, Detection, Intrinsics, Label, Mask, Observation};
+pub use planner::{PlanStep, Planner};
+
+#[cfg(test)]
+mod tests;

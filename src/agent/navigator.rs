@@ -13,7 +13,7 @@ use serde::Serialize;
 
 use super::config::AgentConfig;
 use super::decision::{Choice, PoiKind, Policy, Task};
-use super::maps::FloorMap;
+use super::map::FloorMap;
 use super::memory::Memory;
 use super::objects::ObjectMap;
 use super::observation::{Body, Command, Observation};
@@ -63,7 +63,7 @@ pub(super) enum Mode {
 }
 
 /// Why an episode ended, as the agent sees it.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum AgentEnd {
     /// Stopped next to a target object.
@@ -140,7 +140,7 @@ impl Agent {
             floors: Vec::new(),
             floor: 0,
             pois: PoiSet::default(),
-            planner: Planner::new(),
+            planner: Planner::for_body(&body),
             mode: Mode::Spin(OPENING_TURNS),
             step: 0,
             trajectory: Vec::new(),
@@ -309,7 +309,7 @@ impl Agent {
         }
         self.waypoint = Some(poi.point);
         let (here, yaw) = self.here();
-        let step = self.planner.next(self.map(), here, yaw, poi.point, self.config.reach_radius);
+        let step = self.planner.next(&self.floors[self.floor].map, here, yaw, poi.point, self.config.reach_radius);
         match step {
             PlanStep::Reached => {
                 self.reached(poi);
@@ -400,7 +400,7 @@ impl Agent {
         }
         self.waypoint = Some(nearest);
         let reach = (self.config.stop_radius - 0.1).max(0.2);
-        match self.planner.next(self.map(), here, yaw, nearest, reach) {
+        match self.planner.next(&self.floors[self.floor].map, here, yaw, nearest, reach) {
             PlanStep::Command(c) => Some(c),
             PlanStep::Reached => {
                 self.end = Some(AgentEnd::ReachedTarget);
@@ -473,7 +473,7 @@ impl Agent {
                 self.floors.len() - 1
             }
         };
-        self.planner = Planner::new();
+        self.planner = Planner::for_body(&self.body);
     }
 
     /// Count a decision of `task` in the stats.

@@ -50,7 +50,8 @@ impl Agent {
             let body = &self.body;
             self.floors[self.floor].map.integrate(obs.depth, &obs.intrinsics, &pose, body, config)
         };
-        self.update_frontier_pois(&update.new_frontiers);
+        let _ = update;
+        self.update_frontier_pois();
         self.update_object_pois(&touched);
         self.update_stair_pois();
     }
@@ -58,14 +59,15 @@ impl Agent {
     /// Stair regions from the detector go into the map's stair layer, so the
     /// planner may walk onto them.
     fn mark_stairs(&mut self) {
-        let cells: Vec<[f32; 2]> = self
+        let g = *self.map().geometry();
+        let cells: Vec<usize> = self
             .seen_stairs()
             .iter()
             .filter_map(|&id| self.objects.stair_cells(id))
-            .flat_map(|c| c.iter().copied())
+            .flat_map(|c| c.iter().filter_map(|&p| g.index_of(p)))
             .collect();
         if !cells.is_empty() {
-            self.floors[self.floor].map.mark_stair_cells(&cells);
+            self.floors[self.floor].map.mark_stair_cells(cells);
         }
     }
 
@@ -82,13 +84,13 @@ impl Agent {
 
     /// New or grown frontier clusters become PoIs; PoIs whose spot is no
     /// longer frontier are dropped.
-    fn update_frontier_pois(&mut self, fresh: &[usize]) {
+    fn update_frontier_pois(&mut self) {
         let floor = self.floor;
         let map = &self.floors[floor].map;
-        let points: Vec<[f32; 2]> = fresh
+        let points: Vec<[f32; 2]> = map
+            .frontiers()
             .iter()
-            .filter_map(|&i| map.frontiers().get(i))
-            .filter(|f| f.cells as usize >= self.config.min_frontier_cells)
+            .filter(|f| f.touched && f.cells as usize >= self.config.min_frontier_cells)
             .map(|f| f.point)
             .filter(|&p| !map.is_banned(p))
             .collect();
@@ -139,7 +141,7 @@ impl Agent {
             }
             let map = &self.floors[self.floor].map;
             let geometry = *map.geometry();
-            let free = |i: usize| map.is_traversable(i);
+            let free = |i: usize| map.is_navigable(i);
             let Some(obj) = self.objects.get(id) else { continue };
             let Some((point, facing)) = viewpoint(obj, &geometry, &free, VIEWPOINT_DISTANCE) else {
                 continue;

@@ -113,7 +113,7 @@ impl Agent {
             draw_hollow_circle_mut(&mut img, (x as i32, y as i32), dot + 1, Rgb([0, 0, 0]));
         }
         if let Some(t) = self.target.and_then(|id| self.objects.get(id)) {
-            let (x, y) = to_px([t.center[0], t.center[1]]);
+            let (x, y) = to_px([t.center()[0], t.center()[1]]);
             draw_filled_circle_mut(&mut img, (x as i32, y as i32), dot + 3, Rgb([0, 200, 60]));
         }
         if let Some(p) = highlight {

@@ -5,7 +5,7 @@
 //! enters at the low end to go up and at the high end to go down, from an
 //! explored, traversable cell next to the stair region.
 
-use super::maps::FloorMap;
+use super::map::FloorMap;
 use super::poi::dist;
 
 /// Cells this close (in cells) to a stair point count as the stair's border.
@@ -51,7 +51,7 @@ pub fn stair_entry(map: &FloorMap, points: &[[f32; 3]], level: f32, here: [f32; 
                     continue;
                 }
                 let i = g.index(cc, rr);
-                if !map.is_explored(i) || !map.is_traversable(i) {
+                if !map.is_explored(i) || !map.is_navigable(i) {
                     continue;
                 }
                 let p = g.center(cc, rr);
