@@ -5,8 +5,8 @@ use crate::scene::Category;
 
 use std::sync::Arc;
 
-use super::graph::{DialResult, NavGraph, Packed, is_reached, packed_dist};
-use crate::grid::GridGeometry;
+use super::graph::NavGraph;
+use crate::grid::{GridGeometry, Search};
 
 /// Metres to the nearest goal for every cell of every floor, plus which
 /// object instance that nearest goal belongs to. Built once per (scene,
@@ -17,14 +17,12 @@ pub struct DistanceField {
     category: Option<Category>,
     geometry: GridGeometry,
     floors: usize,
-    /// Dial state per node (distance in cost units and the last move of its
-    /// shortest path); 0 off the navigable area, an unreached mark where no goal
-    /// can be reached. Never leaves this type: queries answer `None`.
-    state: Vec<Packed>,
-    /// Source nodes, sorted, with their labels (object index + 1).
-    sources: Vec<(u32, u32)>,
+    /// The search over the house's walking graph (distance in cost units
+    /// and the last move of each node's shortest path; sources labelled
+    /// object index + 1). Never leaves this type: queries answer `None`
+    /// off the navigable area or where no goal can be reached.
+    run: Search,
     graph: Arc<NavGraph>,
-    metres_per_unit: f32,
     object_floors: Vec<usize>,
     goal_floors: Vec<bool>,
 }
@@ -41,36 +39,28 @@ impl std::fmt::Debug for DistanceField {
 }
 
 impl DistanceField {
-    /// Wrap a Dial run. Its labels are object index + 1.
-    pub(crate) fn from_dial(
+    /// Wrap a search. Its labels are object index + 1.
+    pub(crate) fn from_search(
         category: Option<Category>,
         graph: &Arc<NavGraph>,
-        run: DialResult,
+        run: Search,
         object_floors: Vec<usize>,
         goal_floors: Vec<bool>,
     ) -> DistanceField {
         DistanceField {
             category,
             geometry: *graph.geometry(),
-            floors: graph.floors(),
-            state: run.state,
-            sources: run.sources,
+            floors: graph.layers(),
+            run,
             graph: graph.clone(),
-            metres_per_unit: graph.metres_per_unit(),
             object_floors,
             goal_floors,
         }
     }
 
-    fn state(&self, floor: usize, index: usize) -> Option<Packed> {
-        if floor >= self.floors || index >= self.geometry.len() {
-            return None;
-        }
-        Some(self.state[self.graph.node(floor, index)])
-    }
-
-    fn reached(&self, floor: usize, index: usize) -> Option<Packed> {
-        self.state(floor, index).filter(|&p| is_reached(p))
+    /// The graph node of a cell, `None` off the floors or the grid.
+    fn node(&self, floor: usize, index: usize) -> Option<usize> {
+        (floor < self.floors && index < self.geometry.len()).then(|| self.graph.node(floor, index))
     }
 
     /// The category whose goals this field measures to (`None` for a
@@ -92,13 +82,12 @@ impl DistanceField {
     /// Metres from cell `index` of `floor` to the nearest goal; `None` off the
     /// navigable area or where no goal can be reached.
     pub fn cell(&self, floor: usize, index: usize) -> Option<f32> {
-        self.reached(floor, index)
-            .map(|p| packed_dist(p) as f32 * self.metres_per_unit)
+        self.run.metres(self.node(floor, index)?)
     }
 
     /// Is cell `index` of `floor` navigable (whether or not a goal is reachable)?
     pub fn cell_navigable(&self, floor: usize, index: usize) -> bool {
-        self.state(floor, index).is_some_and(|p| p != 0)
+        self.node(floor, index).is_some_and(|n| self.run.is_navigable(n))
     }
 
     /// Metres from the cell holding plan point `p` on `floor`; no snapping.
@@ -109,11 +98,9 @@ impl DistanceField {
     /// Object index (position in `Scene::objects()`) of the goal nearest to
     /// cell `index` of `floor`.
     pub fn nearest_object(&self, floor: usize, index: usize) -> Option<usize> {
-        self.reached(floor, index)?;
-        let node = self.graph.node(floor, index);
-        let source = self.graph.source_of(&self.state, node)?;
-        let k = self.sources.binary_search_by_key(&source, |&(s, _)| s).ok()?;
-        match self.sources[k].1 {
+        let node = self.node(floor, index)?;
+        self.run.units(node)?;
+        match self.run.label_of(&self.graph, node)? {
             0 => None,
             l => Some(l as usize - 1),
         }
@@ -137,13 +124,6 @@ impl DistanceField {
 
     /// Largest finite distance over all floors (0 without any).
     pub fn max_distance(&self) -> f32 {
-        let max_units = self
-            .state
-            .iter()
-            .filter(|&&p| is_reached(p))
-            .map(|&p| packed_dist(p))
-            .max()
-            .unwrap_or(0);
-        max_units as f32 * self.metres_per_unit
+        self.run.max_units() as f32 * self.run.metres_per_unit()
     }
 }

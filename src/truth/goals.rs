@@ -3,7 +3,7 @@
 use crate::scene::{Category, Object};
 
 use super::layers::FloorLayers;
-use super::raster::SummedArea;
+use crate::grid::SummedArea;
 
 /// The goal region of one object instance: navigable cells on its floor
 /// within `goal_radius` (horizontal) of its footprint that see the footprint

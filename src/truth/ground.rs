@@ -10,8 +10,7 @@ use super::field::DistanceField;
 use super::goals::{GoalRegion, goal_region};
 use super::graph::NavGraph;
 use super::layers::{FloorLayers, build_floors};
-use super::raster::SummedArea;
-use crate::grid::GridGeometry;
+use crate::grid::{GridGeometry, SummedArea};
 
 type FieldSlot = Arc<OnceLock<Arc<DistanceField>>>;
 
@@ -153,9 +152,9 @@ impl GroundTruth {
                     .map(|&c| (self.graph.node(g.floor, c as usize) as u32, k as u32 + 1)),
             );
         }
-        let run = self.graph.dial(&sources, None);
+        let run = self.graph.search(&sources, None);
         let object_floors = self.goals.iter().map(|g| g.floor).collect();
-        DistanceField::from_dial(Some(category), &self.graph, run, object_floors, goal_floors)
+        DistanceField::from_search(Some(category), &self.graph, run, object_floors, goal_floors)
     }
 
     /// Geodesic distance (metres) from `(floor, [x, y])` to the nearest
@@ -188,9 +187,8 @@ impl GroundTruth {
         let (ti, te) = self.snap(to.0, to.1)?;
         let a = self.graph.node(from.0, fi) as u32;
         let b = self.graph.node(to.0, ti) as u32;
-        let run = self.graph.dial(&[(a, 1)], Some(b));
-        run.dist(b as usize)
-            .map(|d| d as f32 * self.graph.metres_per_unit() + fe + te)
+        let run = self.graph.search(&[(a, 1)], Some(b));
+        run.metres(b as usize).map(|d| d + fe + te)
     }
 
     /// Single-source distance field from one point (for the oracle and
@@ -198,10 +196,10 @@ impl GroundTruth {
     pub fn field_from(&self, floor: usize, p: [f32; 2]) -> Option<DistanceField> {
         let (i, _) = self.snap(floor, p)?;
         let node = self.graph.node(floor, i) as u32;
-        let run = self.graph.dial(&[(node, 1)], None);
+        let run = self.graph.search(&[(node, 1)], None);
         let mut goal_floors = vec![false; self.floors.len()];
         goal_floors[floor] = true;
-        Some(DistanceField::from_dial(
+        Some(DistanceField::from_search(
             None,
             &self.graph,
             run,
@@ -275,12 +273,12 @@ mod tests {
                         );
                     }
                 }
-                let fast = gt.graph.dial_with(&sources, None, true);
-                let full = gt.graph.dial_with(&sources, None, false);
-                for i in 0..fast.state.len() {
-                    assert_eq!(fast.dist(i), full.dist(i), "seed {seed} {cat} node {i}");
+                let fast = gt.graph.search_with(&sources, None, true);
+                let full = gt.graph.search_with(&sources, None, false);
+                for i in 0..gt.graph.node_count() {
+                    assert_eq!(fast.units(i), full.units(i), "seed {seed} {cat} node {i}");
                 }
-                compared += fast.state.len();
+                compared += gt.graph.node_count();
             }
         }
         assert!(compared > 100_000);

@@ -4,7 +4,7 @@ use crate::scene::{OpeningKind, RoomType, Scene};
 
 use super::config::{TruthConfig, TruthError};
 use super::graph::{MAX_LABEL, MAX_STAIRS};
-use super::raster::{paint_polygon, segment_rect, squared_distance_to};
+use super::raster::{paint_polygon, segment_rect};
 use super::stairs::StairFrame;
 use crate::grid::GridGeometry;
 
@@ -13,8 +13,9 @@ const FENCE_CELLS: f32 = 1.0;
 /// Depth of the no-walk band past a stair's top on its lower floor, in
 /// cells: wider than the longest grid move so no path steps off the top.
 const TOP_BAND_CELLS: f32 = 3.0;
-/// Navigable cells keep this many cells from the grid border, so distance
-/// field moves (at most two cells) never leave the grid.
+/// Navigable cells keep this many cells from the grid border: the erosion
+/// does not count the outside of the grid as blocked, and a point near the
+/// edge of the plan is never one the agent should stand on.
 pub(crate) const BORDER_CELLS: usize = 2;
 
 /// The BEV layers of one floor. Every layer is a row-major array over
@@ -393,15 +394,13 @@ fn build_floor(scene: &Scene, fi: usize, g: GridGeometry, config: &TruthConfig, 
     }
 
     // erode free space by the agent radius
-    let obstacle: Vec<bool> = (0..n)
-        .map(|i| !free[i] || walls[i] || blocking[i] || fence[i])
+    let clear: Vec<bool> = (0..n)
+        .map(|i| free[i] && !walls[i] && !blocking[i] && !fence[i])
         .collect();
-    let d2 = squared_distance_to(g.width, g.height, &obstacle);
-    let clear = config.agent_radius / cell + 0.5;
-    let clear2 = clear * clear;
-    let mut navigable: Vec<bool> = (0..n)
-        .map(|i| !obstacle[i] && d2[i] >= clear2 - 1e-3 && stairwell[i] == 0 && !top_band[i])
-        .collect();
+    let mut navigable = crate::grid::erode(&clear, &g, config.agent_radius);
+    for (i, nav) in navigable.iter_mut().enumerate() {
+        *nav = *nav && stairwell[i] == 0 && !top_band[i];
+    }
     for r in 0..g.height {
         for c in 0..g.width {
             if r < BORDER_CELLS || c < BORDER_CELLS || r + BORDER_CELLS >= g.height || c + BORDER_CELLS >= g.width {
