@@ -6,9 +6,10 @@ mod sim_motion {
     use std::f32::consts::{FRAC_PI_2, FRAC_PI_6, PI};
 
     use pigeon::scene::{Floor, Scene, SceneSource, Stair};
+    use pigeon::sim::Pose;
     use pigeon::sim::metrics::{EpisodeMetrics, MetricsConfig};
     use pigeon::sim::motion::{
-        Action, AgentState, EndReason, MotionConfig, MotionError, MotionModel, Walker, parse_actions, wrap_angle,
+        Action, EndReason, MotionConfig, MotionError, MotionModel, Walker, parse_actions, wrap_angle,
     };
     use pigeon::sim::world::NavigableMap;
 
@@ -66,7 +67,7 @@ mod sim_motion {
         (a - b).abs() < 1e-4
     }
 
-    fn run(model: &MotionModel, map: &dyn NavigableMap, start: AgentState, actions: &str) -> AgentState {
+    fn run(model: &MotionModel, map: &dyn NavigableMap, start: Pose, actions: &str) -> Pose {
         let mut w = Walker::new(model, map, start);
         for a in parse_actions(actions).unwrap() {
             w.act(a).unwrap();
@@ -274,7 +275,7 @@ mod sim_motion {
         // Goal region: x >= 3 (distance = 3 - x). Start at x = 1: d0 = 2.
         let model = MotionModel::new(&scene(vec![floor(0.0)], vec![]), MotionConfig::default()).unwrap();
         let s = model.start(&open, 0, 1.0, 0.0, 0.0).unwrap();
-        let dist = |st: &AgentState| Some((3.0 - st.x).max(0.0));
+        let dist = |st: &Pose| Some((3.0 - st.x).max(0.0));
         let mut w = Walker::new(&model, &open, s);
         for a in parse_actions("8F,S").unwrap() {
             w.act(a).unwrap();

@@ -10,9 +10,10 @@
 /// Named so `cargo test sim` selects these tests.
 mod sim_oracle {
     use pigeon::scene::procedural::{ProceduralConfig, try_generate};
+    use pigeon::sim::Pose;
     use pigeon::sim::episode::Episode;
     use pigeon::sim::metrics::{EpisodeMetrics, MetricsConfig};
-    use pigeon::sim::motion::{Action, AgentState, MotionConfig, MotionModel, Walker};
+    use pigeon::sim::motion::{Action, MotionConfig, MotionModel, Walker};
     use pigeon::sim::sampler::{CategoryBalance, SamplerConfig, SceneSampler};
     use pigeon::truth::{GroundTruth, TruthConfig};
 
@@ -20,7 +21,7 @@ mod sim_oracle {
     /// lowers the distance most, then step; STOP once inside success distance.
     fn greedy_walk(model: &MotionModel, truth: &GroundTruth, ep: &Episode) -> (EpisodeMetrics, bool) {
         let cat = ep.goal_category;
-        let dist = |s: &AgentState| truth.distance_to(cat, s.floor, [s.x, s.y]);
+        let dist = |s: &Pose| truth.distance_to(cat, s.floor, [s.x, s.y]);
         let start = model
             .start(truth, ep.start.floor, ep.start.x, ep.start.y, ep.start.yaw)
             .unwrap();
@@ -36,7 +37,7 @@ mod sim_oracle {
             }
             let mut best: Option<(i32, f32)> = None;
             for k in -5..=6 {
-                let probe = AgentState {
+                let probe = Pose {
                     yaw: s.yaw + k as f32 * turn,
                     ..s
                 };

@@ -6,7 +6,7 @@
 /// Named so `cargo test sim` selects these tests.
 mod sim_view {
     use pigeon::scene::{Category, Floor, Object, Room, RoomType, Scene, SceneSource};
-    use pigeon::sim::motion::{Action, AgentState, MotionConfig, MotionModel};
+    use pigeon::sim::motion::{Action, MotionConfig, MotionModel};
     use pigeon::sim::render::{Camera, Layers, Pose, Renderer, SceneMesh};
     use pigeon::truth::{GroundTruth, TruthConfig};
 
@@ -39,8 +39,8 @@ mod sim_view {
     }
 
     /// (pixel count, mean column, mean row) of instance 1 (the sofa).
-    fn sofa_in_view(renderer: &mut Renderer, mesh: &SceneMesh, s: &AgentState) -> (usize, f32, f32) {
-        let frame = renderer.render(mesh, &Pose::from(s), Layers::ALL);
+    fn sofa_in_view(renderer: &mut Renderer, mesh: &SceneMesh, s: &Pose) -> (usize, f32, f32) {
+        let frame = renderer.render(mesh, s, Layers::ALL);
         let (w, mut n, mut cx, mut cy) = (frame.width as usize, 0usize, 0f32, 0f32);
         for (i, &id) in frame.instance.iter().enumerate() {
             if id == 1 {

@@ -17,7 +17,7 @@ use crate::cli::scene_input::single_scene;
 use crate::scene::{Category, Scene};
 use crate::sim::episode::{Episode, read_episodes, write_jsonl_atomically};
 use crate::sim::metrics::{EpisodeMetrics, MetricsConfig};
-use crate::sim::motion::{Action, AgentState, EndReason, MotionConfig, MotionModel, Walker, parse_actions};
+use crate::sim::motion::{Action, EndReason, MotionConfig, MotionModel, Walker, parse_actions};
 use crate::sim::render::{Layers, Pose, Renderer, SceneMesh, picture};
 use crate::sim::world::NavigableMap;
 use crate::truth::{GroundTruth, TruthConfig};
@@ -78,7 +78,7 @@ pub struct WalkLogRecord {
     /// `null` on the start line.
     pub action: Option<Action>,
     #[serde(flatten)]
-    pub state: AgentState,
+    pub state: Pose,
     /// The action was a MOVE_FORWARD that was blocked (the agent stayed put).
     pub collided: bool,
     /// Set on the line of the action that ended the episode.
@@ -142,14 +142,13 @@ pub fn walk(args: &WalkArgs) -> Result<()> {
 
     let mesh = SceneMesh::build(&scene);
     let mut renderer = Renderer::new(&camera);
-    let goal_distance = |s: &AgentState| goal.map(|c| truth.distance_to(c, s.floor, [s.x, s.y]));
-    let mut frame_of = |step: u32, s: &AgentState| -> Result<Option<String>> {
+    let goal_distance = |s: &Pose| goal.map(|c| truth.distance_to(c, s.floor, [s.x, s.y]));
+    let mut frame_of = |step: u32, s: &Pose| -> Result<Option<String>> {
         if args.no_frames {
             return Ok(None);
         }
         let name = format!("frame_{step:04}.png");
-        let pose = Pose::from(s);
-        let frame = renderer.render(&mesh, &pose, Layers::RGB_DEPTH);
+        let frame = renderer.render(&mesh, s, Layers::RGB_DEPTH);
         picture::save_png(&picture::rgb_image(&frame)?, &args.out.join(&name))?;
         Ok(Some(name))
     };
@@ -311,7 +310,7 @@ fn parse_start(text: &str) -> Result<(f32, f32, f32, usize)> {
 
 /// The navigable point nearest the centroid of floor 0's first room (off
 /// stairs), searched on a 5 cm lattice out to 10 m; facing +x.
-fn default_start(scene: &Scene, map: &dyn NavigableMap, model: &MotionModel) -> Result<AgentState> {
+fn default_start(scene: &Scene, map: &dyn NavigableMap, model: &MotionModel) -> Result<Pose> {
     let room = scene
         .floors
         .first()

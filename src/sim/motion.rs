@@ -27,6 +27,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::scene::{Scene, Stair};
+use crate::sim::Pose;
 use crate::sim::world::NavigableMap;
 
 /// The agent's discrete actions. Serialised with Habitat's names.
@@ -225,44 +226,6 @@ pub enum MotionError {
     },
 }
 
-/// The agent's pose: where it stands, on which floor, and where it looks.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct AgentState {
-    pub x: f32,
-    pub y: f32,
-    /// Floor index; on a stair, the stair's lower floor (whose grid holds it).
-    pub floor: usize,
-    /// z of the walking surface under the agent (floor elevation, or the
-    /// stair's height there); the camera is `camera_height` above it.
-    pub z: f32,
-    /// Heading, radians, counter-clockwise from +x, in (-pi, pi].
-    pub yaw: f32,
-    /// Camera pitch, radians, positive looks up.
-    pub pitch: f32,
-}
-
-impl AgentState {
-    /// Position `[x, y, z]` of the agent's feet.
-    pub fn position(&self) -> [f32; 3] {
-        [self.x, self.y, self.z]
-    }
-}
-
-/// The renderer's camera pose for this state (same fields, same meaning).
-impl From<&AgentState> for crate::sim::render::Pose {
-    fn from(s: &AgentState) -> Self {
-        crate::sim::render::Pose {
-            x: s.x,
-            y: s.y,
-            floor: s.floor,
-            z: s.z,
-            yaw: s.yaw,
-            pitch: s.pitch,
-        }
-    }
-}
-
 /// Why an episode ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -378,14 +341,7 @@ impl MotionModel {
 
     /// The agent standing at `(x, y)` of `floor` (a stair footprint reached
     /// from either of its floors counts as on the stair), level, facing `yaw`.
-    pub fn start(
-        &self,
-        map: &dyn NavigableMap,
-        floor: usize,
-        x: f32,
-        y: f32,
-        yaw: f32,
-    ) -> Result<AgentState, MotionError> {
+    pub fn start(&self, map: &dyn NavigableMap, floor: usize, x: f32, y: f32, yaw: f32) -> Result<Pose, MotionError> {
         if floor >= self.elevations.len() {
             return Err(MotionError::NoSuchFloor {
                 floor,
@@ -403,7 +359,7 @@ impl MotionModel {
             .flatten()
             .find(|p| map.is_navigable(p.floor, [x, y]))
             .ok_or(MotionError::StartNotNavigable { x, y, floor })?;
-        Ok(AgentState {
+        Ok(Pose {
             x,
             y,
             floor: place.floor,
@@ -416,7 +372,7 @@ impl MotionModel {
     /// Apply one action. Returns the new state and whether the action was a
     /// blocked move (then the state is unchanged). STOP changes nothing; the
     /// caller ends the episode.
-    pub fn apply(&self, map: &dyn NavigableMap, state: &AgentState, action: Action) -> (AgentState, bool) {
+    pub fn apply(&self, map: &dyn NavigableMap, state: &Pose, action: Action) -> (Pose, bool) {
         let c = &self.config;
         let mut next = *state;
         match action {
@@ -440,7 +396,7 @@ impl MotionModel {
     }
 
     /// The forward move, or `None` when it is blocked.
-    fn forward(&self, map: &dyn NavigableMap, state: &AgentState) -> Option<AgentState> {
+    fn forward(&self, map: &dyn NavigableMap, state: &Pose) -> Option<Pose> {
         let step = self.config.forward_step;
         let (s, c) = state.yaw.sin_cos();
         let start = [state.x, state.y];
@@ -461,7 +417,7 @@ impl MotionModel {
                 .find(|n| (n.z - place.z).abs() <= self.config.max_climb && map.is_navigable(n.floor, q))?;
             place = next;
         }
-        Some(AgentState {
+        Some(Pose {
             x: end[0],
             y: end[1],
             floor: place.floor,
@@ -480,7 +436,7 @@ impl MotionModel {
 
     /// The stair the agent stands on, if any (the footprint plus the top-edge
     /// tolerance, on the stair's lower floor).
-    fn stair_under(&self, state: &AgentState) -> Option<usize> {
+    fn stair_under(&self, state: &Pose) -> Option<usize> {
         let p = [state.x, state.y];
         let tol = self.config.collision_step;
         self.stairs
@@ -588,7 +544,7 @@ pub struct StepRecord {
     pub step: u32,
     pub action: Action,
     /// The state after the action.
-    pub state: AgentState,
+    pub state: Pose,
     /// The action was a blocked MOVE_FORWARD.
     pub collided: bool,
     /// Set on the action that ended the episode.
@@ -600,7 +556,7 @@ pub struct StepRecord {
 pub struct Walker<'a> {
     model: &'a MotionModel,
     map: &'a dyn NavigableMap,
-    state: AgentState,
+    state: Pose,
     steps: u32,
     path_length: f32,
     collisions: u32,
@@ -608,7 +564,7 @@ pub struct Walker<'a> {
 }
 
 impl<'a> Walker<'a> {
-    pub fn new(model: &'a MotionModel, map: &'a dyn NavigableMap, start: AgentState) -> Walker<'a> {
+    pub fn new(model: &'a MotionModel, map: &'a dyn NavigableMap, start: Pose) -> Walker<'a> {
         Walker {
             model,
             map,
@@ -648,7 +604,7 @@ impl<'a> Walker<'a> {
         })
     }
 
-    pub fn state(&self) -> &AgentState {
+    pub fn state(&self) -> &Pose {
         &self.state
     }
 

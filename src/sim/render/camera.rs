@@ -1,4 +1,4 @@
-//! The pinhole camera and the agent pose it is mounted on.
+//! The pinhole camera and how it is mounted on the agent's [`Pose`].
 //!
 //! Camera space is right-handed with x to the right, y down and z forward
 //! along the optical axis; depth is the planar z (not the ray length), the
@@ -7,7 +7,7 @@
 use glam::Vec3;
 use serde::{Deserialize, Serialize};
 
-use crate::scene::Scene;
+pub use crate::sim::pose::Pose;
 
 /// Intrinsics and mounting of the agent's camera. `Default` is the HM3D
 /// ObjectNav setting of SPEC §5; every field can be set from TOML.
@@ -141,49 +141,6 @@ impl CameraFrame {
     #[inline]
     pub fn dir_to_camera(&self, d: Vec3) -> Vec3 {
         Vec3::new(d.dot(self.right), d.dot(self.down), d.dot(self.forward))
-    }
-}
-
-/// Where the agent stands and looks. `z` is the world z of the surface under
-/// the agent (its floor's elevation, or the stair height when on a stair), so
-/// the camera sits at `z + Camera::height_m`; `yaw` is radians CCW from +x and
-/// `pitch` radians, positive looking up (added to the camera's mounting pitch).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct Pose {
-    pub x: f32,
-    pub y: f32,
-    /// Floor index the agent is on (the lower floor while on a stair).
-    pub floor: usize,
-    pub z: f32,
-    pub yaw: f32,
-    pub pitch: f32,
-}
-
-impl Pose {
-    /// A level pose standing on `floor` at plan point `(x, y)`: `z` is the
-    /// floor's elevation, or the stair's height there when `(x, y)` lies on a
-    /// stair that starts on this floor (z rising linearly along its run).
-    /// `None` if the floor index does not exist.
-    pub fn standing(scene: &Scene, floor: usize, x: f32, y: f32, yaw: f32) -> Option<Pose> {
-        let elevation = scene.floors.get(floor)?.elevation;
-        let mut z = elevation;
-        for stair in scene.stairs.iter().filter(|s| s.lower_floor == floor) {
-            let d = stair.direction();
-            let (px, py) = (x - stair.bottom[0], y - stair.bottom[1]);
-            let along = px * d[0] + py * d[1];
-            let across = -px * d[1] + py * d[0];
-            if along >= 0.0 && along <= stair.run && across.abs() <= stair.width * 0.5 {
-                z = elevation + stair.rise * along / stair.run.max(1e-6);
-            }
-        }
-        Some(Pose {
-            x,
-            y,
-            floor,
-            z,
-            yaw,
-            pitch: 0.0,
-        })
     }
 }
 
