@@ -198,11 +198,91 @@ pub struct Stair {
     pub steps: u32,
 }
 
+/// A stair's plan frame: progress `t` (along) in the climbing direction,
+/// 0 at the bottom edge and `run` at the top edge, and lateral offset `u`
+/// (positive to the left, seen climbing). Ground truth's stair cells and
+/// fences, motion's ramp and the renderer's standing height all read this
+/// one geometry, so they cannot disagree about where a stair is.
 impl Stair {
     /// Unit vector of the climbing direction in plan.
     pub fn direction(&self) -> [f32; 2] {
         let (s, c) = self.yaw.sin_cos();
         [c, s]
+    }
+
+    /// Unit vector to the left of the climbing direction.
+    pub fn left(&self) -> [f32; 2] {
+        let d = self.direction();
+        [-d[1], d[0]]
+    }
+
+    /// Half the width: the footprint spans `u` in `[-half_width, half_width]`.
+    pub fn half_width(&self) -> f32 {
+        self.width * 0.5
+    }
+
+    /// Rise per metre of run (0 for a stair without run).
+    pub fn slope(&self) -> f32 {
+        if self.run > 0.0 { self.rise / self.run } else { 0.0 }
+    }
+
+    /// `(t, u)` of a plan point: metres along the run from the bottom edge,
+    /// and signed metres to the left of the centre line.
+    pub fn local(&self, p: [f32; 2]) -> (f32, f32) {
+        let d = self.direction();
+        let q = [p[0] - self.bottom[0], p[1] - self.bottom[1]];
+        (q[0] * d[0] + q[1] * d[1], -q[0] * d[1] + q[1] * d[0])
+    }
+
+    /// Plan point of `(t, u)`.
+    pub fn world(&self, t: f32, u: f32) -> [f32; 2] {
+        let (d, l) = (self.direction(), self.left());
+        [
+            self.bottom[0] + d[0] * t + l[0] * u,
+            self.bottom[1] + d[1] * t + l[1] * u,
+        ]
+    }
+
+    /// The plan rectangle `t0..t1` by `u0..u1`, counter-clockwise when
+    /// `t0 < t1` and `u0 < u1`.
+    pub fn rect(&self, t0: f32, t1: f32, u0: f32, u1: f32) -> [[f32; 2]; 4] {
+        [
+            self.world(t0, u0),
+            self.world(t1, u0),
+            self.world(t1, u1),
+            self.world(t0, u1),
+        ]
+    }
+
+    /// Is the plan point on the footprint (edges included)?
+    pub fn contains(&self, p: [f32; 2]) -> bool {
+        let (t, u) = self.local(p);
+        (0.0..=self.run).contains(&t) && u.abs() <= self.half_width()
+    }
+
+    /// How far up the run a plan point is, from 0 at the bottom edge to 1 at
+    /// the top edge (clamped; 1 for a stair without run).
+    pub fn progress(&self, p: [f32; 2]) -> f32 {
+        if self.run > 0.0 {
+            (self.local(p).0 / self.run).clamp(0.0, 1.0)
+        } else {
+            1.0
+        }
+    }
+
+    /// Height of the walking surface over plan point `p`, given the two
+    /// floors' elevations: it rises linearly along the run from `lower_z` to
+    /// `upper_z`, so it meets the upper floor exactly at the top edge.
+    pub fn height_at(&self, p: [f32; 2], lower_z: f32, upper_z: f32) -> f32 {
+        lower_z + (upper_z - lower_z) * self.progress(p)
+    }
+
+    /// Walking length of a plan step `(dx, dy)` taken on the stair: the part
+    /// along the climbing direction also rises.
+    pub fn step_length(&self, dx: f32, dy: f32) -> f32 {
+        let d = self.direction();
+        let rise = (dx * d[0] + dy * d[1]) * self.slope();
+        (dx * dx + dy * dy + rise * rise).sqrt()
     }
 
     /// Centre of the top edge, where the stair meets the upper floor.
@@ -212,19 +292,10 @@ impl Stair {
     }
 
     /// The four plan corners of the footprint, counter-clockwise, starting at
-    /// the bottom-right corner (seen climbing).
+    /// the bottom-right corner (seen climbing): `rect(0, run, -hw, hw)`.
     pub fn footprint(&self) -> [[f32; 2]; 4] {
-        let d = self.direction();
-        let n = [-d[1], d[0]];
-        let hw = self.width * 0.5;
-        let b = self.bottom;
-        let t = self.top();
-        [
-            [b[0] - n[0] * hw, b[1] - n[1] * hw],
-            [t[0] - n[0] * hw, t[1] - n[1] * hw],
-            [t[0] + n[0] * hw, t[1] + n[1] * hw],
-            [b[0] + n[0] * hw, b[1] + n[1] * hw],
-        ]
+        let hw = self.half_width();
+        self.rect(0.0, self.run, -hw, hw)
     }
 
     /// Walking length along the stair's centre line (slope, not plan).
@@ -267,6 +338,38 @@ mod tests {
         assert!((fp[0][0] - 1.5).abs() < 1e-5 && (fp[0][1] - 2.0).abs() < 1e-5);
         assert!((fp[2][0] - 0.5).abs() < 1e-5 && (fp[2][1] - 5.0).abs() < 1e-5);
         assert!((s.slope_length() - 13f32.sqrt()).abs() < 1e-5);
+    }
+
+    #[test]
+    fn stair_frame_round_trips_and_heights_run_from_floor_to_floor() {
+        let s = Stair {
+            id: "s".into(),
+            lower_floor: 0,
+            upper_floor: 1,
+            bottom: [1.0, 2.0],
+            yaw: 0.4,
+            width: 1.2,
+            run: 3.0,
+            rise: 2.7,
+            steps: 15,
+        };
+        let p = s.world(1.5, -0.3);
+        let (t, u) = s.local(p);
+        assert!((t - 1.5).abs() < 1e-5 && (u + 0.3).abs() < 1e-5);
+        assert!(s.contains(p) && !s.contains(s.world(1.5, 0.61)) && !s.contains(s.world(-0.01, 0.0)));
+        assert!((s.height_at(p, 0.0, 2.7) - 1.35).abs() < 1e-5);
+        assert_eq!(s.height_at(s.world(4.0, 0.0), 0.0, 2.7), 2.7);
+        assert_eq!(s.height_at(s.world(-1.0, 0.0), 0.0, 2.7), 0.0);
+        // climbing straight up the run: walked length is the slope's
+        let d = s.direction();
+        assert!((s.step_length(d[0], d[1]) - (1.0f32 + 0.81).sqrt()).abs() < 1e-5);
+        // across the run: no rise
+        let l = s.left();
+        assert!((s.step_length(l[0], l[1]) - 1.0).abs() < 1e-5);
+        assert_eq!(s.footprint(), s.rect(0.0, 3.0, -0.6, 0.6));
+        let top = s.top();
+        let w = s.world(3.0, 0.0);
+        assert!((top[0] - w[0]).abs() < 1e-6 && (top[1] - w[1]).abs() < 1e-6);
     }
 
     #[test]

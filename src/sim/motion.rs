@@ -245,59 +245,51 @@ impl std::fmt::Display for EndReason {
     }
 }
 
-/// A stair reduced to what motion needs, with floor elevations resolved.
+/// A stair with its floors' elevations resolved, and the tolerances motion
+/// adds around the stair's own geometry ([`Stair::local`], [`Stair::contains`],
+/// [`Stair::height_at`]).
 #[derive(Debug, Clone)]
 struct StairRamp {
+    stair: Stair,
     lower: usize,
     upper: usize,
-    bottom: [f32; 2],
-    dir: [f32; 2],
-    run: f32,
-    half_width: f32,
     lower_z: f32,
     upper_z: f32,
 }
 
 impl StairRamp {
-    /// (distance along the run from the bottom edge, signed lateral offset).
     fn local(&self, p: [f32; 2]) -> (f32, f32) {
-        let d = [p[0] - self.bottom[0], p[1] - self.bottom[1]];
-        let along = d[0] * self.dir[0] + d[1] * self.dir[1];
-        let lateral = -d[0] * self.dir[1] + d[1] * self.dir[0];
-        (along, lateral)
+        self.stair.local(p)
+    }
+
+    fn run(&self) -> f32 {
+        self.stair.run
     }
 
     fn contains(&self, p: [f32; 2]) -> bool {
-        let (along, lateral) = self.local(p);
-        (0.0..=self.run).contains(&along) && lateral.abs() <= self.half_width
+        self.stair.contains(p)
     }
 
     /// On the footprint, or past its top edge by at most `tol`.
     fn on_ramp(&self, p: [f32; 2], tol: f32) -> bool {
         let (along, lateral) = self.local(p);
-        (0.0..=self.run + tol).contains(&along) && lateral.abs() <= self.half_width
+        (0.0..=self.run() + tol).contains(&along) && lateral.abs() <= self.stair.half_width()
     }
 
     /// Within `tol` of the top edge, on either side, inside the stair's width.
     fn in_top_band(&self, p: [f32; 2], tol: f32) -> bool {
         let (along, lateral) = self.local(p);
-        (along - self.run).abs() <= tol && lateral.abs() <= self.half_width
+        (along - self.run()).abs() <= tol && lateral.abs() <= self.stair.half_width()
     }
 
     /// Past the top edge by more than `tol`, inside the stair's width.
     fn beyond_top(&self, p: [f32; 2], tol: f32) -> bool {
         let (along, lateral) = self.local(p);
-        along > self.run + tol && lateral.abs() <= self.half_width
+        along > self.run() + tol && lateral.abs() <= self.stair.half_width()
     }
 
     fn z_at(&self, p: [f32; 2]) -> f32 {
-        let (along, _) = self.local(p);
-        let t = if self.run > 0.0 {
-            (along / self.run).clamp(0.0, 1.0)
-        } else {
-            1.0
-        };
-        self.lower_z + (self.upper_z - self.lower_z) * t
+        self.stair.height_at(p, self.lower_z, self.upper_z)
     }
 }
 
@@ -469,7 +461,7 @@ impl MotionModel {
         // Near the top edge: the side q is on first, the other as fallback.
         let top_edge = |i: usize, s: &StairRamp| {
             let (t, _) = s.local(q);
-            if t > s.run {
+            if t > s.run() {
                 [Some(landing(s)), s.on_ramp(q, tol).then(|| on(i, s))]
             } else {
                 [Some(on(i, s)), Some(landing(s))]
@@ -516,12 +508,9 @@ fn ramp(s: &Stair, elevations: &[f32]) -> Result<StairRamp, MotionError> {
         }
     }
     Ok(StairRamp {
+        stair: s.clone(),
         lower: s.lower_floor,
         upper: s.upper_floor,
-        bottom: s.bottom,
-        dir: s.direction(),
-        run: s.run,
-        half_width: s.width * 0.5,
         lower_z: elevations[s.lower_floor],
         upper_z: elevations[s.upper_floor],
     })

@@ -39,19 +39,20 @@ impl Pose {
     }
 
     /// A level pose standing on `floor` at plan point `(x, y)`: `z` is the
-    /// floor's elevation, or the stair's height there when `(x, y)` lies on a
-    /// stair that starts on this floor (z rising linearly along its run).
-    /// `None` if the floor index does not exist.
+    /// floor's elevation, or the stair's surface height there
+    /// ([`crate::scene::Stair::height_at`], the height motion uses) when
+    /// `(x, y)` lies on a stair that starts on this floor. `None` if the
+    /// floor index does not exist.
     pub fn standing(scene: &Scene, floor: usize, x: f32, y: f32, yaw: f32) -> Option<Pose> {
         let elevation = scene.floors.get(floor)?.elevation;
         let mut z = elevation;
         for stair in scene.stairs.iter().filter(|s| s.lower_floor == floor) {
-            let d = stair.direction();
-            let (px, py) = (x - stair.bottom[0], y - stair.bottom[1]);
-            let along = px * d[0] + py * d[1];
-            let across = -px * d[1] + py * d[0];
-            if along >= 0.0 && along <= stair.run && across.abs() <= stair.width * 0.5 {
-                z = elevation + stair.rise * along / stair.run.max(1e-6);
+            if stair.contains([x, y]) {
+                let upper = scene
+                    .floors
+                    .get(stair.upper_floor)
+                    .map_or(elevation + stair.rise, |f| f.elevation);
+                z = stair.height_at([x, y], elevation, upper);
             }
         }
         Some(Pose {

@@ -14,7 +14,6 @@ use imageproc::rect::Rect;
 use crate::scene::{Category, RoomType, Scene};
 
 use super::ground::GroundTruth;
-use super::stairs::StairFrame;
 
 static FONT: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans-Bold.ttf");
 
@@ -201,7 +200,6 @@ fn draw_floor(
     }
     let nav = layers.navigable();
     let heat = field.is_some();
-    let stair_frames: Vec<StairFrame> = scene.stairs.iter().map(StairFrame::of).collect();
     let cell_at = |px: u32, py: u32| -> Option<usize> {
         let x = g.origin[0] + (px as f32 + 0.5) / ppm;
         let y = ymax - (py as f32 + 0.5) / ppm;
@@ -237,10 +235,9 @@ fn draw_floor(
             }
             let st = layers.stairs()[i];
             if st > 0 {
-                let fr = &stair_frames[st as usize - 1];
                 let s = &scene.stairs[st as usize - 1];
-                let (t, _) = fr.local([x, y]);
-                let tread = fr.run / s.steps.max(1) as f32;
+                let (t, _) = s.local([x, y]);
+                let tread = s.run / s.steps.max(1) as f32;
                 let phase = (t / tread).fract();
                 let base = if heat && nav[i] { c } else { STAIR };
                 c = if phase < 0.12 { TREAD } else { base };
@@ -348,8 +345,7 @@ fn draw_floor(
     }
 
     // stair labels
-    for (si, s) in scene.stairs.iter().enumerate() {
-        let fr = &stair_frames[si];
+    for s in &scene.stairs {
         let label = if s.lower_floor == fi {
             format!("UP to {}", s.upper_floor)
         } else if s.upper_floor == fi {
@@ -357,7 +353,7 @@ fn draw_floor(
         } else {
             continue;
         };
-        let mid = fr.world(fr.run * 0.5, 0.0);
+        let mid = s.world(s.run * 0.5, 0.0);
         let (cx, cy) = to_px(mid);
         let scale = PxScale::from(12.0);
         let (tw, th) = text_size(scale, font, &label);
@@ -370,10 +366,10 @@ fn draw_floor(
         draw_text_mut(img, TEXT, tx, ty, scale, font, &label);
         if s.lower_floor == fi {
             // arrow up the stair
-            let a = to_px(fr.world(fr.run * 0.15, 0.0));
-            let b = to_px(fr.world(fr.run * 0.85, 0.0));
-            let head_l = to_px(fr.world(fr.run * 0.85 - 0.25, 0.18));
-            let head_r = to_px(fr.world(fr.run * 0.85 - 0.25, -0.18));
+            let a = to_px(s.world(s.run * 0.15, 0.0));
+            let b = to_px(s.world(s.run * 0.85, 0.0));
+            let head_l = to_px(s.world(s.run * 0.85 - 0.25, 0.18));
+            let head_r = to_px(s.world(s.run * 0.85 - 0.25, -0.18));
             for (p, q) in [(a, b), (b, head_l), (b, head_r)] {
                 for o in [-0.5f32, 0.0, 0.5] {
                     draw_line_segment_mut(img, (p.0 + o, p.1), (q.0 + o, q.1), TREAD);

@@ -12,7 +12,6 @@ use crate::grid::{ChamferGraph, GraphBuilder, MAX_COST_CLASSES};
 use crate::scene::Scene;
 
 use super::layers::FloorLayers;
-use super::stairs::StairFrame;
 
 /// Most stairs a scene may have (each stair is one cost class).
 pub(crate) const MAX_STAIRS: usize = MAX_COST_CLASSES;
@@ -45,8 +44,7 @@ impl NavGraph {
         let mut stair_links = vec![0usize; scene.stairs.len()];
         let cell = geometry.cell;
         for (si, s) in scene.stairs.iter().enumerate() {
-            let fr = StairFrame::of(s);
-            let Some(class) = b.add_cost_class(|dx, dy| fr.step_length(dx, dy)) else {
+            let Some(class) = b.add_cost_class(|dx, dy| s.step_length(dx, dy)) else {
                 break; // layers::validate_scene refuses more stairs than classes
             };
             let lower = &floors[s.lower_floor];
@@ -56,11 +54,11 @@ impl NavGraph {
                 b.set_class(s.lower_floor, i, class);
             }
             // join the top row of steps to the landing past the top edge
-            let (run, slope) = (fr.run, fr.slope);
+            let (run, slope) = (s.run, s.slope());
             let reach = 2.5 * cell;
             for i in (0..geometry.len()).filter(|&i| on_steps(i)) {
                 let p = geometry.center_of_index(i);
-                let (t, _) = fr.local(p);
+                let (t, _) = s.local(p);
                 if t < run - 2.0 * cell {
                     continue;
                 }
@@ -76,7 +74,7 @@ impl NavGraph {
                             continue;
                         }
                         let q = geometry.center(c, r);
-                        let (tq, _) = fr.local(q);
+                        let (tq, _) = s.local(q);
                         let plan = ((q[0] - p[0]).powi(2) + (q[1] - p[1]).powi(2)).sqrt();
                         if tq < run || plan > reach {
                             continue;

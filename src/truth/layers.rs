@@ -5,7 +5,6 @@ use crate::scene::{OpeningKind, RoomType, Scene};
 use super::config::{TruthConfig, TruthError};
 use super::graph::{MAX_LABEL, MAX_STAIRS};
 use super::raster::{paint_polygon, segment_rect};
-use super::stairs::StairFrame;
 use crate::grid::GridGeometry;
 
 /// Width of the fence drawn along stair sides and stairwell edges, in cells.
@@ -349,25 +348,24 @@ fn build_floor(scene: &Scene, fi: usize, g: GridGeometry, config: &TruthConfig, 
     let mut top_band = vec![false; n];
     let fw = FENCE_CELLS * cell;
     for (si, s) in scene.stairs.iter().enumerate() {
-        let fr = StairFrame::of(s);
-        let (run, hw) = (fr.run, fr.half_width);
+        let (run, hw) = (s.run, s.half_width());
         if s.lower_floor == fi {
             paint_polygon(&g, &s.footprint(), &mut stairs, si as u16 + 1);
-            paint_polygon(&g, &fr.rect(0.0, run, hw, hw + fw), &mut fence, true);
-            paint_polygon(&g, &fr.rect(0.0, run, -hw - fw, -hw), &mut fence, true);
+            paint_polygon(&g, &s.rect(0.0, run, hw, hw + fw), &mut fence, true);
+            paint_polygon(&g, &s.rect(0.0, run, -hw - fw, -hw), &mut fence, true);
             let band = TOP_BAND_CELLS * cell;
             paint_polygon(
                 &g,
-                &fr.rect(run, run + band, -hw - 2.0 * fw, hw + 2.0 * fw),
+                &s.rect(run, run + band, -hw - 2.0 * fw, hw + 2.0 * fw),
                 &mut top_band,
                 true,
             );
         }
         if s.upper_floor == fi {
             paint_polygon(&g, &s.footprint(), &mut stairwell, si as u16 + 1);
-            paint_polygon(&g, &fr.rect(0.0, run, hw - fw, hw), &mut fence, true);
-            paint_polygon(&g, &fr.rect(0.0, run, -hw, -hw + fw), &mut fence, true);
-            paint_polygon(&g, &fr.rect(0.0, fw, -hw, hw), &mut fence, true);
+            paint_polygon(&g, &s.rect(0.0, run, hw - fw, hw), &mut fence, true);
+            paint_polygon(&g, &s.rect(0.0, run, -hw, -hw + fw), &mut fence, true);
+            paint_polygon(&g, &s.rect(0.0, fw, -hw, hw), &mut fence, true);
         }
     }
     for i in 0..n {

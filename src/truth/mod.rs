@@ -17,7 +17,6 @@ mod graph;
 mod ground;
 mod layers;
 mod raster;
-mod stairs;
 
 pub use crate::grid::GridGeometry;
 pub use check::{CheckReport, Problem, check_scene};
