@@ -1,7 +1,9 @@
-//! The simulator (SPEC §5): the agent's eyes (`render`) and legs
-//! (`motion`), the one [`Pose`] both use, the episodes it runs (`episode`, `sampler`), the metrics that
-//! score them (`metrics`) and what it asks of ground truth (`world`).
+//! The simulator (SPEC §5): the agent's eyes (`render`), legs (`motion`)
+//! and object detector (`detector`), the one [`Pose`] they share, the
+//! episodes it runs (`episode`, `sampler`), the metrics that score them
+//! (`metrics`) and what it asks of ground truth (`world`).
 
+pub mod detector;
 pub mod episode;
 pub mod metrics;
 pub mod motion;
@@ -10,4 +12,5 @@ pub mod render;
 pub mod sampler;
 pub mod world;
 
+pub use detector::{Detector, DetectorConfig};
 pub use pose::Pose;

@@ -28,6 +28,12 @@ pub struct Camera {
     pub near: f32,
     /// Far distance (planar), metres: triangles wholly beyond it are skipped.
     pub far: f32,
+    /// Closest depth the simulated depth sensor reads, metres (positive, so
+    /// 0 can mean "no reading"); nearer surfaces read 0. The renderer's own
+    /// depth stays raw.
+    pub depth_min: f32,
+    /// Farthest depth the sensor reads, metres; farther surfaces read 0.
+    pub depth_max: f32,
 }
 
 impl Default for Camera {
@@ -40,6 +46,8 @@ impl Default for Camera {
             pitch_deg: 0.0,
             near: 0.05,
             far: 100.0,
+            depth_min: 0.5,
+            depth_max: 5.0,
         }
     }
 }
@@ -61,6 +69,12 @@ impl Camera {
             return Err(format!(
                 "camera needs 0 < near < far, got near {} far {}",
                 self.near, self.far
+            ));
+        }
+        if !(self.depth_min.is_finite() && self.depth_min > 0.0 && self.depth_max > self.depth_min) {
+            return Err(format!(
+                "camera needs 0 < depth_min < depth_max (0 means no reading), got depth_min {} depth_max {}",
+                self.depth_min, self.depth_max
             ));
         }
         if !self.height_m.is_finite() || !self.pitch_deg.is_finite() {

@@ -2,33 +2,54 @@
 
 use std::collections::HashMap;
 
-/// Which images a render produces. Depth and instance ids come from the same
-/// z-buffer; asking only for depth skips colour and id writes entirely.
+/// Which images a render produces. Depth, instance ids and stair ids come
+/// from the same z-buffer; asking only for depth skips colour and id writes
+/// entirely.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Layers {
     pub rgb: bool,
     pub depth: bool,
     pub instance: bool,
+    /// Stair ids: which stair's steps each pixel sees.
+    pub stairs: bool,
 }
 
 impl Layers {
-    /// RGB, depth and instance ids.
+    /// RGB, depth and instance ids (no stair ids).
     pub const ALL: Layers = Layers {
         rgb: true,
         depth: true,
         instance: true,
+        stairs: false,
+    };
+    /// Every layer: RGB, depth, instance ids and stair ids, what the
+    /// environment renders each step for the agent and its simulated detector.
+    pub const SENSORS: Layers = Layers {
+        rgb: true,
+        depth: true,
+        instance: true,
+        stairs: true,
     };
     /// Depth only (the agent's mapping input; the fastest mode).
     pub const DEPTH: Layers = Layers {
         rgb: false,
         depth: true,
         instance: false,
+        stairs: false,
     };
     /// RGB and depth, what the agent itself sees.
     pub const RGB_DEPTH: Layers = Layers {
         rgb: true,
         depth: true,
         instance: false,
+        stairs: false,
+    };
+    /// Instance ids only (counting what is in view).
+    pub const INSTANCE: Layers = Layers {
+        rgb: false,
+        depth: false,
+        instance: true,
+        stairs: false,
     };
 }
 
@@ -46,8 +67,12 @@ pub struct FrameRef<'a> {
     /// sensor's 0.5-5.0 m range, which is the consumer's job.
     pub depth: &'a [f32],
     /// Instance id per pixel: 1-based position of the object in
-    /// `Scene::objects()`, 0 for structure or nothing.
+    /// `Scene::objects()`, 0 for structure or nothing. Stairs are structure
+    /// here (0): their ids are a layer of their own.
     pub instance: &'a [u32],
+    /// Stair id per pixel: 1-based index into `Scene::stairs` of the stair
+    /// whose steps the pixel sees, 0 elsewhere (stairwell walls included).
+    pub stairs: &'a [u16],
 }
 
 /// Exact pixel count of every object id in an instance image (id 0, the

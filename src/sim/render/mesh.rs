@@ -47,12 +47,17 @@ pub struct SceneMesh {
     /// little-endian RGB0 and instance id, looked up after the raster pass.
     pub(crate) colour_lut: Vec<u32>,
     pub(crate) instance_lut: Vec<u32>,
+    /// Per triangle, then one more for "nothing hit": stair index + 1 for a
+    /// stair's steps, 0 for everything else.
+    pub(crate) stair_lut: Vec<u16>,
+    stairs: usize,
 }
 
 impl SceneMesh {
     /// Build the mesh: structure (floors, ceilings, walls with openings, door
     /// and window frames, stairs, the ground outside) with instance id 0, and
     /// every object with its 1-based position in `Scene::objects()` order.
+    /// A stair's steps also carry its 1-based stair id (the stair layer).
     pub fn build(scene: &Scene) -> SceneMesh {
         let mut b = MeshBuilder::default();
         structure::add_structure(&mut b, scene);
@@ -61,7 +66,7 @@ impl SceneMesh {
             shapes::add_object(&mut b, object, i as u32 + 1);
             b.end();
         }
-        let mut mesh = b.mesh;
+        let mut mesh = std::mem::take(&mut b.mesh);
         mesh.colour_lut = mesh
             .triangles
             .iter()
@@ -70,7 +75,17 @@ impl SceneMesh {
         let bg = palette::BACKGROUND;
         mesh.colour_lut.push(u32::from_le_bytes([bg[0], bg[1], bg[2], 0]));
         mesh.instance_lut = mesh.triangles.iter().map(|t| t.instance).chain([0]).collect();
+        mesh.stair_lut = vec![0; mesh.triangles.len() + 1];
+        for (range, id) in std::mem::take(&mut b.stair_spans) {
+            mesh.stair_lut[range.start as usize..range.end as usize].fill(id);
+        }
+        mesh.stairs = scene.stairs.len();
         mesh
+    }
+
+    /// Number of stairs the mesh was built with (stair ids are `1..=count`).
+    pub fn stair_count(&self) -> usize {
+        self.stairs
     }
 
     /// Number of triangles.
@@ -112,6 +127,8 @@ pub(crate) struct Obb {
 pub(crate) struct MeshBuilder {
     pub mesh: SceneMesh,
     chunk_start: Option<(u32, u32)>,
+    /// Triangle ranges of each stair's steps with its 1-based stair id.
+    stair_spans: Vec<(Range<u32>, u16)>,
 }
 
 impl MeshBuilder {
@@ -142,6 +159,17 @@ impl MeshBuilder {
             verts: v0..v1,
             tris: t0..t1,
         });
+    }
+
+    /// Number of triangles added so far.
+    pub fn triangle_count(&self) -> u32 {
+        self.mesh.triangles.len() as u32
+    }
+
+    /// The triangles added since `from` are stair `index`'s steps.
+    pub fn mark_stair(&mut self, from: u32, index: usize) {
+        let id = u16::try_from(index + 1).unwrap_or(u16::MAX);
+        self.stair_spans.push((from..self.triangle_count(), id));
     }
 
     fn vertex(&mut self, p: Vec3) -> u32 {

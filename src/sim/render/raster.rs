@@ -27,6 +27,9 @@ pub struct Renderer {
     depth: Vec<f32>,
     rgb: Vec<u8>,
     instance: Vec<u32>,
+    stairs: Vec<u16>,
+    /// The layers the last render produced (what [`Renderer::frame`] returns).
+    last: Option<Layers>,
     /// Index of the triangle seen at each pixel (the triangle count where
     /// none is); colour and id are resolved from it after the pass.
     visible: Vec<u32>,
@@ -56,6 +59,8 @@ impl Renderer {
             depth: vec![0.0; w * h],
             rgb: vec![0; w * h * 3],
             instance: vec![0; w * h],
+            stairs: vec![0; w * h],
+            last: None,
             visible: vec![0; w * h],
             xs: (0..w).map(|i| i as f32 + 0.5).collect(),
             cam: Vec::new(),
@@ -69,17 +74,38 @@ impl Renderer {
 
     /// Draw `mesh` from `pose`, producing the requested layers.
     pub fn render(&mut self, mesh: &SceneMesh, pose: &Pose, layers: Layers) -> FrameRef<'_> {
-        if layers.rgb || layers.instance {
+        if layers.rgb || layers.instance || layers.stairs {
             self.draw::<true>(mesh, pose);
         } else {
             self.draw::<false>(mesh, pose);
         }
-        self.finish(mesh, layers)
+        self.finish(mesh, layers);
+        self.last = Some(layers);
+        self.frame()
     }
 
-    /// Turn 1/z into depth and resolve colour and id from the triangle seen
+    /// The last rendered frame again (its buffers stay until the next
+    /// render); every layer is empty before the first render.
+    pub fn frame(&self) -> FrameRef<'_> {
+        let layers = self.last.unwrap_or(Layers {
+            rgb: false,
+            depth: false,
+            instance: false,
+            stairs: false,
+        });
+        FrameRef {
+            width: self.w as u32,
+            height: self.h as u32,
+            rgb: if layers.rgb { &self.rgb } else { &[] },
+            depth: if layers.depth { &self.depth } else { &[] },
+            instance: if layers.instance { &self.instance } else { &[] },
+            stairs: if layers.stairs { &self.stairs } else { &[] },
+        }
+    }
+
+    /// Turn 1/z into depth and resolve colour and ids from the triangle seen
     /// at each pixel.
-    fn finish(&mut self, mesh: &SceneMesh, layers: Layers) -> FrameRef<'_> {
+    fn finish(&mut self, mesh: &SceneMesh, layers: Layers) {
         if layers.depth {
             for (d, &iz) in self.depth.iter_mut().zip(&self.inv_z) {
                 *d = if iz > 0.0 { 1.0 / iz } else { f32::INFINITY };
@@ -111,12 +137,16 @@ impl Renderer {
                 *id = ids[(t as usize).min(last)];
             }
         }
-        FrameRef {
-            width: self.w as u32,
-            height: self.h as u32,
-            rgb: if layers.rgb { &self.rgb } else { &[] },
-            depth: if layers.depth { &self.depth } else { &[] },
-            instance: if layers.instance { &self.instance } else { &[] },
+        if layers.stairs {
+            let stairs: &[u16] = if mesh.stair_lut.is_empty() {
+                &[0]
+            } else {
+                &mesh.stair_lut
+            };
+            let last = stairs.len() - 1;
+            for (id, &t) in self.stairs.iter_mut().zip(&self.visible) {
+                *id = stairs[(t as usize).min(last)];
+            }
         }
     }
 

@@ -1,6 +1,7 @@
 //! The building: floors with per-room patterns, ceilings, walls cut around
 //! their openings, door and window frames, stairs, stairwell holes and the
-//! ground outside. All of it has instance id 0.
+//! ground outside. All of it has instance id 0; a stair's steps carry its
+//! stair id for the stair layer.
 
 use glam::Vec3;
 
@@ -53,13 +54,15 @@ pub(crate) fn add_structure(b: &mut MeshBuilder, scene: &Scene) {
             b.end();
         }
     }
-    for stair in &scene.stairs {
+    for (si, stair) in scene.stairs.iter().enumerate() {
         let (Some(lower), Some(upper)) = (scene.floors.get(stair.lower_floor), scene.floors.get(stair.upper_floor))
         else {
             continue;
         };
         b.begin();
+        let first = b.triangle_count();
         add_stair(b, stair, lower.elevation);
+        b.mark_stair(first, si);
         add_stairwell_sides(b, stair, lower.elevation + lower.ceiling_height, upper.elevation);
         b.end();
     }

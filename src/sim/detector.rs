@@ -1,0 +1,753 @@
+//! The simulated object detector: what a real open-vocabulary detector
+//! would report in a rendered view, made from the view's instance and stair
+//! ids, with the failure modes an agent has to live with.
+//!
+//! Per visible object instance (and per visible stair) with at least
+//! `min_pixels` pixels it reports one [`Detection`]: the instance's pixels
+//! as the mask, and a confidence
+//!
+//! ```text
+//! conf = base_confidence * area_term * distance_term + noise
+//! area_term     = small_area_factor + (1 - small_area_factor) * s,
+//!                 s = ln(area / min_pixels) / ln(full_area_pixels / min_pixels), clamped to [0, 1]
+//! distance_term = 1 up to near_distance, falling linearly to far_factor at
+//!                 far_distance, far_factor beyond (distance: the median depth
+//!                 of the instance's pixels)
+//! noise         = uniform in [-noise, noise]
+//! ```
+//!
+//! clamped to `[0, 1]`. With the defaults a clearly visible object 1-3 m
+//! away (a few thousand pixels) scores 0.75-0.95, a small one far away
+//! (a hundred pixels at 6-8 m) 0.2-0.45. An object whose category has a
+//! look-alike in the confusion table is reported as the look-alike with
+//! `confusion_probability`, its confidence times `confusion_factor`. With
+//! `false_positive_rate` per view it also reports something that is not
+//! there: a random category of `false_positive_categories` on a random box
+//! of structure pixels, confidence uniform in `false_positive_confidence`.
+//!
+//! Every random draw comes from a ChaCha8 stream seeded by
+//! [`Detector::reset`] (the episode's seed), in a fixed order (objects by
+//! id, then stairs by id, then the false positive), so an episode replays
+//! exactly.
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+use crate::agent::{Detection, Label, Mask};
+use crate::scene::{Category, HM3D_GOALS, Scene};
+use crate::sim::render::FrameRef;
+
+/// Mixed into the episode seed so the detector's stream differs from every
+/// other stream seeded from the same episode.
+const STREAM: u64 = 0x6465_7465_6374_6f72; // "detector"
+
+/// One row of the confusion table: `seen` may be reported as `reported`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Confusion {
+    pub seen: Category,
+    pub reported: Category,
+}
+
+/// Every number of the detector model (see the module docs), loadable from TOML.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct DetectorConfig {
+    /// Fewest visible pixels an instance needs to be detected at all.
+    pub min_pixels: u32,
+    /// Confidence of a large, near, unconfused detection (before noise).
+    pub base_confidence: f32,
+    /// Visible area (pixels) from which the area term is 1.
+    pub full_area_pixels: u32,
+    /// The area term at `min_pixels`.
+    pub small_area_factor: f32,
+    /// Median depth (metres) up to which distance does not lower confidence.
+    pub near_distance: f32,
+    /// Median depth (metres) at which the distance term reaches `far_factor`.
+    pub far_distance: f32,
+    /// The distance term at and beyond `far_distance`.
+    pub far_factor: f32,
+    /// Half-width of the uniform noise added to every confidence.
+    pub noise: f32,
+    /// Chance that an object with a look-alike is reported as the look-alike.
+    pub confusion_probability: f32,
+    /// A confused detection's confidence is multiplied by this.
+    pub confusion_factor: f32,
+    /// Look-alikes: the first row whose `seen` is the object's category applies.
+    pub confusions: Vec<Confusion>,
+    /// Chance per view of one detection of something that is not there.
+    pub false_positive_rate: f32,
+    /// Confidence range `[lo, hi]` of a false positive.
+    pub false_positive_confidence: [f32; 2],
+    /// Side range `[lo, hi]` (pixels) of a false positive's box.
+    pub false_positive_size: [u32; 2],
+    /// Categories a false positive is drawn from.
+    pub false_positive_categories: Vec<Category>,
+    /// Detections below this confidence are not reported.
+    pub min_confidence: f32,
+}
+
+impl Default for DetectorConfig {
+    fn default() -> Self {
+        let pair = |seen, reported| Confusion { seen, reported };
+        DetectorConfig {
+            min_pixels: 50,
+            base_confidence: 0.9,
+            full_area_pixels: 5000,
+            small_area_factor: 0.5,
+            near_distance: 3.0,
+            far_distance: 8.0,
+            far_factor: 0.5,
+            noise: 0.05,
+            confusion_probability: 0.1,
+            confusion_factor: 0.75,
+            confusions: vec![
+                pair(Category::Sofa, Category::Bed),
+                pair(Category::Bed, Category::Sofa),
+                pair(Category::Chair, Category::Sofa),
+                pair(Category::Seating, Category::Chair),
+                pair(Category::Stool, Category::Chair),
+                pair(Category::Counter, Category::Table),
+                pair(Category::Cabinet, Category::Refrigerator),
+                pair(Category::Picture, Category::TvMonitor),
+                pair(Category::Sink, Category::Toilet),
+            ],
+            false_positive_rate: 0.02,
+            false_positive_confidence: [0.25, 0.5],
+            false_positive_size: [16, 64],
+            false_positive_categories: HM3D_GOALS.to_vec(),
+            min_confidence: 0.05,
+        }
+    }
+}
+
+/// A bad detector setting.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("detector config field `{field}`: {reason}")]
+pub struct DetectorConfigError {
+    pub field: &'static str,
+    pub reason: String,
+}
+
+impl DetectorConfig {
+    /// Check the values make sense, naming the bad field.
+    pub fn validate(&self) -> Result<(), DetectorConfigError> {
+        let bad = |field: &'static str, reason: &str| {
+            Err(DetectorConfigError {
+                field,
+                reason: reason.to_string(),
+            })
+        };
+        let unit = |v: f32| v.is_finite() && (0.0..=1.0).contains(&v);
+        if self.min_pixels == 0 {
+            return bad("min_pixels", "must be at least 1");
+        }
+        if !(unit(self.base_confidence) && self.base_confidence > 0.0) {
+            return bad("base_confidence", "must be in (0, 1]");
+        }
+        if self.full_area_pixels <= self.min_pixels {
+            return bad("full_area_pixels", "must be larger than min_pixels");
+        }
+        if !unit(self.small_area_factor) {
+            return bad("small_area_factor", "must be in [0, 1]");
+        }
+        if !(self.near_distance.is_finite() && self.near_distance >= 0.0) {
+            return bad("near_distance", "must be a non-negative number");
+        }
+        if !(self.far_distance.is_finite() && self.far_distance > self.near_distance) {
+            return bad("far_distance", "must be larger than near_distance");
+        }
+        if !unit(self.far_factor) {
+            return bad("far_factor", "must be in [0, 1]");
+        }
+        if !(self.noise.is_finite() && (0.0..=0.5).contains(&self.noise)) {
+            return bad("noise", "must be in [0, 0.5]");
+        }
+        if !unit(self.confusion_probability) {
+            return bad("confusion_probability", "must be in [0, 1]");
+        }
+        if !unit(self.confusion_factor) {
+            return bad("confusion_factor", "must be in [0, 1]");
+        }
+        if self.confusions.iter().any(|c| c.seen == c.reported) {
+            return bad("confusions", "a row confuses a category with itself");
+        }
+        if !unit(self.false_positive_rate) {
+            return bad("false_positive_rate", "must be in [0, 1]");
+        }
+        let [lo, hi] = self.false_positive_confidence;
+        if !(unit(lo) && unit(hi) && lo <= hi) {
+            return bad("false_positive_confidence", "must be [lo, hi] with 0 <= lo <= hi <= 1");
+        }
+        let [lo, hi] = self.false_positive_size;
+        if !(lo >= 1 && lo <= hi) {
+            return bad("false_positive_size", "must be [lo, hi] with 1 <= lo <= hi");
+        }
+        if self.false_positive_rate > 0.0 && self.false_positive_categories.is_empty() {
+            return bad("false_positive_categories", "is empty but false_positive_rate is not 0");
+        }
+        if !unit(self.min_confidence) {
+            return bad("min_confidence", "must be in [0, 1]");
+        }
+        Ok(())
+    }
+
+    /// The noise-free confidence of a correct detection of `area` visible
+    /// pixels at median depth `distance` metres (the model of the module docs).
+    pub fn confidence(&self, area: u32, distance: f32) -> f32 {
+        let lo = self.min_pixels.max(1) as f32;
+        let span = (self.full_area_pixels as f32 / lo).ln();
+        let s = if span > 0.0 {
+            ((area as f32 / lo).ln() / span).clamp(0.0, 1.0)
+        } else {
+            1.0
+        };
+        let area_term = self.small_area_factor + (1.0 - self.small_area_factor) * s;
+        let distance_term = if distance.is_nan() || distance <= self.near_distance {
+            1.0
+        } else if distance >= self.far_distance {
+            self.far_factor
+        } else {
+            let t = (distance - self.near_distance) / (self.far_distance - self.near_distance);
+            1.0 + (self.far_factor - 1.0) * t
+        };
+        (self.base_confidence * area_term * distance_term).clamp(0.0, 1.0)
+    }
+
+    /// The look-alike `seen` may be reported as, if any.
+    pub fn look_alike(&self, seen: Category) -> Option<Category> {
+        self.confusions.iter().find(|c| c.seen == seen).map(|c| c.reported)
+    }
+}
+
+/// Pixel count and bounding box of one id in a view.
+#[derive(Debug, Clone, Copy)]
+struct Region {
+    pixels: u32,
+    x0: u32,
+    y0: u32,
+    x1: u32,
+    y1: u32,
+}
+
+impl Region {
+    const EMPTY: Region = Region {
+        pixels: 0,
+        x0: u32::MAX,
+        y0: u32::MAX,
+        x1: 0,
+        y1: 0,
+    };
+
+    #[inline]
+    fn add(&mut self, x: u32, y: u32) {
+        self.pixels += 1;
+        self.x0 = self.x0.min(x);
+        self.x1 = self.x1.max(x);
+        self.y0 = self.y0.min(y);
+        self.y1 = self.y1.max(y);
+    }
+}
+
+/// The detector of one scene. Keep it across steps: its scratch buffers are
+/// reused, so a view costs no allocation beyond the detections' masks.
+#[derive(Debug, Clone)]
+pub struct Detector {
+    config: DetectorConfig,
+    /// Category of each object, by instance id - 1.
+    categories: Vec<Category>,
+    rng: ChaCha8Rng,
+    objects: Vec<Region>,
+    stairs: Vec<Region>,
+    depths: Vec<f32>,
+}
+
+impl Detector {
+    /// A detector for objects whose categories, in instance id order
+    /// (`categories[id - 1]`), are given; seeded with 0 until [`Detector::reset`].
+    pub fn new(config: &DetectorConfig, categories: Vec<Category>) -> Result<Detector, DetectorConfigError> {
+        config.validate()?;
+        Ok(Detector {
+            config: config.clone(),
+            categories,
+            rng: ChaCha8Rng::seed_from_u64(STREAM),
+            objects: Vec::new(),
+            stairs: Vec::new(),
+            depths: Vec::new(),
+        })
+    }
+
+    /// A detector for `scene`'s objects (instance ids are 1-based positions
+    /// in `Scene::objects()`).
+    pub fn for_scene(config: &DetectorConfig, scene: &Scene) -> Result<Detector, DetectorConfigError> {
+        Detector::new(config, scene.objects().map(|(_, o)| o.category).collect())
+    }
+
+    /// The model's numbers.
+    pub fn config(&self) -> &DetectorConfig {
+        &self.config
+    }
+
+    /// Restart the random stream for an episode with this seed.
+    pub fn reset(&mut self, seed: u64) {
+        self.rng = ChaCha8Rng::seed_from_u64(seed ^ STREAM);
+    }
+
+    /// Detect in a view rendered with instance ids, stair ids and depth
+    /// (missing layers: no objects, no stairs, no distance penalty), replacing
+    /// the contents of `out`.
+    pub fn detect(&mut self, frame: &FrameRef<'_>, out: &mut Vec<Detection>) {
+        out.clear();
+        let (w, h) = (frame.width, frame.height);
+        let n = (w * h) as usize;
+        let instance = (frame.instance.len() == n).then_some(frame.instance);
+        let stairs = (frame.stairs.len() == n).then_some(frame.stairs);
+        let depth = (frame.depth.len() == n).then_some(frame.depth);
+        self.objects.clear();
+        self.objects.resize(self.categories.len() + 1, Region::EMPTY);
+        self.stairs.clear();
+        if let Some(ids) = instance {
+            let objects = &mut self.objects;
+            for (y, row) in ids.chunks_exact(w as usize).enumerate() {
+                for (x, &id) in row.iter().enumerate() {
+                    if id != 0
+                        && let Some(r) = objects.get_mut(id as usize)
+                    {
+                        r.add(x as u32, y as u32);
+                    }
+                }
+            }
+        }
+        if let Some(ids) = stairs {
+            for (y, row) in ids.chunks_exact(w as usize).enumerate() {
+                for (x, &id) in row.iter().enumerate() {
+                    if id != 0 {
+                        let id = id as usize;
+                        if id >= self.stairs.len() {
+                            self.stairs.resize(id + 1, Region::EMPTY);
+                        }
+                        self.stairs[id].add(x as u32, y as u32);
+                    }
+                }
+            }
+        }
+        if let Some(ids) = instance {
+            for id in 1..self.objects.len() {
+                let region = self.objects[id];
+                if region.pixels < self.config.min_pixels {
+                    continue;
+                }
+                let (mask, distance) = self.mask_of(region, w, depth, |k| ids[k] == id as u32);
+                let seen = self.categories[id - 1];
+                let mut confidence = self.config.confidence(region.pixels, distance) + self.noise();
+                let mut label = seen;
+                let confuse = self.rng.random::<f32>();
+                if let Some(other) = self.config.look_alike(seen)
+                    && confuse < self.config.confusion_probability
+                {
+                    label = other;
+                    confidence *= self.config.confusion_factor;
+                }
+                self.push(out, Label::Object(label), confidence, mask);
+            }
+        }
+        if let Some(ids) = stairs {
+            for id in 1..self.stairs.len() {
+                let region = self.stairs[id];
+                if region.pixels < self.config.min_pixels {
+                    continue;
+                }
+                let (mask, distance) = self.mask_of(region, w, depth, |k| ids[k] == id as u16);
+                let confidence = self.config.confidence(region.pixels, distance) + self.noise();
+                self.push(out, Label::Stairs, confidence, mask);
+            }
+        }
+        if self.config.false_positive_rate > 0.0 && self.rng.random::<f32>() < self.config.false_positive_rate {
+            self.false_positive(w, h, instance, stairs, depth, out);
+        }
+    }
+
+    fn noise(&mut self) -> f32 {
+        let a = self.config.noise;
+        if a > 0.0 { self.rng.random_range(-a..=a) } else { 0.0 }
+    }
+
+    fn push(&self, out: &mut Vec<Detection>, label: Label, confidence: f32, mask: Mask) {
+        let confidence = confidence.clamp(0.0, 1.0);
+        if confidence >= self.config.min_confidence {
+            out.push(Detection {
+                label,
+                confidence,
+                mask,
+            });
+        }
+    }
+
+    /// The mask of the pixels of `region`'s box where `hit(k)` holds, and
+    /// their median depth (0 without a depth layer).
+    fn mask_of(&mut self, region: Region, w: u32, depth: Option<&[f32]>, hit: impl Fn(usize) -> bool) -> (Mask, f32) {
+        let (bw, bh) = (region.x1 - region.x0 + 1, region.y1 - region.y0 + 1);
+        let mut bits = vec![false; (bw * bh) as usize];
+        self.depths.clear();
+        for j in 0..bh {
+            let row = ((region.y0 + j) * w + region.x0) as usize;
+            for i in 0..bw {
+                let k = row + i as usize;
+                if hit(k) {
+                    bits[(j * bw + i) as usize] = true;
+                    if let Some(d) = depth
+                        && d[k].is_finite()
+                    {
+                        self.depths.push(d[k]);
+                    }
+                }
+            }
+        }
+        let distance = median(&mut self.depths);
+        let mask = Mask {
+            x0: region.x0,
+            y0: region.y0,
+            width: bw,
+            height: bh,
+            bits,
+        };
+        (mask, distance)
+    }
+
+    /// One detection of a random category on a random box of structure
+    /// pixels (no object, no stair, a surface in view).
+    fn false_positive(
+        &mut self,
+        w: u32,
+        h: u32,
+        instance: Option<&[u32]>,
+        stairs: Option<&[u16]>,
+        depth: Option<&[f32]>,
+        out: &mut Vec<Detection>,
+    ) {
+        let structure = |k: usize| {
+            instance.is_none_or(|ids| ids[k] == 0)
+                && stairs.is_none_or(|ids| ids[k] == 0)
+                && depth.is_none_or(|d| d[k].is_finite())
+        };
+        let c = &self.config;
+        let category = c.false_positive_categories[self.rng.random_range(0..c.false_positive_categories.len())];
+        let [lo, hi] = c.false_positive_size;
+        let side = self.rng.random_range(lo..=hi).min(w).min(h);
+        let [clo, chi] = c.false_positive_confidence;
+        let confidence = self.rng.random_range(clo..=chi);
+        // a few tries at a centre on structure
+        for _ in 0..16 {
+            let (cx, cy) = (self.rng.random_range(0..w), self.rng.random_range(0..h));
+            if !structure((cy * w + cx) as usize) {
+                continue;
+            }
+            let x0 = cx.saturating_sub(side / 2).min(w - side);
+            let y0 = cy.saturating_sub(side / 2).min(h - side);
+            let region = Region {
+                pixels: 0,
+                x0,
+                y0,
+                x1: x0 + side - 1,
+                y1: y0 + side - 1,
+            };
+            let (mask, _) = self.mask_of(region, w, None, structure);
+            if mask.area() * 2 >= side * side {
+                out.push(Detection {
+                    label: Label::Object(category),
+                    confidence,
+                    mask,
+                });
+            }
+            return;
+        }
+    }
+}
+
+/// Median of the values (reordering them); 0 for none.
+fn median(values: &mut [f32]) -> f32 {
+    if values.is_empty() {
+        return 0.0;
+    }
+    let mid = values.len() / 2;
+    let (_, m, _) = values.select_nth_unstable_by(mid, f32::total_cmp);
+    *m
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A 64 x 48 view: object 1 (a sofa) fills a 30 x 20 box at 2 m, object
+    /// 2 (a plant) a 10 x 8 box at `far` metres, stair 1 a 20 x 10 box at 3 m.
+    fn view(far: f32) -> (Vec<u32>, Vec<u16>, Vec<f32>) {
+        let (w, h) = (64usize, 48usize);
+        let mut ids = vec![0u32; w * h];
+        let mut stairs = vec![0u16; w * h];
+        let mut depth = vec![4.0f32; w * h];
+        for y in 2..22 {
+            for x in 2..32 {
+                ids[y * w + x] = 1;
+                depth[y * w + x] = 2.0;
+            }
+        }
+        for y in 30..38 {
+            for x in 40..50 {
+                ids[y * w + x] = 2;
+                depth[y * w + x] = far;
+            }
+        }
+        for y in 36..46 {
+            for x in 2..22 {
+                stairs[y * w + x] = 1;
+                depth[y * w + x] = 3.0;
+            }
+        }
+        (ids, stairs, depth)
+    }
+
+    fn frame<'a>(ids: &'a [u32], stairs: &'a [u16], depth: &'a [f32]) -> FrameRef<'a> {
+        FrameRef {
+            width: 64,
+            height: 48,
+            rgb: &[],
+            depth,
+            instance: ids,
+            stairs,
+        }
+    }
+
+    fn small_config() -> DetectorConfig {
+        DetectorConfig {
+            min_pixels: 20,
+            full_area_pixels: 500,
+            ..DetectorConfig::default()
+        }
+    }
+
+    #[test]
+    fn detector_replays_exactly_for_a_seed() {
+        let (ids, stairs, depth) = view(6.0);
+        let config = DetectorConfig {
+            false_positive_rate: 0.5,
+            confusion_probability: 0.5,
+            ..small_config()
+        };
+        let run = |seed: u64| {
+            let mut d = Detector::new(&config, vec![Category::Sofa, Category::Plant]).unwrap();
+            d.reset(seed);
+            let mut all = Vec::new();
+            let mut out = Vec::new();
+            for _ in 0..20 {
+                d.detect(&frame(&ids, &stairs, &depth), &mut out);
+                all.extend(out.iter().cloned());
+            }
+            all
+        };
+        assert_eq!(run(11), run(11));
+        assert_ne!(run(11), run(12));
+    }
+
+    #[test]
+    fn detector_reports_instances_with_their_masks_and_stairs() {
+        let (ids, stairs, depth) = view(6.0);
+        let config = DetectorConfig {
+            false_positive_rate: 0.0,
+            confusion_probability: 0.0,
+            ..small_config()
+        };
+        let mut d = Detector::new(&config, vec![Category::Sofa, Category::Plant]).unwrap();
+        let mut out = Vec::new();
+        d.detect(&frame(&ids, &stairs, &depth), &mut out);
+        assert_eq!(out.len(), 3);
+        assert_eq!(out[0].label, Label::Object(Category::Sofa));
+        assert_eq!(
+            (out[0].mask.x0, out[0].mask.y0, out[0].mask.width, out[0].mask.height),
+            (2, 2, 30, 20)
+        );
+        assert_eq!(out[0].mask.area(), 600);
+        assert_eq!(out[1].label, Label::Object(Category::Plant));
+        assert_eq!(out[1].mask.area(), 80);
+        assert_eq!(out[2].label, Label::Stairs);
+        assert_eq!(out[2].mask.area(), 200);
+        // a near, large sofa is confident; the small far plant much less
+        assert!(out[0].confidence > 0.8, "{}", out[0].confidence);
+        assert!(out[1].confidence < 0.55, "{}", out[1].confidence);
+        // below min_pixels nothing is reported
+        let strict = DetectorConfig {
+            min_pixels: 700,
+            full_area_pixels: 800,
+            ..config
+        };
+        let mut d = Detector::new(&strict, vec![Category::Sofa, Category::Plant]).unwrap();
+        d.detect(&frame(&ids, &stairs, &depth), &mut out);
+        assert!(out.is_empty());
+    }
+
+    #[test]
+    fn detector_confidence_falls_with_distance_and_small_area() {
+        let c = DetectorConfig::default();
+        let mut last = f32::INFINITY;
+        for d in [1.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 10.0] {
+            let v = c.confidence(3000, d);
+            assert!(v <= last, "{d} m: {v} > {last}");
+            last = v;
+        }
+        assert!(c.confidence(3000, 7.0) < c.confidence(3000, 3.0));
+        assert!(c.confidence(60, 2.0) < c.confidence(3000, 2.0));
+        // the documented ranges, noise included
+        for (area, dist) in [(3000, 1.0), (3000, 3.0), (8000, 2.0)] {
+            let v = c.confidence(area, dist);
+            assert!(
+                v - c.noise >= 0.7 && v + c.noise <= 0.95 + 1e-6,
+                "{area} px {dist} m: {v}"
+            );
+        }
+        for (area, dist) in [(100, 6.0), (100, 8.0), (150, 7.0)] {
+            let v = c.confidence(area, dist);
+            assert!(v - c.noise >= 0.2 && v + c.noise <= 0.5, "{area} px {dist} m: {v}");
+        }
+        // and the detector reports it so: the same object farther is less sure
+        let mut d = Detector::new(
+            &DetectorConfig {
+                noise: 0.0,
+                false_positive_rate: 0.0,
+                confusion_probability: 0.0,
+                ..small_config()
+            },
+            vec![Category::Sofa, Category::Plant],
+        )
+        .unwrap();
+        let mut confidence_at = |far: f32| {
+            let (ids, stairs, depth) = view(far);
+            let mut out = Vec::new();
+            d.detect(&frame(&ids, &stairs, &depth), &mut out);
+            out[1].confidence
+        };
+        assert!(confidence_at(2.0) > confidence_at(5.0));
+        assert!(confidence_at(5.0) > confidence_at(9.0));
+    }
+
+    #[test]
+    fn detector_applies_the_confusion_table() {
+        let (ids, stairs, depth) = view(2.0);
+        let config = DetectorConfig {
+            noise: 0.0,
+            false_positive_rate: 0.0,
+            confusion_probability: 1.0,
+            ..small_config()
+        };
+        // sofa -> bed by the default table; plant has no look-alike
+        let mut d = Detector::new(&config, vec![Category::Sofa, Category::Plant]).unwrap();
+        let mut out = Vec::new();
+        d.detect(&frame(&ids, &stairs, &depth), &mut out);
+        assert_eq!(out[0].label, Label::Object(Category::Bed));
+        assert_eq!(out[1].label, Label::Object(Category::Plant));
+        let unconfused = config.confidence(600, 2.0);
+        assert!((out[0].confidence - unconfused * config.confusion_factor).abs() < 1e-6);
+        // about confusion_probability of the time at 0.3
+        let mut d = Detector::new(
+            &DetectorConfig {
+                confusion_probability: 0.3,
+                ..config.clone()
+            },
+            vec![Category::Sofa, Category::Plant],
+        )
+        .unwrap();
+        d.reset(5);
+        let mut beds = 0;
+        for _ in 0..1000 {
+            d.detect(&frame(&ids, &stairs, &depth), &mut out);
+            beds += usize::from(out[0].label == Label::Object(Category::Bed));
+        }
+        assert!((230..370).contains(&beds), "{beds} of 1000");
+    }
+
+    #[test]
+    fn detector_sees_the_stairs_of_a_two_floor_house() {
+        use crate::scene::procedural::{ProceduralConfig, generate};
+        use crate::sim::Pose;
+        use crate::sim::render::{Camera, Layers, Renderer, SceneMesh};
+        use crate::truth::{GroundTruth, TruthConfig};
+
+        let scene = generate(
+            3,
+            &ProceduralConfig {
+                floors: Some(2),
+                ..ProceduralConfig::default()
+            },
+        );
+        let truth = GroundTruth::build(&scene, &TruthConfig::default()).unwrap();
+        let mesh = SceneMesh::build(&scene);
+        let mut renderer = Renderer::new(&Camera::default());
+        let config = DetectorConfig {
+            false_positive_rate: 0.0,
+            ..DetectorConfig::default()
+        };
+        let mut detector = Detector::for_scene(&config, &scene).unwrap();
+        detector.reset(9);
+        let stair = &scene.stairs[0];
+        let d = stair.direction();
+        // stand on the lower floor 1-3 m before the bottom step, facing up the run
+        let pose = (10..=30)
+            .map(|k| k as f32 * 0.1)
+            .map(|back| [stair.bottom[0] - d[0] * back, stair.bottom[1] - d[1] * back])
+            .find(|&p| truth.is_navigable(stair.lower_floor, p))
+            .and_then(|p| Pose::standing(&scene, stair.lower_floor, p[0], p[1], stair.yaw))
+            .expect("a navigable point in front of the stair");
+        let frame = renderer.render(&mesh, &pose, Layers::SENSORS);
+        let stair_pixels = frame.stairs.iter().filter(|&&s| s == 1).count() as u32;
+        assert!(stair_pixels > 5000, "{stair_pixels} stair pixels");
+        let mut out = Vec::new();
+        detector.detect(&frame, &mut out);
+        let stairs: Vec<&Detection> = out.iter().filter(|d| d.label == Label::Stairs).collect();
+        assert_eq!(stairs.len(), 1, "{out:?}");
+        assert!(stairs[0].confidence > 0.6, "{}", stairs[0].confidence);
+        assert_eq!(stairs[0].mask.area(), stair_pixels);
+        for (x, y) in stairs[0].mask.pixels().step_by(97) {
+            assert_eq!(frame.stairs[(y * frame.width + x) as usize], 1);
+        }
+        // objects are still objects, with their true instance pixels
+        for det in out.iter().filter(|d| d.label != Label::Stairs) {
+            assert!(
+                det.mask
+                    .pixels()
+                    .all(|(x, y)| frame.instance[(y * frame.width + x) as usize] != 0)
+            );
+        }
+    }
+
+    #[test]
+    fn detector_false_positives_sit_on_structure_with_low_confidence() {
+        let (ids, stairs, depth) = view(6.0);
+        let config = DetectorConfig {
+            false_positive_rate: 1.0,
+            confusion_probability: 0.0,
+            ..small_config()
+        };
+        let mut d = Detector::new(&config, vec![Category::Sofa, Category::Plant]).unwrap();
+        d.reset(3);
+        let mut out = Vec::new();
+        let mut seen = 0;
+        for _ in 0..50 {
+            d.detect(&frame(&ids, &stairs, &depth), &mut out);
+            for fp in out.iter().skip(3) {
+                seen += 1;
+                assert!((0.25..=0.5).contains(&fp.confidence));
+                assert!(matches!(fp.label, Label::Object(c) if HM3D_GOALS.contains(&c)));
+                for (x, y) in fp.mask.pixels() {
+                    let k = (y * 64 + x) as usize;
+                    assert!(ids[k] == 0 && stairs[k] == 0, "false positive on an object at {x},{y}");
+                }
+            }
+        }
+        assert!(seen > 25, "{seen} false positives in 50 views");
+        assert!(DetectorConfig::default().validate().is_ok());
+        let bad = DetectorConfig {
+            far_distance: 1.0,
+            ..DetectorConfig::default()
+        };
+        assert_eq!(bad.validate().unwrap_err().field, "far_distance");
+    }
+}
