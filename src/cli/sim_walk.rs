@@ -1,6 +1,6 @@
-//! `pigeon sim walk`: take a list of actions through a scene, writing what
-//! the agent sees after each one, a log of poses and collisions, and the
-//! episode's metrics when a goal category is given.
+//! `pigeon sim walk`: take a list of actions through a scene's [`Env`],
+//! writing what the agent sees after each one, a log of poses and
+//! collisions, and the episode's metrics when a goal category is given.
 //!
 //! Output directory:
 //! - `frame_0000.png` (the start) and `frame_NNNN.png` after action N;
@@ -13,13 +13,15 @@ use anyhow::{Context, Result, bail};
 use clap::Args;
 use serde::Serialize;
 
+use std::sync::Arc;
+
 use crate::cli::scene_input::single_scene;
 use crate::scene::{Category, Scene};
-use crate::sim::episode::{Episode, read_episodes, write_jsonl_atomically};
-use crate::sim::metrics::{EpisodeMetrics, MetricsConfig};
-use crate::sim::motion::{Action, EndReason, MotionConfig, MotionModel, Walker, parse_actions};
-use crate::sim::render::{Layers, Pose, Renderer, SceneMesh, picture};
+use crate::sim::episode::{Episode, StartPose, read_episodes, write_jsonl_atomically};
+use crate::sim::motion::{Action, EndReason, MotionConfig, MotionModel, parse_actions};
+use crate::sim::render::{SceneMesh, picture};
 use crate::sim::world::NavigableMap;
+use crate::sim::{Env, EnvConfig, EnvError, EpisodeStart, Pose};
 use crate::truth::{GroundTruth, TruthConfig};
 
 /// Arguments of `pigeon sim walk`.
@@ -117,92 +119,111 @@ pub fn walk(args: &WalkArgs) -> Result<()> {
     }
     let goal = args.goal.or(episode.as_ref().map(|e| e.goal_category));
     let actions = read_actions(args)?;
-    let motion_config = load_toml::<MotionConfig>(args.motion.as_deref(), "motion config")?;
-    let model = MotionModel::new(&scene, motion_config).map_err(|e| anyhow::anyhow!("{}: {e}", scene_ref.label()))?;
-    check_action_count(&actions, model.config())?;
-    let camera = crate::cli::sim::load_camera(args.camera.as_deref())?;
+    let config = EnvConfig {
+        camera: crate::cli::sim::load_camera(args.camera.as_deref())?,
+        motion: load_toml::<MotionConfig>(args.motion.as_deref(), "motion config")?,
+        success_distance: args.success_distance,
+        ..EnvConfig::default()
+    };
     if !(args.success_distance.is_finite() && args.success_distance >= 0.0) {
         bail!("--success-distance must be a non-negative number");
     }
-    let truth = GroundTruth::build(&scene, &TruthConfig::default())
-        .map_err(|e| anyhow::anyhow!("ground truth of {}: {e}", scene_ref.label()))?;
-    let start = match (&args.start, &episode) {
-        (Some(text), _) => {
-            let (x, y, yaw_deg, floor) = parse_start(text)?;
-            model
-                .start(&truth, floor, x, y, yaw_deg.to_radians())
-                .map_err(|e| anyhow::anyhow!("--start: {e}"))?
+    config.validate().map_err(|e| anyhow::anyhow!("{e}"))?;
+    check_action_count(&actions, &config.motion)?;
+    let truth = Arc::new(
+        GroundTruth::build(&scene, &TruthConfig::default())
+            .map_err(|e| anyhow::anyhow!("ground truth of {}: {e}", scene_ref.label()))?,
+    );
+    let mesh = Arc::new(SceneMesh::build(&scene));
+    let scene = Arc::new(scene);
+    let mut env = Env::new(scene.clone(), truth.clone(), mesh, &config)
+        .map_err(|e| anyhow::anyhow!("{}: {e}", scene_ref.label()))?;
+    match (&args.start, &episode) {
+        (_, Some(e)) => {
+            env.reset(e).map_err(|err| anyhow::anyhow!("{err}"))?;
         }
-        (None, Some(e)) => model
-            .start(&truth, e.start.floor, e.start.x, e.start.y, e.start.yaw)
-            .map_err(|err| anyhow::anyhow!("episode {}: {err}", e.episode_id))?,
-        (None, None) => default_start(&scene, &truth, &model)?,
-    };
+        (given, None) => {
+            let (id, start) = match given {
+                Some(text) => {
+                    let (x, y, yaw_deg, floor) = parse_start(text)?;
+                    (
+                        "--start",
+                        StartPose {
+                            x,
+                            y,
+                            floor,
+                            yaw: yaw_deg.to_radians(),
+                        },
+                    )
+                }
+                None => ("default start", default_start(&scene, &*truth, env.motion())?),
+            };
+            let d0 = goal.and_then(|c| truth.distance_to(c, start.floor, [start.x, start.y]));
+            let spec = EpisodeStart {
+                id,
+                start,
+                goal,
+                start_goal_distance: d0,
+                seed: 0,
+            };
+            if let Err(err) = env.begin(&spec) {
+                let reason = match err {
+                    EnvError::Episode { reason, .. } => reason,
+                    other => other.to_string(),
+                };
+                bail!("{id}: {reason}");
+            }
+        }
+    }
     std::fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
 
-    let mesh = SceneMesh::build(&scene);
-    let mut renderer = Renderer::new(&camera);
-    let goal_distance = |s: &Pose| goal.map(|c| truth.distance_to(c, s.floor, [s.x, s.y]));
-    let mut frame_of = |step: u32, s: &Pose| -> Result<Option<String>> {
+    let frame_of = |step: u32, env: &Env| -> Result<Option<String>> {
         if args.no_frames {
             return Ok(None);
         }
         let name = format!("frame_{step:04}.png");
-        let frame = renderer.render(&mesh, s, Layers::RGB_DEPTH);
-        picture::save_png(&picture::rgb_image(&frame)?, &args.out.join(&name))?;
+        let obs = env.observation();
+        let k = obs.intrinsics;
+        let img =
+            image::RgbImage::from_raw(k.width, k.height, obs.rgb.to_vec()).context("the view has no RGB image")?;
+        picture::save_png(&img, &args.out.join(&name))?;
         Ok(Some(name))
     };
+    let record = |action: Option<Action>, env: &Env| -> Result<WalkLogRecord> {
+        Ok(WalkLogRecord {
+            step: env.steps(),
+            action,
+            state: env.pose(),
+            collided: env.collided(),
+            ended: env.ended(),
+            distance_to_goal: goal.map(|_| env.distance_to_goal()),
+            frame: frame_of(env.steps(), env)?,
+        })
+    };
 
-    let mut log = vec![WalkLogRecord {
-        step: 0,
-        action: None,
-        state: start,
-        collided: false,
-        ended: None,
-        distance_to_goal: goal_distance(&start),
-        frame: frame_of(0, &start)?,
-    }];
-    let mut walker = Walker::new(&model, &truth, start);
+    let mut log = vec![record(None, &env)?];
     for &action in &actions {
-        let rec = walker.act(action).map_err(|e| anyhow::anyhow!("{e}"))?;
-        log.push(WalkLogRecord {
-            step: rec.step,
-            action: Some(action),
-            state: rec.state,
-            collided: rec.collided,
-            ended: rec.ended,
-            distance_to_goal: goal_distance(&rec.state),
-            frame: frame_of(rec.step, &rec.state)?,
-        });
+        env.act(action).map_err(|e| anyhow::anyhow!("{e}"))?;
+        log.push(record(Some(action), &env)?);
     }
     write_jsonl_atomically(&args.out.join("walk.jsonl"), log.iter())?;
-    let end = walker.state();
+    let end = env.pose();
     eprintln!(
         "{} actions, {} collisions, {:.2} m walked; end ({:.2}, {:.2}) floor {} yaw {:.0} deg{}",
-        walker.steps(),
-        walker.collisions(),
-        walker.path_length(),
+        env.steps(),
+        env.collisions(),
+        env.path_length(),
         end.x,
         end.y,
         end.floor,
         end.yaw.to_degrees().round() + 0.0,
-        match walker.end() {
+        match env.ended() {
             Some(r) => format!(" ({r})"),
             None => String::new(),
         }
     );
     if let Some(category) = goal {
-        let d0 = match &episode {
-            Some(e) => Some(e.info.geodesic_distance),
-            None => truth.distance_to(category, start.floor, [start.x, start.y]),
-        };
-        let dt = truth.distance_to(category, end.floor, [end.x, end.y]);
-        let metrics = EpisodeMetrics::compute(
-            &walker.summary(d0, dt),
-            &MetricsConfig {
-                success_distance: args.success_distance,
-            },
-        );
+        let metrics = env.metrics();
         let path = args.out.join("metrics.json");
         let tmp = args.out.join("metrics.json.tmp");
         std::fs::write(&tmp, serde_json::to_string_pretty(&metrics)? + "\n")
@@ -310,7 +331,7 @@ fn parse_start(text: &str) -> Result<(f32, f32, f32, usize)> {
 
 /// The navigable point nearest the centroid of floor 0's first room (off
 /// stairs), searched on a 5 cm lattice out to 10 m; facing +x.
-fn default_start(scene: &Scene, map: &dyn NavigableMap, model: &MotionModel) -> Result<Pose> {
+fn default_start(scene: &Scene, map: &dyn NavigableMap, model: &MotionModel) -> Result<StartPose> {
     let room = scene
         .floors
         .first()
@@ -337,7 +358,12 @@ fn default_start(scene: &Scene, map: &dyn NavigableMap, model: &MotionModel) -> 
             }
         }
         if let Some((p, _)) = best {
-            return model.start(map, 0, p[0], p[1], 0.0).map_err(|e| anyhow::anyhow!("{e}"));
+            return Ok(StartPose {
+                x: p[0],
+                y: p[1],
+                floor: 0,
+                yaw: 0.0,
+            });
         }
     }
     bail!(

@@ -86,6 +86,21 @@ impl Action {
     }
 }
 
+/// The agent's commands are the simulator's actions, one for one.
+impl From<crate::agent::Command> for Action {
+    fn from(c: crate::agent::Command) -> Action {
+        use crate::agent::Command;
+        match c {
+            Command::MoveForward => Action::MoveForward,
+            Command::TurnLeft => Action::TurnLeft,
+            Command::TurnRight => Action::TurnRight,
+            Command::LookUp => Action::LookUp,
+            Command::LookDown => Action::LookDown,
+            Command::Stop => Action::Stop,
+        }
+    }
+}
+
 impl std::fmt::Display for Action {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.write_str(self.name())

@@ -9,7 +9,7 @@
 use std::ops::Deref;
 
 use crate::grid::{ChamferGraph, GraphBuilder, MAX_COST_CLASSES};
-use crate::scene::Scene;
+use crate::scene::{Scene, Stair};
 
 use super::layers::FloorLayers;
 
@@ -92,6 +92,25 @@ impl NavGraph {
             graph: b.build(),
             stair_links,
         }
+    }
+
+    /// The walking graph of one floor alone: its navigable cells, the steps
+    /// of stairs starting on it at their climbing cost, and no links, so no
+    /// path leaves the floor.
+    pub fn floor_only(stairs: &[Stair], layers: &FloorLayers, floor: usize) -> ChamferGraph {
+        let geometry = *layers.geometry();
+        let mut b = GraphBuilder::new(geometry, layers.navigable().to_vec());
+        for (si, s) in stairs.iter().enumerate().filter(|(_, s)| s.lower_floor == floor) {
+            let Some(class) = b.add_cost_class(|dx, dy| s.step_length(dx, dy)) else {
+                break;
+            };
+            for i in 0..geometry.len() {
+                if layers.stairs()[i] as usize == si + 1 && layers.navigable()[i] {
+                    b.set_class(0, i, class);
+                }
+            }
+        }
+        b.build()
     }
 
     /// Links joining stair `si`'s top to its upper floor.

@@ -7,16 +7,20 @@ use crate::scene::{Category, Scene};
 
 use super::config::{TruthConfig, TruthError};
 use super::field::DistanceField;
+use super::floor_field::FloorField;
 use super::goals::{GoalRegion, goal_region};
 use super::graph::NavGraph;
 use super::layers::{FloorLayers, build_floors};
 use crate::grid::{GridGeometry, SummedArea};
 
 type FieldSlot = Arc<OnceLock<Arc<DistanceField>>>;
+type FloorFieldSlot = Arc<OnceLock<Arc<FloorField>>>;
 
 /// Everything ground truth knows about one scene. Build once per scene;
-/// share it (`Send + Sync`): distance fields are computed on first use per
-/// category and reused by every later query.
+/// share it (`Send + Sync`, behind an `Arc`) across every episode and thread
+/// of that scene: distance fields are computed on first use per category
+/// (and single-floor fields per category and floor), cached, and reused by
+/// every later query; two threads asking for the same field compute it once.
 pub struct GroundTruth {
     scene_id: String,
     config: TruthConfig,
@@ -25,6 +29,11 @@ pub struct GroundTruth {
     goals: Vec<GoalRegion>,
     graph: Arc<NavGraph>,
     fields: Mutex<HashMap<Category, FieldSlot>>,
+    /// The scene's stairs (one-floor graphs give their steps climbing costs).
+    stairs: Vec<crate::scene::Stair>,
+    /// One-floor walking graphs (no links to other floors), built on first use.
+    floor_graphs: Vec<OnceLock<Arc<crate::grid::ChamferGraph>>>,
+    floor_fields: Mutex<HashMap<(Category, usize), FloorFieldSlot>>,
 }
 
 impl std::fmt::Debug for GroundTruth {
@@ -60,6 +69,9 @@ impl GroundTruth {
             goals,
             graph,
             fields: Mutex::new(HashMap::new()),
+            stairs: scene.stairs.clone(),
+            floor_graphs: (0..scene.floors.len()).map(|_| OnceLock::new()).collect(),
+            floor_fields: Mutex::new(HashMap::new()),
         })
     }
 
@@ -157,6 +169,32 @@ impl GroundTruth {
         DistanceField::from_search(Some(category), &self.graph, run, object_floors, goal_floors)
     }
 
+    /// The distance field to `category`'s goals on `floor`, walking on that
+    /// floor only (stairs are not climbed); computed on first request per
+    /// (category, floor) and cached. `None` if `floor` is not a floor.
+    pub fn floor_field(&self, category: Category, floor: usize) -> Option<Arc<FloorField>> {
+        let layers = self.floors.get(floor)?;
+        let slot = {
+            let mut map = self.floor_fields.lock().unwrap_or_else(|e| e.into_inner());
+            map.entry((category, floor)).or_default().clone()
+        };
+        Some(
+            slot.get_or_init(|| {
+                let graph = self.floor_graphs[floor]
+                    .get_or_init(|| Arc::new(NavGraph::floor_only(&self.stairs, layers, floor)))
+                    .clone();
+                let cells: Vec<u32> = self
+                    .goals
+                    .iter()
+                    .filter(|g| g.category == category && g.floor == floor)
+                    .flat_map(|g| g.cells.iter().copied())
+                    .collect();
+                Arc::new(FloorField::new(category, floor, graph, &cells))
+            })
+            .clone(),
+        )
+    }
+
     /// Geodesic distance (metres) from `(floor, [x, y])` to the nearest
     /// instance of `category`; `None` when none can be reached. A point just
     /// off the navigable area snaps to the nearest navigable cell within
@@ -215,7 +253,10 @@ impl GroundTruth {
         self.snap(floor, p)
     }
 
-    fn snap(&self, floor: usize, p: [f32; 2]) -> Option<(usize, f32)> {
+    /// [`GroundTruth::nearest_navigable`] with a snap radius of the
+    /// caller's choosing (a map point an agent drew next to a wall may lie
+    /// farther off the eroded area than a walking agent ever does).
+    pub fn nearest_navigable_within(&self, floor: usize, p: [f32; 2], radius: f32) -> Option<(usize, f32)> {
         let layers = self.floors.get(floor)?;
         let g = &self.geometry;
         let nav = layers.navigable();
@@ -224,7 +265,10 @@ impl GroundTruth {
         {
             return Some((i, 0.0));
         }
-        let r = self.config.snap_radius;
+        let r = radius;
+        if !(r.is_finite() && r >= 0.0) {
+            return None;
+        }
         let (c0, r0, c1, r1) = g.cell_box([p[0] - r, p[1] - r], [p[0] + r, p[1] + r])?;
         let mut best: Option<(usize, f32)> = None;
         for row in r0..=r1 {
@@ -242,12 +286,52 @@ impl GroundTruth {
         }
         best
     }
+
+    fn snap(&self, floor: usize, p: [f32; 2]) -> Option<(usize, f32)> {
+        self.nearest_navigable_within(floor, p, self.config.snap_radius)
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::scene::procedural::{ProceduralConfig, generate};
+
+    /// Single-floor fields never beat the house-wide field (their paths are
+    /// a subset), equal it where the nearest goal is on the same floor and
+    /// no stair shortcut exists, and answer `None` on a floor without goals.
+    #[test]
+    fn truth_floor_fields_walk_one_floor_only() {
+        let cfg = ProceduralConfig {
+            floors: Some(2),
+            ..ProceduralConfig::default()
+        };
+        let scene = generate(2, &cfg);
+        let gt = GroundTruth::build(&scene, &TruthConfig::default()).unwrap();
+        assert!(gt.floor_field(Category::Bed, 7).is_none());
+        let mut equal = 0usize;
+        for cat in [Category::Bed, Category::Toilet, Category::Sofa] {
+            let all = gt.distance_field(cat);
+            for floor in 0..gt.floor_count() {
+                let one = gt.floor_field(cat, floor).unwrap();
+                assert!(Arc::ptr_eq(&one, &gt.floor_field(cat, floor).unwrap()), "cached");
+                assert_eq!(one.has_goals(), all.goal_on_floor(floor));
+                for i in 0..gt.geometry().len() {
+                    match (one.cell(i), all.cell(floor, i)) {
+                        (Some(a), Some(b)) => {
+                            assert!(a >= b - 1e-4, "{cat} floor {floor} cell {i}: {a} < {b}");
+                            equal += usize::from((a - b).abs() < 1e-4);
+                        }
+                        (Some(_), None) => panic!("{cat} floor {floor} cell {i}: reachable on one floor only"),
+                        (None, _) => {
+                            assert!(!one.has_goals() || !gt.floor(floor).navigable()[i] || all.cell(floor, i).is_some())
+                        }
+                    }
+                }
+            }
+        }
+        assert!(equal > 10_000, "{equal}");
+    }
 
     /// The open-space pruning of the Dial changes no distance: compare it
     /// with the plain 16-move relaxation on procedural houses (one, two and

@@ -11,6 +11,7 @@ pub mod bev;
 pub mod check;
 mod config;
 mod field;
+mod floor_field;
 mod goals;
 mod graph;
 
@@ -22,6 +23,7 @@ pub use crate::grid::GridGeometry;
 pub use check::{CheckReport, Problem, check_scene};
 pub use config::{TruthConfig, TruthError};
 pub use field::DistanceField;
+pub use floor_field::FloorField;
 pub use goals::GoalRegion;
 pub use ground::GroundTruth;
 pub use layers::FloorLayers;
