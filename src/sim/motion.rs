@@ -27,6 +27,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::scene::{Scene, Stair};
+use crate::sim::Pose;
 use crate::sim::world::NavigableMap;
 
 /// The agent's discrete actions. Serialised with Habitat's names.
@@ -82,6 +83,21 @@ impl Action {
         Action::ALL
             .into_iter()
             .find(|a| upper == a.name() || (upper.len() == 1 && upper.starts_with(a.letter())))
+    }
+}
+
+/// The agent's commands are the simulator's actions, one for one.
+impl From<crate::agent::Command> for Action {
+    fn from(c: crate::agent::Command) -> Action {
+        use crate::agent::Command;
+        match c {
+            Command::MoveForward => Action::MoveForward,
+            Command::TurnLeft => Action::TurnLeft,
+            Command::TurnRight => Action::TurnRight,
+            Command::LookUp => Action::LookUp,
+            Command::LookDown => Action::LookDown,
+            Command::Stop => Action::Stop,
+        }
     }
 }
 
@@ -225,44 +241,6 @@ pub enum MotionError {
     },
 }
 
-/// The agent's pose: where it stands, on which floor, and where it looks.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct AgentState {
-    pub x: f32,
-    pub y: f32,
-    /// Floor index; on a stair, the stair's lower floor (whose grid holds it).
-    pub floor: usize,
-    /// z of the walking surface under the agent (floor elevation, or the
-    /// stair's height there); the camera is `camera_height` above it.
-    pub z: f32,
-    /// Heading, radians, counter-clockwise from +x, in (-pi, pi].
-    pub yaw: f32,
-    /// Camera pitch, radians, positive looks up.
-    pub pitch: f32,
-}
-
-impl AgentState {
-    /// Position `[x, y, z]` of the agent's feet.
-    pub fn position(&self) -> [f32; 3] {
-        [self.x, self.y, self.z]
-    }
-}
-
-/// The renderer's camera pose for this state (same fields, same meaning).
-impl From<&AgentState> for crate::sim::render::Pose {
-    fn from(s: &AgentState) -> Self {
-        crate::sim::render::Pose {
-            x: s.x,
-            y: s.y,
-            floor: s.floor,
-            z: s.z,
-            yaw: s.yaw,
-            pitch: s.pitch,
-        }
-    }
-}
-
 /// Why an episode ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -282,59 +260,51 @@ impl std::fmt::Display for EndReason {
     }
 }
 
-/// A stair reduced to what motion needs, with floor elevations resolved.
+/// A stair with its floors' elevations resolved, and the tolerances motion
+/// adds around the stair's own geometry ([`Stair::local`], [`Stair::contains`],
+/// [`Stair::height_at`]).
 #[derive(Debug, Clone)]
 struct StairRamp {
+    stair: Stair,
     lower: usize,
     upper: usize,
-    bottom: [f32; 2],
-    dir: [f32; 2],
-    run: f32,
-    half_width: f32,
     lower_z: f32,
     upper_z: f32,
 }
 
 impl StairRamp {
-    /// (distance along the run from the bottom edge, signed lateral offset).
     fn local(&self, p: [f32; 2]) -> (f32, f32) {
-        let d = [p[0] - self.bottom[0], p[1] - self.bottom[1]];
-        let along = d[0] * self.dir[0] + d[1] * self.dir[1];
-        let lateral = -d[0] * self.dir[1] + d[1] * self.dir[0];
-        (along, lateral)
+        self.stair.local(p)
+    }
+
+    fn run(&self) -> f32 {
+        self.stair.run
     }
 
     fn contains(&self, p: [f32; 2]) -> bool {
-        let (along, lateral) = self.local(p);
-        (0.0..=self.run).contains(&along) && lateral.abs() <= self.half_width
+        self.stair.contains(p)
     }
 
     /// On the footprint, or past its top edge by at most `tol`.
     fn on_ramp(&self, p: [f32; 2], tol: f32) -> bool {
         let (along, lateral) = self.local(p);
-        (0.0..=self.run + tol).contains(&along) && lateral.abs() <= self.half_width
+        (0.0..=self.run() + tol).contains(&along) && lateral.abs() <= self.stair.half_width()
     }
 
     /// Within `tol` of the top edge, on either side, inside the stair's width.
     fn in_top_band(&self, p: [f32; 2], tol: f32) -> bool {
         let (along, lateral) = self.local(p);
-        (along - self.run).abs() <= tol && lateral.abs() <= self.half_width
+        (along - self.run()).abs() <= tol && lateral.abs() <= self.stair.half_width()
     }
 
     /// Past the top edge by more than `tol`, inside the stair's width.
     fn beyond_top(&self, p: [f32; 2], tol: f32) -> bool {
         let (along, lateral) = self.local(p);
-        along > self.run + tol && lateral.abs() <= self.half_width
+        along > self.run() + tol && lateral.abs() <= self.stair.half_width()
     }
 
     fn z_at(&self, p: [f32; 2]) -> f32 {
-        let (along, _) = self.local(p);
-        let t = if self.run > 0.0 {
-            (along / self.run).clamp(0.0, 1.0)
-        } else {
-            1.0
-        };
-        self.lower_z + (self.upper_z - self.lower_z) * t
+        self.stair.height_at(p, self.lower_z, self.upper_z)
     }
 }
 
@@ -378,14 +348,7 @@ impl MotionModel {
 
     /// The agent standing at `(x, y)` of `floor` (a stair footprint reached
     /// from either of its floors counts as on the stair), level, facing `yaw`.
-    pub fn start(
-        &self,
-        map: &dyn NavigableMap,
-        floor: usize,
-        x: f32,
-        y: f32,
-        yaw: f32,
-    ) -> Result<AgentState, MotionError> {
+    pub fn start(&self, map: &dyn NavigableMap, floor: usize, x: f32, y: f32, yaw: f32) -> Result<Pose, MotionError> {
         if floor >= self.elevations.len() {
             return Err(MotionError::NoSuchFloor {
                 floor,
@@ -403,7 +366,7 @@ impl MotionModel {
             .flatten()
             .find(|p| map.is_navigable(p.floor, [x, y]))
             .ok_or(MotionError::StartNotNavigable { x, y, floor })?;
-        Ok(AgentState {
+        Ok(Pose {
             x,
             y,
             floor: place.floor,
@@ -416,7 +379,7 @@ impl MotionModel {
     /// Apply one action. Returns the new state and whether the action was a
     /// blocked move (then the state is unchanged). STOP changes nothing; the
     /// caller ends the episode.
-    pub fn apply(&self, map: &dyn NavigableMap, state: &AgentState, action: Action) -> (AgentState, bool) {
+    pub fn apply(&self, map: &dyn NavigableMap, state: &Pose, action: Action) -> (Pose, bool) {
         let c = &self.config;
         let mut next = *state;
         match action {
@@ -440,7 +403,7 @@ impl MotionModel {
     }
 
     /// The forward move, or `None` when it is blocked.
-    fn forward(&self, map: &dyn NavigableMap, state: &AgentState) -> Option<AgentState> {
+    fn forward(&self, map: &dyn NavigableMap, state: &Pose) -> Option<Pose> {
         let step = self.config.forward_step;
         let (s, c) = state.yaw.sin_cos();
         let start = [state.x, state.y];
@@ -461,7 +424,7 @@ impl MotionModel {
                 .find(|n| (n.z - place.z).abs() <= self.config.max_climb && map.is_navigable(n.floor, q))?;
             place = next;
         }
-        Some(AgentState {
+        Some(Pose {
             x: end[0],
             y: end[1],
             floor: place.floor,
@@ -480,7 +443,7 @@ impl MotionModel {
 
     /// The stair the agent stands on, if any (the footprint plus the top-edge
     /// tolerance, on the stair's lower floor).
-    fn stair_under(&self, state: &AgentState) -> Option<usize> {
+    fn stair_under(&self, state: &Pose) -> Option<usize> {
         let p = [state.x, state.y];
         let tol = self.config.collision_step;
         self.stairs
@@ -513,7 +476,7 @@ impl MotionModel {
         // Near the top edge: the side q is on first, the other as fallback.
         let top_edge = |i: usize, s: &StairRamp| {
             let (t, _) = s.local(q);
-            if t > s.run {
+            if t > s.run() {
                 [Some(landing(s)), s.on_ramp(q, tol).then(|| on(i, s))]
             } else {
                 [Some(on(i, s)), Some(landing(s))]
@@ -560,12 +523,9 @@ fn ramp(s: &Stair, elevations: &[f32]) -> Result<StairRamp, MotionError> {
         }
     }
     Ok(StairRamp {
+        stair: s.clone(),
         lower: s.lower_floor,
         upper: s.upper_floor,
-        bottom: s.bottom,
-        dir: s.direction(),
-        run: s.run,
-        half_width: s.width * 0.5,
         lower_z: elevations[s.lower_floor],
         upper_z: elevations[s.upper_floor],
     })
@@ -588,7 +548,7 @@ pub struct StepRecord {
     pub step: u32,
     pub action: Action,
     /// The state after the action.
-    pub state: AgentState,
+    pub state: Pose,
     /// The action was a blocked MOVE_FORWARD.
     pub collided: bool,
     /// Set on the action that ended the episode.
@@ -600,7 +560,7 @@ pub struct StepRecord {
 pub struct Walker<'a> {
     model: &'a MotionModel,
     map: &'a dyn NavigableMap,
-    state: AgentState,
+    state: Pose,
     steps: u32,
     path_length: f32,
     collisions: u32,
@@ -608,7 +568,7 @@ pub struct Walker<'a> {
 }
 
 impl<'a> Walker<'a> {
-    pub fn new(model: &'a MotionModel, map: &'a dyn NavigableMap, start: AgentState) -> Walker<'a> {
+    pub fn new(model: &'a MotionModel, map: &'a dyn NavigableMap, start: Pose) -> Walker<'a> {
         Walker {
             model,
             map,
@@ -648,7 +608,7 @@ impl<'a> Walker<'a> {
         })
     }
 
-    pub fn state(&self) -> &AgentState {
+    pub fn state(&self) -> &Pose {
         &self.state
     }
 

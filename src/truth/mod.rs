@@ -11,18 +11,19 @@ pub mod bev;
 pub mod check;
 mod config;
 mod field;
+mod floor_field;
 mod goals;
 mod graph;
 
 mod ground;
 mod layers;
 mod raster;
-mod stairs;
 
 pub use crate::grid::GridGeometry;
 pub use check::{CheckReport, Problem, check_scene};
 pub use config::{TruthConfig, TruthError};
 pub use field::DistanceField;
+pub use floor_field::FloorField;
 pub use goals::GoalRegion;
 pub use ground::GroundTruth;
 pub use layers::FloorLayers;
