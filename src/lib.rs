@@ -10,7 +10,7 @@ pub mod cli;
 pub mod grid;
 pub mod policy;
 pub mod reward;
-// TEMP pub mod rollout;
+pub mod rollout;
 pub mod scene;
 pub mod server;
 pub mod sim;

@@ -31,6 +31,9 @@ const LEVEL_TOLERANCE: f32 = 0.3;
 /// Steps a floor-switch question waits before it is asked again on a floor.
 const FLOOR_SWITCH_COOLDOWN: u32 = 40;
 
+/// Blocked moves in a row before the agent turns away to recover.
+const RECOVERY_AFTER: u32 = 3;
+
 /// Steps a climb may take before the stair is given up.
 const MAX_CLIMB_STEPS: u32 = 60;
 
@@ -125,6 +128,9 @@ pub struct Agent {
     pub(super) reviewed: HashSet<u32>,
     /// Targets the map found no way to (never chosen again).
     pub(super) unreachable: HashSet<u32>,
+    /// Blocked MOVE_FORWARDs in a row, and turns left of a recovery.
+    pub(super) blocked_streak: u32,
+    pub(super) recovery_turns: u32,
 }
 
 impl Agent {
@@ -155,6 +161,8 @@ impl Agent {
             waypoint: None,
             reviewed: HashSet::new(),
             unreachable: HashSet::new(),
+            blocked_streak: 0,
+            recovery_turns: 0,
         }
     }
 
@@ -163,6 +171,16 @@ impl Agent {
     pub fn act(&mut self, obs: &Observation, policy: &mut dyn Policy) -> Command {
         self.perceive(obs);
         let command = self.next_command(policy);
+        let (here, yaw) = self.here();
+        tracing::debug!(
+            step = self.step,
+            x = here[0],
+            y = here[1],
+            yaw_deg = yaw.to_degrees(),
+            mode = ?self.mode,
+            ?command,
+            "agent step"
+        );
         if command == Command::Stop {
             self.mode = Mode::Done;
         }
@@ -203,6 +221,16 @@ impl Agent {
     /// Follow the mode to a command; a mode that finishes hands over to the
     /// next within the same step (a bounded number of times).
     fn next_command(&mut self, policy: &mut dyn Policy) -> Command {
+        // Blocked again and again where the map sees no obstacle: turn away
+        // a quarter turn, then let the planner try again from the new view.
+        if self.blocked_streak >= RECOVERY_AFTER && !matches!(self.mode, Mode::Climb { .. } | Mode::Done) {
+            self.blocked_streak = 0;
+            self.recovery_turns = 3;
+        }
+        if self.recovery_turns > 0 {
+            self.recovery_turns -= 1;
+            return Command::TurnLeft;
+        }
         for _ in 0..8 {
             match self.mode {
                 Mode::Done => return Command::Stop,

@@ -33,8 +33,16 @@ impl Agent {
             && dist(p, here) < 0.02
         {
             self.stats.blocked_moves += 1;
+            self.blocked_streak += 1;
+            // The move stopped somewhere along its length: block the whole
+            // stretch ahead, so the planner does not push into it again.
             let step = self.body.forward_step;
-            self.floors[self.floor].map.mark_blocked_ahead(p, yaw, step);
+            for k in 2..=5 {
+                let d = step * k as f32 / 5.0;
+                self.floors[self.floor].map.mark_blocked_ahead(p, yaw, d);
+            }
+        } else if self.last_command == Some(Command::MoveForward) {
+            self.blocked_streak = 0;
         }
         self.memory.record(obs, self.step, self.map().level_z());
         // Mapping assumes the feet are on the floor's level: on a stair they

@@ -4,7 +4,7 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
-// TEMP pub mod agent;
+pub mod agent;
 pub mod bench;
 pub mod bench_procthor;
 pub mod bench_render;
@@ -61,8 +61,8 @@ pub enum Command {
     #[command(subcommand)]
     Episodes(episodes::EpisodesCommand),
     /// The PIGEON agent: run episodes with a built-in policy, report SR and SPL.
-    // TEMP #[command(subcommand)]
-    // TEMP Agent(agent::AgentCommand),
+    #[command(subcommand)]
+    Agent(agent::AgentCommand),
     /// Simulator: render first-person frames of a scene.
     #[command(subcommand)]
     Sim(sim::SimCommand),
@@ -93,7 +93,7 @@ fn run(command: Command) -> anyhow::Result<()> {
         Command::Scene(c) => scene::run(c),
         Command::Episodes(c) => episodes::run(c),
         Command::Sim(command) => sim::run(command),
-        // TEMP Command::Agent(command) => agent::run(command),
+        Command::Agent(command) => agent::run(command),
     }
 }
 

@@ -31,3 +31,19 @@ impl<V: Verifier + ?Sized> Verifier for &V {
         (**self).image_pixels()
     }
 }
+
+/// The simulator's judge answers from the scene's ground truth.
+impl Verifier for crate::sim::Judge {
+    fn distance(&self, point: [f32; 2], floor_z: f32) -> Option<f32> {
+        crate::sim::Judge::distance(self, point, floor_z)
+    }
+    fn goal_reachable_on_floor(&self, point: [f32; 2], floor_z: f32) -> bool {
+        crate::sim::Judge::goal_reachable_on_floor(self, point, floor_z)
+    }
+    fn goal_pixels(&self, pose: &CameraPose) -> u32 {
+        crate::sim::Judge::goal_pixels(self, pose)
+    }
+    fn image_pixels(&self) -> u32 {
+        crate::sim::Judge::image_pixels(self)
+    }
+}

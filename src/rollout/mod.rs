@@ -68,6 +68,8 @@ pub fn run_episode(
         watched.observer.after_step(&agent, step, command, decided);
         step += 1;
         env.step(command).with_context(|| format!("episode {} step {step}", episode.episode_id))?;
+        let p = env.pose();
+        tracing::debug!(step, ?command, x = p.x, y = p.y, z = p.z, floor = p.floor, collided = env.collided(), "env step");
         if env.ended().is_some() {
             break;
         }
