@@ -344,6 +344,7 @@ impl Agent {
                 None
             }
             PlanStep::Unreachable => {
+                tracing::debug!(step = self.step, poi = id, x = poi.point[0], y = poi.point[1], "PoI unreachable");
                 self.pois.remove(id);
                 self.mode = Mode::Choose;
                 None

@@ -90,15 +90,16 @@ impl Agent {
             .collect()
     }
 
-    /// New or grown frontier clusters become PoIs; PoIs whose spot is no
-    /// longer frontier are dropped.
+    /// Frontier clusters become PoIs (a cluster that grew or appeared moves
+    /// its point, and gets a PoI there unless one is near); PoIs whose spot is
+    /// no longer frontier are dropped.
     fn update_frontier_pois(&mut self) {
         let floor = self.floor;
         let map = &self.floors[floor].map;
         let points: Vec<[f32; 2]> = map
             .frontiers()
             .iter()
-            .filter(|f| f.touched && f.cells as usize >= self.config.min_frontier_cells)
+            .filter(|f| f.cells as usize >= self.config.min_frontier_cells)
             .map(|f| f.point)
             .filter(|&p| !map.is_banned(p))
             .collect();

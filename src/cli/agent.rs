@@ -206,7 +206,9 @@ fn run_one(
     if args.pictures > 0 && index < args.picture_episodes {
         let dir = args.out.join("pictures").join(&episode.episode_id);
         std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
-        let mut observer = Pictures { dir, limit: args.pictures, saved: 0, loaded, pending: None, error: None };
+        let max_steps = env_config.motion.max_steps;
+        let mut observer =
+            Pictures { dir, limit: args.pictures, saved: 0, loaded, pending: None, error: None, max_steps };
         let record = run_episode(&mut env, &episode, config, prompts, policy.as_mut(), &mut observer)?;
         if let Some(e) = observer.error {
             return Err(e);
@@ -226,6 +228,8 @@ struct Pictures<'a> {
     /// The decision just answered, waiting for the agent's map after the step.
     pending: Option<(String, Decision, Reply)>,
     error: Option<anyhow::Error>,
+    /// The episode's step limit: the map is also drawn at the last step.
+    max_steps: u32,
 }
 
 impl Observer for Pictures<'_> {
@@ -241,8 +245,13 @@ impl Observer for Pictures<'_> {
         self.pending = Some((stem, decision.clone(), reply.clone()));
     }
 
-    fn after_step(&mut self, agent: &crate::agent::Agent, _step: u32, _command: crate::agent::Command, _decided: bool) {
-        let Some((stem, _, _)) = self.pending.take() else { return };
+    fn after_step(&mut self, agent: &crate::agent::Agent, step: u32, command: crate::agent::Command, _decided: bool) {
+        let last = command == crate::agent::Command::Stop || step + 1 >= self.max_steps;
+        let stem = match self.pending.take() {
+            Some((stem, _, _)) => stem,
+            None if last => format!("end_step{step:03}"),
+            None => return,
+        };
         if self.error.is_some() {
             return;
         }
