@@ -9,14 +9,12 @@
 //! in one (cost 5). Obstacle and collision cells are never entered. Costs are
 //! integers (x100) so the search is exact and repeatable.
 //!
-//! The search is hand-written over flat arrays reused between calls: on the
-//! benchmark's 20 m path over a 1000 x 1000 grid it is several times faster
-//! than the `pathfinding` crate's `astar` with the same costs
-//! ([`pathfinding_astar`], kept for that comparison and for a test that the
-//! two agree); `pigeon bench agent` prints both figures.
-
-use std::cmp::Reverse;
-use std::collections::BinaryHeap;
+//! The search is hand-written over one flat per-cell array reused between
+//! calls, with a bucket queue as the open list: on the benchmark's ~20 m
+//! paths over a 1000 x 1000 grid it is 3.5x faster than the `pathfinding`
+//! crate's `astar` with the same costs ([`pathfinding_astar`], kept for that
+//! comparison and for a test that the two agree); `pigeon bench agent`
+//! prints both figures and docs/agent-maps.md records them.
 
 use super::map::{FloorMap, Traversal};
 use super::observation::{Body, Command};
@@ -61,14 +59,21 @@ impl Goal {
     }
 }
 
+/// Search state of one cell: cost so far, where it came from, and the
+/// search that wrote them (together, so a visit touches one cache line).
+#[derive(Debug, Clone, Copy, Default)]
+struct Node {
+    g: u32,
+    parent: u32,
+    stamp: u32,
+}
+
 /// Reusable A* state over one grid size.
 #[derive(Debug, Clone, Default)]
 struct Search {
-    g: Vec<u32>,
-    parent: Vec<u32>,
-    stamp: Vec<u32>,
+    nodes: Vec<Node>,
     epoch: u32,
-    heap: BinaryHeap<Reverse<u64>>,
+    open: Buckets,
     cells: Vec<u32>,
     /// Per goal of the last search: the cell it ended in.
     reached: Vec<Option<usize>>,
@@ -364,18 +369,15 @@ impl Planner {
 
 impl Search {
     fn prepare(&mut self, len: usize) {
-        if self.g.len() != len {
-            self.g = vec![0; len];
-            self.parent = vec![0; len];
-            self.stamp = vec![0; len];
+        if self.nodes.len() != len {
+            self.nodes = vec![Node::default(); len];
             self.epoch = 0;
         }
         self.epoch = self.epoch.wrapping_add(1);
         if self.epoch == 0 {
-            self.stamp.fill(0);
+            self.nodes.fill(Node::default());
             self.epoch = 1;
         }
-        self.heap.clear();
     }
 
     /// A* toward the first goal (`astar`), or Dijkstra until every goal is
@@ -405,16 +407,17 @@ impl Search {
             let (lo, hi) = (dc.min(dr), dc.max(dr));
             (STEP_COST[0][0] * (hi - lo) + STEP_COST[0][1] * lo).saturating_sub(slack)
         };
-        self.g[start] = 0;
-        self.parent[start] = start as u32;
-        self.stamp[start] = epoch;
-        self.heap.push(Reverse(key(h(start), start)));
+        self.nodes[start] = Node {
+            g: 0,
+            parent: start as u32,
+            stamp: epoch,
+        };
+        self.open.reset(h(start));
+        self.open.push(h(start), 0, start as u32);
         let mut left = goals.len();
-        while let Some(Reverse(k)) = self.heap.pop() {
-            let f = (k >> 32) as u32;
-            let n = (k & 0xffff_ffff) as usize;
-            let gn = self.g[n];
-            if f > gn + h(n) {
+        while let Some((gn, n)) = self.open.pop() {
+            let n = n as usize;
+            if gn > self.nodes[n].g {
                 continue;
             }
             self.expanded += 1;
@@ -436,15 +439,18 @@ impl Search {
             }
             for_successors(map, n, start, |j, cost| {
                 let ng = gn + cost;
-                if self.stamp[j] != epoch || ng < self.g[j] {
-                    self.stamp[j] = epoch;
-                    self.g[j] = ng;
-                    self.parent[j] = n as u32;
-                    self.heap.push(Reverse(key(ng + h(j), j)));
+                let node = &mut self.nodes[j];
+                if node.stamp != epoch || ng < node.g {
+                    *node = Node {
+                        g: ng,
+                        parent: n as u32,
+                        stamp: epoch,
+                    };
+                    self.open.push(ng + h(j), ng, j as u32);
                 }
             });
         }
-        self.reached[0].map(|n| (self.g[n], n))
+        self.reached[0].map(|n| (self.nodes[n].g, n))
     }
 
     /// Cells from `start` to `end` into `cells`.
@@ -453,7 +459,7 @@ impl Search {
         let mut n = end;
         self.cells.push(n as u32);
         while n != start {
-            n = self.parent[n] as usize;
+            n = self.nodes[n].parent as usize;
             self.cells.push(n as u32);
         }
         self.cells.reverse();
@@ -466,7 +472,7 @@ impl Search {
         let mut n = end;
         let (mut straight, mut diagonal) = (0u32, 0u32);
         while n != start {
-            let p = self.parent[n] as usize;
+            let p = self.nodes[n].parent as usize;
             if p % w != n % w && p / w != n / w {
                 diagonal += 1;
             } else {
@@ -478,10 +484,59 @@ impl Search {
     }
 }
 
-/// Heap key: cost estimate in the high half, cell index in the low half.
-#[inline]
-fn key(f: u32, n: usize) -> u64 {
-    ((f as u64) << 32) | n as u64
+/// Buckets of the open list in a ring: one per estimate value. With a
+/// consistent heuristic the estimates popped never decrease and a pushed one
+/// exceeds the current by at most a step cost plus a heuristic step, so a
+/// ring of `RING` buckets holds them all (Dial's bucket queue): pushing and
+/// popping cost O(1) instead of a binary heap's O(log n). Within a bucket
+/// the last pushed comes first, which prefers deeper nodes among equal
+/// estimates, like the usual tie-break.
+#[derive(Debug, Clone, Default)]
+struct Buckets {
+    ring: Vec<Vec<(u32, u32)>>,
+    current: u32,
+    count: usize,
+}
+
+/// Ring size: above the largest step cost plus the largest heuristic step.
+const RING: usize = 1024;
+const _: () = assert!(RING as u32 > STEP_COST[2][1] + STEP_COST[0][1]);
+
+impl Buckets {
+    fn reset(&mut self, first: u32) {
+        if self.ring.len() != RING {
+            self.ring = vec![Vec::new(); RING];
+        }
+        if self.count > 0 {
+            for b in &mut self.ring {
+                b.clear();
+            }
+        }
+        self.count = 0;
+        self.current = first;
+    }
+
+    #[inline]
+    fn push(&mut self, f: u32, g: u32, n: u32) {
+        debug_assert!(f >= self.current && ((f - self.current) as usize) < RING);
+        self.ring[f as usize % RING].push((g, n));
+        self.count += 1;
+    }
+
+    /// The `(cost so far, cell)` of a smallest estimate.
+    #[inline]
+    fn pop(&mut self) -> Option<(u32, u32)> {
+        if self.count == 0 {
+            return None;
+        }
+        loop {
+            if let Some(e) = self.ring[self.current as usize % RING].pop() {
+                self.count -= 1;
+                return Some(e);
+            }
+            self.current += 1;
+        }
+    }
 }
 
 /// Call `f(neighbour, step cost)` for every cell the robot may step to from

@@ -3,6 +3,7 @@
 
 use clap::Subcommand;
 
+use super::bench_agent::AgentBenchArgs;
 use super::bench_procthor::ProcthorBenchArgs;
 use super::bench_render::BenchRenderArgs;
 use super::bench_scene::SceneBenchArgs;
@@ -29,6 +30,11 @@ pub enum BenchCommand {
     /// Procedural houses: generating (and validating) a 10-room two-floor
     /// house, and a native JSON round trip of it (single thread).
     SceneGen(SceneGenBenchArgs),
+    /// The agent's online maps and planner: map update per step at 160x120
+    /// and 640x480 depth, frontier share, warm-buffer growth, and a 20 m
+    /// path on the 1000 x 1000 grid (hand-written A* vs the pathfinding
+    /// crate), single thread.
+    Agent(AgentBenchArgs),
 }
 
 /// Run one benchmark.
@@ -39,5 +45,6 @@ pub fn run(command: BenchCommand) -> anyhow::Result<()> {
         BenchCommand::Procthor(args) => super::bench_procthor::run(&args),
         BenchCommand::Reward(args) => crate::server::bench::run(&args).map(|_| ()),
         BenchCommand::SceneGen(args) => super::bench_scene_gen::run(&args),
+        BenchCommand::Agent(args) => super::bench_agent::run(&args),
     }
 }

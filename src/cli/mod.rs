@@ -5,6 +5,7 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 
 pub mod bench;
+pub mod bench_agent;
 pub mod bench_procthor;
 pub mod bench_render;
 pub mod bench_scene;

@@ -23,6 +23,13 @@ use super::{FloorMap, MapUpdate, flag};
 use crate::agent::config::AgentConfig;
 use crate::agent::observation::{Body, CameraPose, Intrinsics};
 
+/// A point this far below the floor (metres) shows the ray went over an
+/// edge: the cells it passed over are not seen floor. (Whether they are a
+/// sinking region is the height map's call, against `h_floor`.) Points on
+/// the walls of a well just under its rim are what this catches: they are
+/// above `h_floor` but no floor lies between the rim and them.
+const DIP: f32 = 0.1;
+
 /// What a depth sample is.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 enum Class {
@@ -31,7 +38,8 @@ enum Class {
     Invalid,
     /// Floor or a marked stair.
     Floor,
-    /// Lower than the floor by more than `h_floor` (off marked stairs).
+    /// Lower than the floor by more than [`DIP`] (off marked stairs): the
+    /// ray looked down over an edge.
     Low,
     Obstacle,
     /// Above the robot: neither blocks it nor hides the floor.
@@ -48,17 +56,28 @@ struct Sample {
     class: Class,
 }
 
-/// Where a column's ground ray ends, and the part of it that looks down
-/// over an edge.
+/// A column's ground ray in three parts: level floor from the camera to
+/// `level_end`, then (when the column looked down over an edge) a sinking
+/// stretch to `sink_end`, then level floor again to `end` (the far side of
+/// a well). Without a drop all three points are the end of the ray.
 #[derive(Debug, Clone, Copy, Default)]
 struct RayEnd {
-    x: f32,
-    y: f32,
-    r: f32,
+    level_end: [f32; 2],
+    /// Horizontal distance of `level_end` from the camera.
+    level_r: f32,
+    sink_end: [f32; 2],
+    end: [f32; 2],
     valid: bool,
-    /// From the last floor sample before the first low one (or that low
-    /// sample) to the last low sample of that run.
-    sink: Option<[[f32; 2]; 2]>,
+}
+
+impl RayEnd {
+    fn sinks(&self) -> bool {
+        self.sink_end != self.level_end
+    }
+
+    fn goes_on(&self) -> bool {
+        self.end != self.sink_end
+    }
 }
 
 /// Buffers reused across updates (sized on the first image of a size).
@@ -140,9 +159,16 @@ impl FloorMap {
         self.column_ends(&mut scratch, intrinsics.depth_max, pose);
         let cam = [pose.position[0], pose.position[1]];
         self.fill_fan(&scratch, cam, stride as f32 / intrinsics.fx);
-        // The robot stands here: its footprint is free floor.
+        // The robot stands here: its footprint is free floor, not a drop.
         let radius = self.agent_radius;
-        self.for_disk(cam, radius, |map, i| map.mark_explored(i));
+        self.for_disk(cam, radius, |map, i| {
+            if map.flags[i] & flag::SINKING != 0
+                && map.height[i].partial_cmp(&map.sink_z) != Some(std::cmp::Ordering::Less)
+            {
+                map.set_flags(i, 0, flag::SINKING);
+            }
+            map.mark_explored(i);
+        });
         self.scratch = scratch;
         self.finish(before)
     }
@@ -202,7 +228,7 @@ impl FloorMap {
                     Class::High
                 } else if above >= min_h && !stair {
                     Class::Obstacle
-                } else if p[2] < self.sink_z && !stair {
+                } else if above < -DIP && !stair {
                     Class::Low
                 } else {
                     Class::Floor
@@ -237,115 +263,132 @@ impl FloorMap {
         }
     }
 
-    /// Pass 2: where each column's ground ray ends.
+    /// Pass 2: where each column's ground ray ends. Walking up the column
+    /// from the bottom, leading missing readings and points above the robot
+    /// are skipped; the ray stops at an obstacle, at a missing reading after
+    /// a valid one, or at `depth_max`. Its first low point (below `h_floor`)
+    /// ends the level part at the floor point before it (at the camera if
+    /// none); its last low point before level floor comes back ends the
+    /// sinking stretch.
     fn column_ends(&self, s: &mut Scratch, depth_max: f32, pose: &CameraPose) {
         let cols = s.col_u.len();
         let rows = s.row_v.len();
         let cam = [pose.position[0], pose.position[1]];
         for k in 0..cols {
-            let mut end = RayEnd::default();
-            let mut started = false;
-            let mut last_floor: Option<[f32; 2]> = None;
-            let mut sink: Option<[[f32; 2]; 2]> = None;
-            let mut sink_done = false;
+            let mut ray = RayEnd {
+                level_end: cam,
+                sink_end: cam,
+                end: cam,
+                ..RayEnd::default()
+            };
+            // 0: level so far, 1: in the sinking stretch, 2: level again.
+            let mut part = 0;
             for j in (0..rows).rev() {
                 let sm = s.samples[j * cols + k];
-                if sm.class == Class::Invalid && started {
+                if sm.class == Class::Invalid && ray.valid {
                     break;
                 }
                 if matches!(sm.class, Class::Invalid | Class::High) {
                     continue;
                 }
-                started = true;
+                ray.valid = true;
                 let clipped = sm.r > depth_max;
-                let (x, y, r) = if clipped {
+                let (p, r) = if clipped {
                     let t = depth_max / sm.r;
-                    (cam[0] + (sm.x - cam[0]) * t, cam[1] + (sm.y - cam[1]) * t, depth_max)
+                    ([cam[0] + (sm.x - cam[0]) * t, cam[1] + (sm.y - cam[1]) * t], depth_max)
                 } else {
-                    (sm.x, sm.y, sm.r)
+                    ([sm.x, sm.y], sm.r)
                 };
-                end = RayEnd {
-                    x,
-                    y,
-                    r,
-                    valid: true,
-                    sink: None,
-                };
-                match sm.class {
-                    Class::Floor => {
-                        sink_done |= sink.is_some();
-                        last_floor = Some([x, y]);
+                match (sm.class, part) {
+                    (Class::Low, 0) => {
+                        part = 1;
+                        ray.sink_end = p;
                     }
-                    Class::Low if !sink_done => {
-                        let from = sink.map_or(last_floor.unwrap_or([x, y]), |s| s[0]);
-                        sink = Some([from, [x, y]]);
+                    (Class::Low, 1) => ray.sink_end = p,
+                    (_, 0) => {
+                        ray.level_end = p;
+                        ray.level_r = r;
+                        ray.sink_end = p;
                     }
+                    (Class::Floor, 1) => part = 2,
                     _ => {}
                 }
+                ray.end = p;
                 if sm.class == Class::Obstacle || clipped {
                     break;
                 }
             }
-            end.sink = sink;
-            s.ends[k] = end;
+            s.ends[k] = ray;
         }
     }
 
-    /// Pass 3: fill the fan of ground rays as explored.
+    /// Pass 3: fill the fan of ground rays. Neighbouring columns' parts are
+    /// joined (triangles from the camera for the level part, quadrilaterals
+    /// for the others) when their ends are close enough to lie on one
+    /// surface; otherwise the level part is filled up to the nearer end and
+    /// each column's own ray drawn as a line.
     fn fill_fan(&mut self, s: &Scratch, cam: [f32; 2], gap: f32) {
+        if s.ends.len() == 1 {
+            let a = s.ends[0];
+            if a.valid {
+                self.explored_line(cam, a.level_end);
+                self.sinking_line(a.level_end, a.sink_end);
+                self.explored_line(a.sink_end, a.end);
+            }
+            return;
+        }
         for pair in s.ends.windows(2) {
             let (a, b) = (pair[0], pair[1]);
+            let link = |p: [f32; 2], q: [f32; 2]| {
+                let r = (p[0] - cam[0])
+                    .hypot(p[1] - cam[1])
+                    .max((q[0] - cam[0]).hypot(q[1] - cam[1]));
+                let l = (2.5 * r * gap).max(0.25);
+                (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) <= l * l
+            };
             match (a.valid, b.valid) {
-                (false, false) => {}
-                (true, false) => self.explored_line(cam, [a.x, a.y]),
-                (false, true) => self.explored_line(cam, [b.x, b.y]),
+                (false, false) => continue,
+                (true, false) => self.explored_line(cam, a.level_end),
+                (false, true) => self.explored_line(cam, b.level_end),
+                (true, true) if link(a.level_end, b.level_end) => self.explored_triangle(cam, a.level_end, b.level_end),
                 (true, true) => {
-                    let link = (2.5 * a.r.max(b.r) * gap).max(0.25);
-                    let dd = (a.x - b.x).powi(2) + (a.y - b.y).powi(2);
-                    if dd <= link * link {
-                        self.explored_triangle(cam, [a.x, a.y], [b.x, b.y]);
+                    let r = a.level_r.min(b.level_r);
+                    let clip = |e: RayEnd| {
+                        let t = if e.level_r > 0.0 { r / e.level_r } else { 0.0 };
+                        [
+                            cam[0] + (e.level_end[0] - cam[0]) * t,
+                            cam[1] + (e.level_end[1] - cam[1]) * t,
+                        ]
+                    };
+                    let (ca, cb) = (clip(a), clip(b));
+                    self.explored_triangle(cam, ca, cb);
+                    if a.level_r > b.level_r {
+                        self.explored_line(ca, a.level_end);
                     } else {
-                        let r = a.r.min(b.r);
-                        let clip = |e: RayEnd| {
-                            let t = if e.r > 0.0 { r / e.r } else { 0.0 };
-                            [cam[0] + (e.x - cam[0]) * t, cam[1] + (e.y - cam[1]) * t]
-                        };
-                        let (ca, cb) = (clip(a), clip(b));
-                        self.explored_triangle(cam, ca, cb);
-                        if a.r > b.r {
-                            self.explored_line(ca, [a.x, a.y]);
-                        } else {
-                            self.explored_line(cb, [b.x, b.y]);
-                        }
+                        self.explored_line(cb, b.level_end);
                     }
                 }
             }
-        }
-        if s.ends.len() == 1 && s.ends[0].valid {
-            self.explored_line(cam, [s.ends[0].x, s.ends[0].y]);
-        }
-        // What lies past an edge, seen lower than the floor, is sinking:
-        // quads between neighbouring columns' low stretches, else lines.
-        for (k, pair) in s.ends.windows(2).enumerate() {
-            match (pair[0].sink, pair[1].sink) {
-                (Some(a), Some(b)) => {
-                    let r = ((a[1][0] - cam[0]).powi(2) + (a[1][1] - cam[1]).powi(2)).sqrt();
-                    let link = (2.5 * r * gap).max(0.25);
-                    let near = |p: [f32; 2], q: [f32; 2]| (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) <= link * link;
-                    if near(a[0], b[0]) && near(a[1], b[1]) {
-                        self.sinking_triangle(a[0], a[1], b[1]);
-                        self.sinking_triangle(a[0], b[1], b[0]);
-                    } else {
-                        self.sinking_line(a[0], a[1]);
-                    }
-                }
-                (Some(a), None) => self.sinking_line(a[0], a[1]),
-                _ => {}
+            if !(a.valid && b.valid) {
+                continue;
             }
-            if k + 2 == s.ends.len()
-                && let Some(b) = pair[1].sink
-            {
-                self.sinking_line(b[0], b[1]);
+            if a.sinks() || b.sinks() {
+                if link(a.level_end, b.level_end) && link(a.sink_end, b.sink_end) {
+                    self.sinking_triangle(a.level_end, a.sink_end, b.sink_end);
+                    self.sinking_triangle(a.level_end, b.sink_end, b.level_end);
+                } else {
+                    self.sinking_line(a.level_end, a.sink_end);
+                    self.sinking_line(b.level_end, b.sink_end);
+                }
+            }
+            if a.goes_on() || b.goes_on() {
+                if link(a.sink_end, b.sink_end) && link(a.end, b.end) {
+                    self.explored_triangle(a.sink_end, a.end, b.end);
+                    self.explored_triangle(a.sink_end, b.end, b.sink_end);
+                } else {
+                    self.explored_line(a.sink_end, a.end);
+                    self.explored_line(b.sink_end, b.end);
+                }
             }
         }
     }

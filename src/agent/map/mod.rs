@@ -12,9 +12,11 @@
 
 mod cellbox;
 mod integrate;
+mod picture;
 pub mod synthetic;
 
 use std::sync::atomic::{AtomicU64, Ordering};
+use std::time::{Duration, Instant};
 
 pub use cellbox::CellBox;
 pub(crate) use cellbox::disk_offsets;
@@ -110,6 +112,8 @@ pub struct FloorMap {
     /// Where NEW_FRONTIER bits may be set.
     new_frontier_box: Option<CellBox>,
     frontiers: FrontierIndex,
+    /// Time the last update spent on frontiers (flags and clusters).
+    frontier_time: Duration,
     scratch: integrate::Scratch,
 }
 
@@ -146,6 +150,7 @@ impl FloorMap {
             pending_blocking: false,
             new_frontier_box: None,
             frontiers: FrontierIndex::new(len, config.min_frontier_cells),
+            frontier_time: Duration::ZERO,
             scratch: integrate::Scratch::default(),
         }
     }
@@ -319,6 +324,12 @@ impl FloorMap {
         self.finish(before)
     }
 
+    /// Time the last update spent refreshing frontier flags and clusters
+    /// (the benchmark reports its share of the update).
+    pub fn last_frontier_time(&self) -> Duration {
+        self.frontier_time
+    }
+
     /// Total bytes reserved by the map's buffers (grids and scratch): constant
     /// once the map is warm, which the benchmark reports as a check that
     /// updates do not grow any buffer.
@@ -353,6 +364,7 @@ impl FloorMap {
         if self.pending_blocking {
             self.revision += 1;
         }
+        let t = Instant::now();
         if let Some(region) = self.pending {
             let region = region.expanded(1, &self.geometry);
             let new_cells = self
@@ -368,6 +380,7 @@ impl FloorMap {
             }
         }
         update.touched_frontiers = self.frontiers.list().iter().filter(|f| f.touched).count();
+        self.frontier_time = t.elapsed();
         update
     }
 

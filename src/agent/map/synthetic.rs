@@ -6,7 +6,7 @@
 //! ray-plane hit. It stands in for a depth camera without depending on the
 //! simulator, so the maps can be tested and timed on their own.
 
-use crate::agent::observation::{CameraPose, Intrinsics};
+use crate::agent::observation::{Body, CameraPose, Intrinsics};
 
 /// A solid axis-aligned box, world metres.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -79,6 +79,33 @@ impl BoxWorld {
         BoxWorld { solids, ground_z: -1.5 }
     }
 
+    /// `nx x ny` square rooms of side `room` metres, with a 1 m door in the
+    /// middle of every inner wall: a big house for planning benchmarks.
+    pub fn room_grid(nx: usize, ny: usize, room: f32) -> BoxWorld {
+        let (sx, sy) = (nx as f32 * room, ny as f32 * room);
+        let mut solids = outer_walls(sx, sy);
+        let h = WALL_T / 2.0;
+        for i in 1..nx {
+            let x = i as f32 * room;
+            for j in 0..ny {
+                let (y0, y1) = (j as f32 * room, (j + 1) as f32 * room);
+                let mid = 0.5 * (y0 + y1);
+                solids.push(Solid::new([x - h, y0, 0.0], [x + h, mid - 0.5, WALL_H]));
+                solids.push(Solid::new([x - h, mid + 0.5, 0.0], [x + h, y1, WALL_H]));
+            }
+        }
+        for j in 1..ny {
+            let y = j as f32 * room;
+            for i in 0..nx {
+                let (x0, x1) = (i as f32 * room, (i + 1) as f32 * room);
+                let mid = 0.5 * (x0 + x1);
+                solids.push(Solid::new([x0, y - h, 0.0], [mid - 0.5, y + h, WALL_H]));
+                solids.push(Solid::new([mid + 0.5, y - h, 0.0], [x1, y + h, WALL_H]));
+            }
+        }
+        BoxWorld { solids, ground_z: 0.0 }
+    }
+
     /// Whether a plan point is inside some box that rises above `z`.
     pub fn occupied(&self, p: [f32; 2], z: f32) -> bool {
         self.solids.iter().any(|s| s.max[2] > z && s.covers(p))
@@ -113,22 +140,78 @@ impl BoxWorld {
         } else {
             f32::INFINITY
         };
-        for s in &self.solids {
+        'solids: for s in &self.solids {
             let mut t0 = 0.0f32;
             let mut t1 = best;
             for i in 0..3 {
                 let a = (s.min[i] - o[i]) * inv[i];
                 let b = (s.max[i] - o[i]) * inv[i];
-                let (lo, hi) = if a < b { (a, b) } else { (b, a) };
-                t0 = t0.max(lo);
-                t1 = t1.min(hi);
+                t0 = t0.max(a.min(b));
+                t1 = t1.min(a.max(b));
+                if t0 > t1 {
+                    continue 'solids;
+                }
             }
-            if t0 <= t1 && t0 > 0.0 {
+            if t0 > 0.0 {
                 best = t0;
             }
         }
         best
     }
+}
+
+/// A loop through both rooms of [`BoxWorld::two_rooms`], clear of its
+/// furniture and well: the benchmark's trajectory.
+pub const TWO_ROOMS_TOUR: [[f32; 2]; 9] = [
+    [2.5, 3.5],
+    [5.8, 3.5],
+    [8.5, 4.0],
+    [8.6, 1.0],
+    [6.2, 1.0],
+    [5.8, 3.5],
+    [3.5, 4.5],
+    [1.2, 3.5],
+    [2.5, 1.0],
+];
+
+/// Camera poses of a robot with `body`'s discrete actions: a full turn in
+/// place at the first waypoint, then round the loop of waypoints (turning
+/// toward the next one when off by more than half a turn, else stepping
+/// forward), for `steps` poses in all. The camera looks level.
+pub fn tour(waypoints: &[[f32; 2]], steps: usize, body: &Body) -> Vec<CameraPose> {
+    let turn = body.turn_angle_deg.to_radians();
+    let mut p = waypoints[0];
+    let mut yaw = 0.0f32;
+    let mut out = Vec::with_capacity(steps);
+    let pose = |p: [f32; 2], yaw: f32| CameraPose {
+        position: [p[0], p[1], body.camera_height],
+        yaw,
+        pitch: 0.0,
+    };
+    let spin = (std::f32::consts::TAU / turn).round() as usize;
+    for _ in 0..spin.min(steps) {
+        out.push(pose(p, yaw));
+        yaw += turn;
+    }
+    let mut next = 1 % waypoints.len();
+    while out.len() < steps {
+        let w = waypoints[next];
+        let (dx, dy) = (w[0] - p[0], w[1] - p[1]);
+        let d = (dx * dx + dy * dy).sqrt();
+        if d < 0.2 {
+            next = (next + 1) % waypoints.len();
+            continue;
+        }
+        let err = (dy.atan2(dx) - yaw + std::f32::consts::PI).rem_euclid(std::f32::consts::TAU) - std::f32::consts::PI;
+        if err.abs() > 0.5 * turn {
+            yaw += turn * err.signum();
+        } else {
+            let s = body.forward_step.min(d);
+            p = [p[0] + s * yaw.cos(), p[1] + s * yaw.sin()];
+        }
+        out.push(pose(p, yaw));
+    }
+    out
 }
 
 fn outer_walls(sx: f32, sy: f32) -> Vec<Solid> {

@@ -1,0 +1,76 @@
+//! A warm floor map allocates nothing per depth update, and a warm planner
+//! nothing per replan: a counting global allocator (this test binary only)
+//! proves it at both depth resolutions the agent is benchmarked at.
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use pigeon::agent::map::synthetic::{BoxWorld, TWO_ROOMS_TOUR, tour};
+use pigeon::agent::{AgentConfig, Body, FloorMap, Intrinsics, PlanStep, Planner};
+
+struct Counting;
+
+static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+#[test]
+fn agent_maps_warm_updates_and_replans_allocate_nothing() {
+    let world = BoxWorld::two_rooms();
+    let config = AgentConfig::default();
+    let body = Body::default();
+    let poses = tour(&TWO_ROOMS_TOUR, 100, &body);
+    for (w, h) in [(160, 120), (640, 480)] {
+        let k = Intrinsics::from_hfov(w, h, 79.0, 0.5, 5.0);
+        let mut map = FloorMap::new(0.0, TWO_ROOMS_TOUR[0], &config);
+        let mut depth = Vec::new();
+        for pose in &poses {
+            world.render_depth(&k, pose, &mut depth);
+            map.integrate(&depth, &k, pose, &body, &config);
+        }
+        let mut counted = 0;
+        let mut updates = 0;
+        for pose in &poses {
+            world.render_depth(&k, pose, &mut depth);
+            let before = ALLOCATIONS.load(Ordering::Relaxed);
+            let u = map.integrate(&depth, &k, pose, &body, &config);
+            counted += ALLOCATIONS.load(Ordering::Relaxed) - before;
+            updates += 1;
+            assert!(u.newly_explored < 2000, "{w}x{h}: a revisit explores little");
+        }
+        assert_eq!(counted, 0, "{w}x{h}: {counted} allocations in {updates} warm updates");
+
+        let mut planner = Planner::new();
+        let (from, goal) = ([2.5, 3.5], [8.5, 4.0]);
+        assert!(matches!(
+            planner.next(&map, from, 0.0, goal, 0.35),
+            PlanStep::Command(_)
+        ));
+        let before = ALLOCATIONS.load(Ordering::Relaxed);
+        for _ in 0..10 {
+            planner.reset();
+            assert!(matches!(
+                planner.next(&map, from, 0.0, goal, 0.35),
+                PlanStep::Command(_)
+            ));
+            assert!(planner.path_length_to(&map, from, goal).is_some());
+        }
+        let n = ALLOCATIONS.load(Ordering::Relaxed) - before;
+        assert_eq!(n, 0, "{w}x{h}: {n} allocations in 10 warm replans");
+    }
+}
