@@ -4,7 +4,9 @@
 //! Every `depth_stride`-th pixel of every `depth_stride`-th row is lifted to
 //! the world. Its height above the floor sorts it: above the robot it is
 //! ignored; between the obstacle heights (and not on a marked stair) it marks
-//! an obstacle; lower, it is floor (or, below `h_floor`, a sinking cell).
+//! an obstacle; more than [`DIP`] below the floor it shows the ray went over
+//! an edge; otherwise it is floor. Every point below the robot's top raises
+//! its cell's height, and a height below `h_floor` makes the cell sinking.
 //! Obstacle samples next to each other in a row that are closer than the
 //! sampling gap allows for are joined by a line of obstacle cells, so a wall
 //! stays closed however sparse the sampling.
@@ -12,12 +14,16 @@
 //! Explored space is the floor the camera saw: for each sampled column,
 //! walking up the image from the bottom, the ground ray from the camera runs
 //! through the floor samples and stops at the first obstacle, at the first
-//! missing reading after a valid one, or at `depth_max` metres. Neighbouring
-//! columns' ends are joined by filling the triangle camera-end-end (when the
-//! ends are close enough to lie on one surface; across a depth jump only up
-//! to the nearer end), so the explored area is the field-of-view fan clipped
-//! by what blocks it, with no gaps between sampled columns and nothing marked
-//! behind a wall.
+//! missing reading after a valid one, or at `depth_max` metres. Where it
+//! looked down over an edge, the stretch from the last floor point to the
+//! last low point is sinking, not explored floor (a well, a stairway down),
+//! and floor seen beyond it is explored again. Neighbouring columns' parts
+//! are joined by filling the triangle camera-end-end for the level part and
+//! quadrilaterals for the others (when the ends are close enough to lie on
+//! one surface; across a depth jump the level part only up to the nearer
+//! end), so the explored area is the field-of-view fan clipped by what
+//! blocks it, with no gaps between sampled columns and nothing marked behind
+//! a wall.
 
 use super::{FloorMap, MapUpdate, flag};
 use crate::agent::config::AgentConfig;
