@@ -6,6 +6,7 @@ use clap::{Parser, Subcommand};
 
 pub mod agent;
 pub mod bench;
+pub mod bench_agent;
 pub mod bench_procthor;
 pub mod bench_render;
 pub mod bench_scene;
