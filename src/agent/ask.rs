@@ -181,7 +181,8 @@ impl Agent {
         let floor = self.floor;
         let r = self.config.r_ban;
         self.floors[floor].map.ban_disk(poi.point, r);
-        self.pois.retain(|p| p.floor != floor || p.id == poi.id || dist(p.point, poi.point) > r);
+        self.pois
+            .retain(|p| p.floor != floor || p.id == poi.id || dist(p.point, poi.point) > r);
         self.pois.remove(poi.id);
         self.stats.bans += 1;
         true
@@ -238,7 +239,10 @@ impl Agent {
 
     fn view_source(&self, v: usize) -> ImageSource {
         let view = &self.memory.views()[v];
-        ImageSource::View { step: view.step, pose: view.pose }
+        ImageSource::View {
+            step: view.step,
+            pose: view.pose,
+        }
     }
 }
 
@@ -258,5 +262,11 @@ fn image_labels(sources: &[ImageSource]) -> Vec<String> {
 }
 
 fn candidate(p: &Poi, marker: u32, level: f32) -> Candidate {
-    Candidate { marker, kind: p.kind, point: p.point, floor_z: level, stair_direction: p.stair_direction }
+    Candidate {
+        marker,
+        kind: p.kind,
+        point: p.point,
+        floor_z: level,
+        stair_direction: p.stair_direction,
+    }
 }

@@ -6,9 +6,9 @@
 //! scene geometry; `tests/agent_boundary.rs` fails the build if a file here
 //! does. Its grids come from the neutral [`crate::grid`] module.
 
+mod ask;
 pub mod config;
 pub mod decision;
-mod ask;
 pub mod frontier;
 pub mod map;
 pub mod markers;

@@ -60,7 +60,15 @@ pub(super) enum Mode {
     /// Walking to the target object.
     Approach { object: u32 },
     /// Walking up or down a stair along `heading`.
-    Climb { poi: u32, heading: f32, start_z: f32, steps: u32, last_z: f32, settled: u32 },
+    Climb {
+        poi: u32,
+        heading: f32,
+        origin: [f32; 2],
+        start_z: f32,
+        steps: u32,
+        last_z: f32,
+        settled: u32,
+    },
     /// Stopped.
     Done,
 }
@@ -128,6 +136,8 @@ pub struct Agent {
     pub(super) reviewed: HashSet<u32>,
     /// Targets the map found no way to (never chosen again).
     pub(super) unreachable: HashSet<u32>,
+    /// 3D points seen on each stair (by fused object id).
+    pub(super) treads: std::collections::HashMap<u32, Vec<[f32; 3]>>,
     /// Blocked MOVE_FORWARDs in a row, and turns left of a recovery.
     pub(super) blocked_streak: u32,
     pub(super) recovery_turns: u32,
@@ -161,6 +171,7 @@ impl Agent {
             waypoint: None,
             reviewed: HashSet::new(),
             unreachable: HashSet::new(),
+            treads: std::collections::HashMap::new(),
             blocked_streak: 0,
             recovery_turns: 0,
         }
@@ -282,11 +293,12 @@ impl Agent {
             self.mode = Mode::GoTo { poi: p.id };
             return;
         }
-        if self.floor_switch_due() && self.ask_floor_switch(policy) {
-            if let Some(poi) = self.ask_stair_select(policy) {
-                self.mode = Mode::GoTo { poi };
-                return;
-            }
+        if self.floor_switch_due()
+            && self.ask_floor_switch(policy)
+            && let Some(poi) = self.ask_stair_select(policy)
+        {
+            self.mode = Mode::GoTo { poi };
+            return;
         }
         if let Some(poi) = self.ask_frontier_select(policy) {
             self.mode = Mode::GoTo { poi };
@@ -307,7 +319,9 @@ impl Agent {
         if self.pois.of(PoiKind::Stair, self.floor).next().is_none() {
             return false;
         }
-        if f.last_switch_question.is_some_and(|s| self.step < s + FLOOR_SWITCH_COOLDOWN) {
+        if f.last_switch_question
+            .is_some_and(|s| self.step < s + FLOOR_SWITCH_COOLDOWN)
+        {
             return false;
         }
         let s = f.map.explored_cells() as f32;
@@ -337,14 +351,26 @@ impl Agent {
         }
         self.waypoint = Some(poi.point);
         let (here, yaw) = self.here();
-        let step = self.planner.next(&self.floors[self.floor].map, here, yaw, poi.point, self.config.reach_radius);
+        let step = self.planner.next(
+            &self.floors[self.floor].map,
+            here,
+            yaw,
+            poi.point,
+            self.config.reach_radius,
+        );
         match step {
             PlanStep::Reached => {
                 self.reached(poi);
                 None
             }
             PlanStep::Unreachable => {
-                tracing::debug!(step = self.step, poi = id, x = poi.point[0], y = poi.point[1], "PoI unreachable");
+                tracing::debug!(
+                    step = self.step,
+                    poi = id,
+                    x = poi.point[0],
+                    y = poi.point[1],
+                    "PoI unreachable"
+                );
                 self.pois.remove(id);
                 self.mode = Mode::Choose;
                 None
@@ -381,6 +407,7 @@ impl Agent {
                 self.mode = Mode::Climb {
                     poi: poi.id,
                     heading: poi.heading,
+                    origin: poi.axis_origin,
                     start_z: self.feet_z(),
                     steps: 0,
                     last_z: self.feet_z(),
@@ -401,8 +428,15 @@ impl Agent {
         let err = wrap(want - yaw);
         let half_turn = self.body.turn_angle_deg.to_radians() * 0.5;
         if err.abs() > half_turn && turns_left > 0 {
-            self.mode = Mode::Face { object, turns_left: turns_left - 1 };
-            return Some(if err > 0.0 { Command::TurnLeft } else { Command::TurnRight });
+            self.mode = Mode::Face {
+                object,
+                turns_left: turns_left - 1,
+            };
+            return Some(if err > 0.0 {
+                Command::TurnLeft
+            } else {
+                Command::TurnRight
+            });
         }
         self.ask_object_confirm(object, true, policy);
         self.mode = Mode::Choose;
@@ -429,7 +463,10 @@ impl Agent {
         }
         self.waypoint = Some(nearest);
         let reach = (self.config.stop_radius - 0.1).max(0.2);
-        match self.planner.next(&self.floors[self.floor].map, here, yaw, nearest, reach) {
+        match self
+            .planner
+            .next(&self.floors[self.floor].map, here, yaw, nearest, reach)
+        {
             PlanStep::Command(c) => Some(c),
             PlanStep::Reached => {
                 self.end = Some(AgentEnd::ReachedTarget);
@@ -447,7 +484,16 @@ impl Agent {
 
     /// Walk onto the stair and along it until the feet settle on another level.
     fn climb(&mut self) -> Option<Command> {
-        let Mode::Climb { poi, heading, start_z, steps, last_z, settled } = self.mode else {
+        let Mode::Climb {
+            poi,
+            heading,
+            origin,
+            start_z,
+            steps,
+            last_z,
+            settled,
+        } = self.mode
+        else {
             return None;
         };
         let z = self.feet_z();
@@ -465,19 +511,36 @@ impl Agent {
             self.mode = Mode::Choose;
             return None;
         }
-        let (_, yaw) = self.here();
-        let err = wrap(heading - yaw);
+        // steer toward the run's centre line, 0.75 m ahead
+        let (here, yaw) = self.here();
+        let dir = [heading.cos(), heading.sin()];
+        let t = (here[0] - origin[0]) * dir[0] + (here[1] - origin[1]) * dir[1] + 0.75;
+        let aim = [origin[0] + dir[0] * t, origin[1] + dir[1] * t];
+        let want = (aim[1] - here[1]).atan2(aim[0] - here[0]);
+        let err = wrap(want - yaw);
         let half_turn = self.body.turn_angle_deg.to_radians() * 0.5;
         let blocked = self.last_command == Some(Command::MoveForward) && self.last_move_blocked();
         let command = if err.abs() > half_turn {
-            if err > 0.0 { Command::TurnLeft } else { Command::TurnRight }
+            if err > 0.0 {
+                Command::TurnLeft
+            } else {
+                Command::TurnRight
+            }
         } else if blocked && steps % 2 == 1 {
             // nudged by the stair's side: turn a little and try again
             Command::TurnLeft
         } else {
             Command::MoveForward
         };
-        self.mode = Mode::Climb { poi, heading, start_z, steps: steps + 1, last_z: z, settled };
+        self.mode = Mode::Climb {
+            poi,
+            heading,
+            origin,
+            start_z,
+            steps: steps + 1,
+            last_z: z,
+            settled,
+        };
         Some(command)
     }
 
@@ -490,7 +553,11 @@ impl Agent {
     /// The feet are on a new level: find its floor, or make one.
     pub(super) fn arrive_on_level(&mut self, z: f32) {
         let here = self.here().0;
-        self.floor = match self.floors.iter().position(|f| (f.map.level_z() - z).abs() < LEVEL_TOLERANCE) {
+        self.floor = match self
+            .floors
+            .iter()
+            .position(|f| (f.map.level_z() - z).abs() < LEVEL_TOLERANCE)
+        {
             Some(i) => i,
             None => {
                 self.floors.push(Floor {

@@ -2,9 +2,9 @@
 //! maps, the fused objects, the memory of views, and the PoIs these imply.
 
 use super::decision::PoiKind;
-use super::objects::viewpoint;
-use super::observation::Label;
 use super::navigator::{Agent, Mode};
+use super::objects::{lift, viewpoint};
+use super::observation::Label;
 use super::observation::{Command, Observation};
 use super::poi::{Poi, dist};
 use super::stairs::stair_entry;
@@ -14,6 +14,13 @@ const FRONTIER_MERGE_RADIUS: f32 = 1.0;
 
 /// A frontier PoI still counts as frontier within this distance of one, metres.
 const FRONTIER_TOLERANCE: f32 = 0.3;
+
+/// Tread points lifted from one stair detection, and kept per stair, at most.
+const TREAD_POINTS_PER_VIEW: usize = 150;
+const MAX_TREAD_POINTS: usize = 3000;
+
+/// Stair PoIs are placed anew this often (steps), as more of the stair is seen.
+const STAIR_REFRESH_STEPS: u32 = 8;
 
 /// Suspect viewpoints stand this far from the object, metres.
 const VIEWPOINT_DISTANCE: f32 = 1.0;
@@ -52,11 +59,14 @@ impl Agent {
             return;
         }
         let touched = self.objects.integrate(obs, self.step, level);
+        self.collect_treads(obs, level);
         self.mark_stairs();
         let update = {
             let config = &self.config;
             let body = &self.body;
-            self.floors[self.floor].map.integrate(obs.depth, &obs.intrinsics, &pose, body, config)
+            self.floors[self.floor]
+                .map
+                .integrate(obs.depth, &obs.intrinsics, &pose, body, config)
         };
         let _ = update;
         self.update_frontier_pois();
@@ -76,6 +86,35 @@ impl Agent {
             .collect();
         if !cells.is_empty() {
             self.floors[self.floor].map.mark_stair_cells(cells);
+        }
+    }
+
+    /// Keep 3D points of every stair detection, by the stair object they
+    /// fused into: their heights tell which way the stair runs.
+    fn collect_treads(&mut self, obs: &Observation, level: f32) {
+        for det in obs.detections.iter().filter(|d| d.label == Label::Stairs) {
+            let Some(lifted) = lift(det, obs.depth, &obs.intrinsics, &obs.pose, TREAD_POINTS_PER_VIEW) else {
+                continue;
+            };
+            let c = lifted.center;
+            let Some(id) = self
+                .objects
+                .stairs()
+                .filter(|o| (o.level_z() - level).abs() < Self::level_tolerance())
+                .map(|o| (o.id(), dist([o.center()[0], o.center()[1]], [c[0], c[1]])))
+                .filter(|(_, d)| *d < 3.0)
+                .min_by(|a, b| a.1.total_cmp(&b.1))
+                .map(|(id, _)| id)
+            else {
+                continue;
+            };
+            let points = self.treads.entry(id).or_default();
+            points.extend_from_slice(&lifted.points);
+            if points.len() > MAX_TREAD_POINTS {
+                // keep an even thinning of what was seen, old and new
+                let keep: Vec<[f32; 3]> = points.iter().step_by(2).copied().collect();
+                *points = keep;
+            }
         }
     }
 
@@ -104,7 +143,11 @@ impl Agent {
             .filter(|&p| !map.is_banned(p))
             .collect();
         for point in points {
-            if self.pois.near(PoiKind::Frontier, floor, point, FRONTIER_MERGE_RADIUS).is_some() {
+            if self
+                .pois
+                .near(PoiKind::Frontier, floor, point, FRONTIER_MERGE_RADIUS)
+                .is_some()
+            {
                 continue;
             }
             self.pois.add(Poi {
@@ -115,6 +158,7 @@ impl Agent {
                 object: None,
                 stair_direction: 0,
                 heading: 0.0,
+                axis_origin: point,
                 facing: 0.0,
                 created: self.step,
             });
@@ -163,6 +207,7 @@ impl Agent {
                 object: Some(id),
                 stair_direction: 0,
                 heading: 0.0,
+                axis_origin: point,
                 facing,
                 created: self.step,
             });
@@ -183,32 +228,35 @@ impl Agent {
         stairs.sort_by(|a, b| b.1.cmp(&a.1).then(a.0.cmp(&b.0)));
         stairs.truncate(self.config.n_stair);
         for (id, _) in stairs {
-            if self.pois.for_object(PoiKind::Stair, id).is_some() {
+            let existing = self.pois.for_object(PoiKind::Stair, id).map(|p| (p.id, p.created));
+            if existing.is_some_and(|(_, created)| self.step < created + STAIR_REFRESH_STEPS) {
                 continue;
+            }
+            if let Some((poi, _)) = existing {
+                // placed anew below, unless the agent is on its way there
+                if matches!(self.mode, Mode::GoTo { poi: p } | Mode::Climb { poi: p, .. } if p == poi) {
+                    continue;
+                }
+                self.pois.remove(poi);
             }
             let Some(obj) = self.objects.get(id) else { continue };
             let map = &self.floors[floor].map;
-            let g = *map.geometry();
-            // tread points with the heights the map measured there
-            let points: Vec<[f32; 3]> = obj
-                .footprint()
-                .iter()
-                .filter_map(|&p| g.index_of(p).and_then(|i| map.height(i)).map(|z| [p[0], p[1], z]))
-                .collect();
             let center_z = obj.center()[2];
-            let Some((point, heading)) = stair_entry(map, &points, level, self.here().0) else {
+            let treads = self.treads.get(&id).map(Vec::as_slice).unwrap_or(&[]);
+            let Some(entry) = stair_entry(map, treads, level, self.here().0) else {
                 continue;
             };
             let direction = if center_z > level + 0.25 { 1 } else { -1 };
             self.pois.add(Poi {
                 id: 0,
                 kind: PoiKind::Stair,
-                point,
+                point: entry.point,
                 floor,
                 object: Some(id),
                 stair_direction: direction,
-                heading,
-                facing: heading,
+                heading: entry.heading(),
+                axis_origin: entry.axis_origin,
+                facing: entry.heading(),
                 created: self.step,
             });
             self.stats.stair_pois_made += 1;

@@ -85,8 +85,12 @@ impl Agent {
         };
         let dot = (size as f32 / 120.0).max(2.0) as i32;
         // trajectory on this floor, dots larger where the robot stayed
-        let trail: Vec<[f32; 2]> =
-            self.trajectory.iter().filter(|t| t.3 == self.floor).map(|t| t.0).collect();
+        let trail: Vec<[f32; 2]> = self
+            .trajectory
+            .iter()
+            .filter(|t| t.3 == self.floor)
+            .map(|t| t.0)
+            .collect();
         for w in trail.windows(2) {
             draw_line_segment_mut(&mut img, to_px(w[0]), to_px(w[1]), TRAIL);
         }
@@ -98,7 +102,12 @@ impl Agent {
             }
             let stay = (j - i + 1) as f32;
             let (x, y) = to_px(trail[i]);
-            draw_filled_circle_mut(&mut img, (x as i32, y as i32), (dot as f32 * 0.5 * stay.sqrt()) as i32, TRAIL);
+            draw_filled_circle_mut(
+                &mut img,
+                (x as i32, y as i32),
+                (dot as f32 * 0.5 * stay.sqrt()) as i32,
+                TRAIL,
+            );
             i = j + 1;
         }
         for poi in self.pois.iter().filter(|p| p.floor == self.floor) {

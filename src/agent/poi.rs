@@ -21,8 +21,10 @@ pub struct Poi {
     pub object: Option<u32>,
     /// Stair PoIs: +1 up, -1 down.
     pub stair_direction: i8,
-    /// Stair PoIs: the plan heading that walks onto the stair.
+    /// Stair PoIs: the plan heading that walks onto the stair, and a point
+    /// on the run's centre line (the climb steers back to it).
     pub heading: f32,
+    pub axis_origin: [f32; 2],
     /// Suspect PoIs: the heading that faces the object from `point`.
     pub facing: f32,
     /// Step at which it was made.
@@ -85,7 +87,11 @@ impl PoiSet {
     /// Up to `n` PoIs of `kind` on `floor`, nearest to `point` first.
     pub fn nearest(&self, kind: PoiKind, floor: usize, point: [f32; 2], n: usize) -> Vec<Poi> {
         let mut v: Vec<Poi> = self.of(kind, floor).cloned().collect();
-        v.sort_by(|a, b| dist(a.point, point).total_cmp(&dist(b.point, point)).then(a.id.cmp(&b.id)));
+        v.sort_by(|a, b| {
+            dist(a.point, point)
+                .total_cmp(&dist(b.point, point))
+                .then(a.id.cmp(&b.id))
+        });
         v.truncate(n);
         v
     }
@@ -109,6 +115,7 @@ mod tests {
             object: None,
             stair_direction: 0,
             heading: 0.0,
+            axis_origin: [x, 0.0],
             facing: 0.0,
             created: 0,
         }
@@ -121,9 +128,16 @@ mod tests {
         let b = set.add(frontier(1.0, 0));
         let _c = set.add(frontier(0.5, 1));
         assert_ne!(a, b);
-        let near: Vec<u32> = set.nearest(PoiKind::Frontier, 0, [0.0, 0.0], 4).iter().map(|p| p.id).collect();
+        let near: Vec<u32> = set
+            .nearest(PoiKind::Frontier, 0, [0.0, 0.0], 4)
+            .iter()
+            .map(|p| p.id)
+            .collect();
         assert_eq!(near, vec![b, a]);
-        assert!(set.near(PoiKind::Frontier, 0, [4.6, 0.0], 0.5).is_some_and(|p| p.id == a));
+        assert!(
+            set.near(PoiKind::Frontier, 0, [4.6, 0.0], 0.5)
+                .is_some_and(|p| p.id == a)
+        );
         assert!(set.near(PoiKind::Stair, 0, [4.6, 0.0], 0.5).is_none());
         set.remove(a);
         assert!(set.get(a).is_none());

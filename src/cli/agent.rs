@@ -108,7 +108,9 @@ fn run_agent(args: &RunArgs) -> Result<()> {
         Some(p) => EnvConfig::from_toml_file(p)?,
         None => EnvConfig::default(),
     };
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(args.threads.unwrap_or(0)).build()?;
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(args.threads.unwrap_or(0))
+        .build()?;
     std::fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
     let scenes = pool.install(|| load_scenes(&episodes, &args.episodes))?;
 
@@ -156,7 +158,10 @@ fn run_agent(args: &RunArgs) -> Result<()> {
 
 fn episode_scene(episode: &Episode) -> Result<&str> {
     episode.scene_path.as_deref().with_context(|| {
-        format!("episode {} has no scene_path: this command loads scenes by path", episode.episode_id)
+        format!(
+            "episode {} has no scene_path: this command loads scenes by path",
+            episode.episode_id
+        )
     })
 }
 
@@ -175,13 +180,22 @@ fn load_scenes(episodes: &[Episode], file: &Path) -> Result<HashMap<String, Load
             let what = || format!("{}: episode {} names scene '{path}'", file.display(), first.episode_id);
             let scene = single_scene(path).and_then(|r| r.load()).with_context(what)?;
             if scene.id != first.scene_id {
-                bail!("{}: but that file holds scene {}, not {}", what(), scene.id, first.scene_id);
+                bail!(
+                    "{}: but that file holds scene {}, not {}",
+                    what(),
+                    scene.id,
+                    first.scene_id
+                );
             }
             let truth = GroundTruth::build(&scene, &TruthConfig::default()).with_context(what)?;
             let mesh = SceneMesh::build(&scene);
             Ok((
                 path.to_string(),
-                LoadedScene { scene: Arc::new(scene), truth: Arc::new(truth), mesh: Arc::new(mesh) },
+                LoadedScene {
+                    scene: Arc::new(scene),
+                    truth: Arc::new(truth),
+                    mesh: Arc::new(mesh),
+                },
             ))
         })
         .collect::<Result<_>>()?;
@@ -199,16 +213,28 @@ fn run_one(
 ) -> Result<EpisodeRecord> {
     let mut episode = episode.clone();
     episode.seed ^= args.seed.wrapping_mul(0x9e37_79b9_7f4a_7c15);
-    let mut env = Env::new(loaded.scene.clone(), loaded.truth.clone(), loaded.mesh.clone(), env_config)
-        .with_context(|| format!("episode {}", episode.episode_id))?;
+    let mut env = Env::new(
+        loaded.scene.clone(),
+        loaded.truth.clone(),
+        loaded.mesh.clone(),
+        env_config,
+    )
+    .with_context(|| format!("episode {}", episode.episode_id))?;
     let judge = env.judge();
     let mut policy = args.policy.build(Box::new(judge), episode.seed);
     if args.pictures > 0 && index < args.picture_episodes {
         let dir = args.out.join("pictures").join(&episode.episode_id);
         std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
         let max_steps = env_config.motion.max_steps;
-        let mut observer =
-            Pictures { dir, limit: args.pictures, saved: 0, loaded, pending: None, error: None, max_steps };
+        let mut observer = Pictures {
+            dir,
+            limit: args.pictures,
+            saved: 0,
+            loaded,
+            pending: None,
+            error: None,
+            max_steps,
+        };
         let record = run_episode(&mut env, &episode, config, prompts, policy.as_mut(), &mut observer)?;
         if let Some(e) = observer.error {
             return Err(e);
@@ -256,12 +282,19 @@ impl Observer for Pictures<'_> {
             return;
         }
         let mine = agent.map_picture(None, 600);
-        let truth = crate::truth::bev::render(&self.loaded.scene, &self.loaded.truth, &crate::truth::bev::BevOptions {
-            category: Some(agent.goal()),
-            pixels_per_metre: None,
-        });
+        let truth = crate::truth::bev::render(
+            &self.loaded.scene,
+            &self.loaded.truth,
+            &crate::truth::bev::BevOptions {
+                category: Some(agent.goal()),
+                pixels_per_metre: None,
+            },
+        );
         let result = picture::contact_sheet(
-            &[(mine, "agent's map".to_string()), (truth, "ground truth (not seen by the agent)".to_string())],
+            &[
+                (mine, "agent's map".to_string()),
+                (truth, "ground truth (not seen by the agent)".to_string()),
+            ],
             2,
             600,
         )

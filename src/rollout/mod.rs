@@ -57,9 +57,15 @@ pub fn run_episode(
 ) -> Result<EpisodeRecord> {
     let started = std::time::Instant::now();
     let mut agent = Agent::new(config.clone(), env.body(), episode.goal_category, prompts.clone());
-    let mut watched = Watched { policy, observer, decided: false };
+    let mut watched = Watched {
+        policy,
+        observer,
+        decided: false,
+    };
     let mut command = {
-        let obs = env.reset(episode).with_context(|| format!("episode {}", episode.episode_id))?;
+        let obs = env
+            .reset(episode)
+            .with_context(|| format!("episode {}", episode.episode_id))?;
         agent.act(&obs, &mut watched)
     };
     let mut step = 0u32;
@@ -67,13 +73,28 @@ pub fn run_episode(
         let decided = std::mem::take(&mut watched.decided);
         watched.observer.after_step(&agent, step, command, decided);
         step += 1;
-        env.step(command).with_context(|| format!("episode {} step {step}", episode.episode_id))?;
+        env.step(command)
+            .with_context(|| format!("episode {} step {step}", episode.episode_id))?;
         let p = env.pose();
-        tracing::debug!(step, ?command, x = p.x, y = p.y, z = p.z, floor = p.floor, collided = env.collided(), "env step");
+        tracing::debug!(
+            step,
+            ?command,
+            x = p.x,
+            y = p.y,
+            z = p.z,
+            floor = p.floor,
+            collided = env.collided(),
+            "env step"
+        );
         if env.ended().is_some() {
             break;
         }
         command = agent.act(&env.observation(), &mut watched);
     }
-    Ok(EpisodeRecord::new(episode, env, &agent, started.elapsed().as_secs_f64()))
+    Ok(EpisodeRecord::new(
+        episode,
+        env,
+        &agent,
+        started.elapsed().as_secs_f64(),
+    ))
 }

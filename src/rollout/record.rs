@@ -135,8 +135,14 @@ impl EpisodeSummary {
             policy: policy.to_string(),
             seed,
             overall: GroupSummary::of(&all),
-            per_category: per_category.into_iter().map(|(k, v)| (k, GroupSummary::of(&v))).collect(),
-            per_floor_kind: per_floor_kind.into_iter().map(|(k, v)| (k, GroupSummary::of(&v))).collect(),
+            per_category: per_category
+                .into_iter()
+                .map(|(k, v)| (k, GroupSummary::of(&v)))
+                .collect(),
+            per_floor_kind: per_floor_kind
+                .into_iter()
+                .map(|(k, v)| (k, GroupSummary::of(&v)))
+                .collect(),
         }
     }
 }
