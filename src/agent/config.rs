@@ -103,7 +103,7 @@ impl Default for AgentConfig {
             max_views: 4,
             marker_edge_margin: 24.0,
             reach_radius: 0.35,
-            stop_radius: 0.6,
+            stop_radius: 0.45,
             confirm_gain: 2.0,
             reject_factor: 0.2,
             prompts_dir: None,

@@ -31,6 +31,10 @@ const LEVEL_TOLERANCE: f32 = 0.3;
 /// Steps a floor-switch question waits before it is asked again on a floor.
 const FLOOR_SWITCH_COOLDOWN: u32 = 40;
 
+/// Within this distance of a target whose closer surroundings the map
+/// blocks, the agent stops where it is (goals count 1 m around an object).
+const CLOSE_ENOUGH: f32 = 0.85;
+
 /// Blocked moves in a row before the agent turns away to recover.
 const RECOVERY_AFTER: u32 = 3;
 
@@ -309,6 +313,17 @@ impl Agent {
             self.mode = Mode::GoTo { poi };
             return;
         }
+        let map = self.map();
+        tracing::debug!(
+            step = self.step,
+            frontiers = map.frontiers().len(),
+            frontier_cells = map.frontier_cells(),
+            sizes = ?map.frontiers().iter().map(|f| (f.cells, f.point)).collect::<Vec<_>>(),
+            pois = self.pois.iter().count(),
+            feet = self.feet_z(),
+            level = self.map().level_z(),
+            "nothing left to explore"
+        );
         self.end = Some(AgentEnd::NothingLeft);
         self.mode = Mode::Done;
     }

@@ -134,7 +134,11 @@ impl Agent {
     /// no longer frontier are dropped.
     fn update_frontier_pois(&mut self) {
         let floor = self.floor;
+        // drop the stale ones first, so they do not shadow a cluster's new point
         let map = &self.floors[floor].map;
+        self.pois.retain(|p| {
+            p.kind != PoiKind::Frontier || p.floor != floor || map.is_frontier(p.point, FRONTIER_TOLERANCE)
+        });
         let points: Vec<[f32; 2]> = map
             .frontiers()
             .iter()
@@ -164,10 +168,6 @@ impl Agent {
             });
             self.stats.frontier_pois_made += 1;
         }
-        let map = &self.floors[floor].map;
-        self.pois.retain(|p| {
-            p.kind != PoiKind::Frontier || p.floor != floor || map.is_frontier(p.point, FRONTIER_TOLERANCE)
-        });
     }
 
     /// Objects that may be the goal get a viewpoint PoI; one that is the
