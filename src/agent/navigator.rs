@@ -478,12 +478,16 @@ impl Agent {
         }
         self.waypoint = Some(nearest);
         let reach = (self.config.stop_radius - 0.1).max(0.2);
-        match self
-            .planner
-            .next(&self.floors[self.floor].map, here, yaw, nearest, reach)
-        {
+        let close = dist(nearest, here) <= CLOSE_ENOUGH;
+        let map = &self.floors[self.floor].map;
+        match self.planner.next(map, here, yaw, nearest, reach) {
             PlanStep::Command(c) => Some(c),
             PlanStep::Reached => {
+                self.end = Some(AgentEnd::ReachedTarget);
+                Some(Command::Stop)
+            }
+            // no closer spot on the map, but already within a goal's reach
+            PlanStep::Unreachable if close => {
                 self.end = Some(AgentEnd::ReachedTarget);
                 Some(Command::Stop)
             }
