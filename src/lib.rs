@@ -7,6 +7,7 @@
 
 pub mod agent;
 pub mod cli;
+pub mod dataset;
 pub mod grid;
 pub mod policy;
 pub mod reward;

@@ -10,6 +10,7 @@ pub mod bench_render;
 pub mod bench_scene;
 pub mod bench_scene_gen;
 mod bench_timing;
+pub mod dataset;
 pub mod episodes;
 pub mod scene;
 pub mod scene_bev;
@@ -20,6 +21,7 @@ mod score;
 pub mod serve;
 pub mod sim;
 pub mod sim_walk;
+pub mod validate;
 
 /// Training data, verifiable rewards and checkpoint validation for VLM object
 /// navigation by Points of Interest (PIGEON).
@@ -62,6 +64,13 @@ pub enum Command {
     /// Simulator: render first-person frames of a scene.
     #[command(subcommand)]
     Sim(sim::SimCommand),
+    /// Check a corpus (manifest, checksums, split folders, every row's
+    /// answer, images and prompt); exit 1 naming the failing rows.
+    Validate(validate::ValidateArgs),
+    /// Developer tools for corpora: `dataset example` writes a tiny
+    /// synthetic corpus for checking trainer loaders.
+    #[command(subcommand, hide = true)]
+    Dataset(dataset::DatasetCommand),
 }
 
 /// Parse the command line, run the subcommand, and turn errors into a message
@@ -86,6 +95,8 @@ fn run(command: Command) -> anyhow::Result<()> {
         Command::Scene(c) => scene::run(c),
         Command::Episodes(c) => episodes::run(c),
         Command::Sim(command) => sim::run(command),
+        Command::Validate(args) => validate::run(&args),
+        Command::Dataset(command) => dataset::run(command),
     }
 }
 
