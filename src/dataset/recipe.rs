@@ -652,6 +652,35 @@ val = 4
     }
 
     #[test]
+    fn dataset_recipe_shipped_recipes_load() {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("datasets/recipes");
+        for (name, train) in [("smoke", 300), ("pigeon-30k", 30_000)] {
+            let r = Recipe::load(&dir.join(format!("{name}.toml"))).unwrap();
+            assert_eq!(r.name, name);
+            assert_eq!(r.target_samples.train, Some(train));
+            assert!(r.target_samples.val.is_some() && r.val_fraction > 0.0);
+            assert!(
+                r.scene_sources()
+                    .iter()
+                    .all(|s| matches!(s, SceneSource::Procedural { .. }))
+            );
+            let keys: Vec<String> = r
+                .scene_sources()
+                .iter()
+                .flat_map(|s| match s {
+                    SceneSource::Procedural { start, end } => {
+                        (*start..*end).map(|k| format!("procedural:{k}")).collect()
+                    }
+                    _ => Vec::new(),
+                })
+                .collect();
+            let val = r.assign_splits(&keys).iter().filter(|s| **s == Split::Val).count();
+            let expected = (r.val_fraction * keys.len() as f64).round() as usize;
+            assert_eq!(val, expected, "{name}: {val} validation scenes of {}", keys.len());
+        }
+    }
+
+    #[test]
     fn dataset_recipe_splits_by_scene_deterministically() {
         let keys: Vec<String> = (0..20).map(|i| format!("procedural:{i}")).collect();
         let a = assign_splits(&keys, 0.1, 7);
