@@ -120,9 +120,14 @@ impl Manifest {
         self.partitions.len() as u32 == self.partition_count
     }
 
-    /// Write `DIR/manifest.json` atomically (temporary file, sync, rename).
+    /// Check, then write `DIR/manifest.json` atomically (temporary file,
+    /// sync, rename), so an inconsistent manifest is never written.
     pub fn write(&self, dir: &Path) -> Result<(), DatasetError> {
         let path = dir.join(MANIFEST_FILE);
+        self.check().map_err(|message| DatasetError::Manifest {
+            path: path.clone(),
+            message,
+        })?;
         let tmp = dir.join(format!(".{MANIFEST_FILE}.tmp"));
         let mut text = serde_json::to_string_pretty(self).expect("a manifest always serialises");
         text.push('\n');

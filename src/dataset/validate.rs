@@ -98,7 +98,18 @@ pub fn validate_corpus(dir: &Path) -> ValidationReport {
     let findings: Vec<ShardFindings> = manifest
         .shards
         .par_iter()
-        .map(|shard| check_shard(dir, &manifest, shard))
+        .map(|shard| {
+            // A damaged file must not take the whole check down with it.
+            std::panic::catch_unwind(|| check_shard(dir, &manifest, shard)).unwrap_or_else(|_| ShardFindings {
+                problems: vec![Problem {
+                    file: shard.file.clone(),
+                    row: None,
+                    field: None,
+                    message: "the reader crashed on this shard (it is damaged)".into(),
+                }],
+                ..ShardFindings::default()
+            })
+        })
         .collect();
 
     let mut ids: HashMap<String, (String, u64)> = HashMap::new();
