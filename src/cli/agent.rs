@@ -6,7 +6,8 @@
 //!   (schemas/agent-episode.schema.json);
 //! - `summary.json`: success rate, SPL, SoftSPL, distance to goal, decisions
 //!   per task, overall, per goal category and by floor kind
-//!   (schemas/agent-summary.schema.json);
+//!   (schemas/agent-summary.schema.json); its `timing` is the only part of
+//!   the output that is not the same for the same seed;
 //! - with `--pictures K`: `pictures/EPISODE/` holds, for the first K
 //!   decisions of the first episodes, the images as the policy saw them, the
 //!   prompt and reply, and the agent's map beside the true BEV map.
@@ -25,7 +26,7 @@ use crate::agent::prompts::Prompts;
 use crate::agent::{AgentConfig, Decision, Reply};
 use crate::cli::scene_input::single_scene;
 use crate::policy::PolicyKind;
-use crate::rollout::{EpisodeRecord, EpisodeSummary, NoObserver, Observer, run_episode};
+use crate::rollout::{EpisodeRecord, EpisodeSummary, NoObserver, Observer, RunTiming, run_episode};
 use crate::scene::Scene;
 use crate::sim::episode::{Episode, read_episodes, write_jsonl_atomically};
 use crate::sim::render::{SceneMesh, picture};
@@ -92,6 +93,7 @@ struct LoadedScene {
 }
 
 fn run_agent(args: &RunArgs) -> Result<()> {
+    let started = std::time::Instant::now();
     let episodes = read_episodes(&args.episodes)?;
     if episodes.is_empty() {
         bail!("{}: holds no episodes", args.episodes.display());
@@ -117,26 +119,41 @@ fn run_agent(args: &RunArgs) -> Result<()> {
     let bar = progress(episodes.len() as u64);
     let successes = AtomicUsize::new(0);
     let done = AtomicUsize::new(0);
-    let records: Vec<EpisodeRecord> = pool.install(|| {
+    let timed: Vec<(EpisodeRecord, f64)> = pool.install(|| {
         episodes
             .par_iter()
             .enumerate()
             .map(|(i, episode)| {
                 let loaded = &scenes[episode_scene(episode)?];
+                let episode_started = std::time::Instant::now();
                 let record = run_one(args, &config, &prompts, &env_config, loaded, episode, i)?;
+                let seconds = episode_started.elapsed().as_secs_f64();
                 let ok = successes.fetch_add(usize::from(record.metrics.success), Ordering::Relaxed)
                     + usize::from(record.metrics.success);
                 let n = done.fetch_add(1, Ordering::Relaxed) + 1;
                 bar.set_message(format!("SR {:.2}", ok as f32 / n as f32));
                 bar.inc(1);
-                Ok(record)
+                Ok((record, seconds))
             })
             .collect::<Result<Vec<_>>>()
     })?;
     bar.finish_and_clear();
+    let episode_seconds: f64 = timed.iter().map(|(_, s)| s).sum();
+    let records: Vec<EpisodeRecord> = timed.into_iter().map(|(r, _)| r).collect();
 
     write_jsonl_atomically(&args.out.join("episodes.jsonl"), records.iter())?;
-    let summary = EpisodeSummary::of(args.policy.name(), args.seed, &records);
+    let steps: u64 = records.iter().map(|r| u64::from(r.metrics.steps)).sum();
+    let timing = RunTiming {
+        threads: pool.current_num_threads(),
+        wall_seconds: started.elapsed().as_secs_f64(),
+        episode_seconds,
+        steps_per_second: if episode_seconds > 0.0 {
+            steps as f64 / episode_seconds
+        } else {
+            0.0
+        },
+    };
+    let summary = EpisodeSummary::of(args.policy.name(), args.seed, &records, timing);
     let path = args.out.join("summary.json");
     let tmp = args.out.join(".summary.json.tmp");
     std::fs::write(&tmp, serde_json::to_string_pretty(&summary)? + "\n")

@@ -14,12 +14,19 @@
 //!   1000 x 1000 grid, with the hand-written search the planner uses and
 //!   with the `pathfinding` crate's `astar` (same moves, same costs);
 //!   `plan_20m*_planner_next`: a whole `Planner::next` that has to plan.
+//! - `agent_step_640x480*` (agent step with rendering): the real simulator
+//!   (`sim::Env`, procedural house seed 3) and the whole agent driven by the
+//!   oracle policy over several episodes, one thread. `_whole` is one step
+//!   (env + agent, target 6.67 ms = 150 steps/s); `_env` the render, sensor
+//!   depth and detector; `_agent` the agent's `act` with the policy's time
+//!   taken out (the detail gives the policy's share and steps/s of each part).
 //!
-//! Each section is a function adding [`Figure`]s, so more (a whole agent
-//! step) can be added beside them.
+//! Each section is a function adding [`Figure`]s, so more can be added
+//! beside them.
 
 use std::path::{Path, PathBuf};
-use std::time::Instant;
+use std::sync::Arc;
+use std::time::{Duration, Instant};
 
 use clap::Args;
 use serde::Serialize;
@@ -28,7 +35,9 @@ use super::bench_timing::time_sorted_ms;
 
 use crate::agent::map::synthetic::{BoxWorld, TWO_ROOMS_TOUR, tour};
 use crate::agent::planner::{Planner, grid_astar, pathfinding_astar};
-use crate::agent::{AgentConfig, Body, CameraPose, FloorMap, Intrinsics};
+use crate::agent::prompts::Prompts;
+use crate::agent::{Agent, AgentConfig, Body, CameraPose, Decision, FloorMap, Intrinsics, Policy, Reply};
+use crate::policy::OraclePolicy;
 
 /// Arguments of `pigeon bench agent`.
 #[derive(Debug, Args)]
@@ -39,6 +48,9 @@ pub struct AgentBenchArgs {
     /// Timed repetitions of each planner query (after one warm-up).
     #[arg(long, default_value_t = 30, value_parser = clap::value_parser!(u64).range(1..))]
     pub plans: u64,
+    /// Simulator steps of the agent-step benchmark, over as many episodes as it takes.
+    #[arg(long, default_value_t = 1000, value_parser = clap::value_parser!(u64).range(10..))]
+    pub agent_steps: u64,
     /// Run only the figures whose name contains this text (e.g. `plan`).
     #[arg(long)]
     pub only: Option<String>,
@@ -97,6 +109,9 @@ pub fn run(args: &AgentBenchArgs) -> anyhow::Result<()> {
     }
     if wanted("plan_20m") {
         figures.extend(plan_20m(args.plans as usize, args.map_png.as_deref())?);
+    }
+    if wanted("agent_step_640x480") {
+        figures.extend(agent_step(args.agent_steps as usize)?);
     }
     for f in &figures {
         let verdict = match f.target_ms {
@@ -260,4 +275,149 @@ fn plan_20m(reps: usize, png: Option<&Path>) -> anyhow::Result<Vec<Figure>> {
         ));
     }
     Ok(figures)
+}
+
+/// Procedural house of the agent-step benchmark (two floors, stairs).
+const AGENT_STEP_SCENE_SEED: u64 = 3;
+
+/// Episodes sampled for the agent-step benchmark; it cycles through them
+/// until it has taken enough steps.
+const AGENT_STEP_EPISODES: usize = 8;
+
+/// A policy that keeps count of the time spent answering.
+struct TimedPolicy<P> {
+    inner: P,
+    spent: Duration,
+    calls: u32,
+}
+
+impl<P: Policy> Policy for TimedPolicy<P> {
+    fn decide(&mut self, decision: &Decision) -> Reply {
+        let t = Instant::now();
+        let reply = self.inner.decide(decision);
+        self.spent += t.elapsed();
+        self.calls += 1;
+        reply
+    }
+}
+
+/// Agent step with rendering: the simulator renders, makes sensor depth and
+/// detects; the agent perceives and acts, the oracle answering its
+/// decisions. Each part timed per step, one thread, 640 x 480.
+fn agent_step(steps: usize) -> anyhow::Result<Vec<Figure>> {
+    use anyhow::Context;
+
+    use crate::scene::procedural::{ProceduralConfig, try_generate};
+    use crate::sim::motion::{MotionConfig, MotionModel};
+    use crate::sim::render::SceneMesh;
+    use crate::sim::sampler::{CategoryBalance, SamplerConfig, SceneSampler};
+    use crate::sim::{Env, EnvConfig};
+    use crate::truth::{GroundTruth, TruthConfig};
+
+    let seed = AGENT_STEP_SCENE_SEED;
+    let scene = try_generate(seed, &ProceduralConfig::default())?;
+    let truth = GroundTruth::build(&scene, &TruthConfig::default())?;
+    let motion = MotionModel::new(&scene, MotionConfig::default())?;
+    let sampler_config = SamplerConfig::default();
+    let mut balance = CategoryBalance::new(&sampler_config.categories, seed);
+    let episodes = SceneSampler {
+        scene: &scene,
+        scene_path: None,
+        world: &truth,
+        motion: &motion,
+    }
+    .sample(AGENT_STEP_EPISODES, &sampler_config, seed, &mut balance, || {})
+    .episodes;
+    anyhow::ensure!(!episodes.is_empty(), "procedural:{seed} gave no episodes");
+    let floors = scene.floors.len();
+    let mesh = Arc::new(SceneMesh::build(&scene));
+    let (scene, truth) = (Arc::new(scene), Arc::new(truth));
+    let env_config = EnvConfig::default();
+    let (w, h) = (env_config.camera.width, env_config.camera.height);
+    let mut env = Env::new(scene, truth, mesh, &env_config)?;
+    let prompts = Prompts::builtin();
+
+    let (mut env_ms, mut agent_ms, mut whole_ms) = (Vec::new(), Vec::new(), Vec::new());
+    let (mut policy_time, mut calls, mut runs, mut successes) = (Duration::ZERO, 0u32, 0usize, 0usize);
+    while whole_ms.len() < steps {
+        let episode = &episodes[runs % episodes.len()];
+        runs += 1;
+        let mut agent = Agent::new(
+            AgentConfig::default(),
+            env.body(),
+            episode.goal_category,
+            prompts.clone(),
+        );
+        let mut policy = TimedPolicy {
+            inner: OraclePolicy::new(env.judge(), episode.seed),
+            spent: Duration::ZERO,
+            calls: 0,
+        };
+        let t = Instant::now();
+        env.reset(episode)
+            .with_context(|| format!("episode {}", episode.episode_id))?;
+        let mut sense = t.elapsed();
+        loop {
+            let before = policy.spent;
+            let t = Instant::now();
+            let command = agent.act(&env.observation(), &mut policy);
+            let acting = t.elapsed().saturating_sub(policy.spent - before);
+            env_ms.push(sense.as_secs_f64() * 1e3);
+            agent_ms.push(acting.as_secs_f64() * 1e3);
+            whole_ms.push((sense + t.elapsed()).as_secs_f64() * 1e3);
+            if whole_ms.len() >= steps {
+                break;
+            }
+            let t = Instant::now();
+            env.step(command)?;
+            sense = t.elapsed();
+            if env.ended().is_some() {
+                break;
+            }
+        }
+        successes += usize::from(env.metrics().success);
+        policy_time += policy.spent;
+        calls += policy.calls;
+    }
+    let total = |ms: &[f64]| ms.iter().sum::<f64>() / 1e3;
+    let (env_s, agent_s, whole_s) = (total(&env_ms), total(&agent_ms), total(&whole_ms));
+    let rate = |s: f64| whole_ms.len() as f64 / s.max(1e-9);
+    let context = format!(
+        "procedural:{seed} ({floors} floor(s)), {} steps over {runs} episodes ({successes} successes), one thread",
+        whole_ms.len()
+    );
+    Ok(vec![
+        Figure::from_ms(
+            format!("agent_step_{w}x{h}_whole"),
+            whole_ms.clone(),
+            Some(1e3 / 150.0),
+            format!(
+                "{context}; {:.0} steps/s whole step (target 150); render+detector {:.0}%, agent {:.0}%, policy {:.1}%",
+                rate(whole_s),
+                100.0 * env_s / whole_s.max(1e-9),
+                100.0 * agent_s / whole_s.max(1e-9),
+                100.0 * policy_time.as_secs_f64() / whole_s.max(1e-9),
+            ),
+        ),
+        Figure::from_ms(
+            format!("agent_step_{w}x{h}_env"),
+            env_ms,
+            None,
+            format!(
+                "Env::reset/step: motion, render (RGB, depth, ids), sensor depth, detector; {:.0} steps/s alone",
+                rate(env_s)
+            ),
+        ),
+        Figure::from_ms(
+            format!("agent_step_{w}x{h}_agent"),
+            agent_ms,
+            None,
+            format!(
+                "Agent::act without the policy: maps, objects, memory, PoIs, decisions, planner; {:.0} steps/s alone; \
+                 the oracle answered {calls} decisions in {:.1} ms in all",
+                rate(agent_s),
+                policy_time.as_secs_f64() * 1e3
+            ),
+        ),
+    ])
 }

@@ -15,7 +15,7 @@ use crate::agent::{Agent, AgentConfig, Command, Decision, Policy, Reply, prompts
 use crate::sim::Env;
 use crate::sim::episode::Episode;
 
-pub use record::{EpisodeRecord, EpisodeSummary, GroupSummary, SummaryFile};
+pub use record::{EpisodeRecord, EpisodeSummary, GroupSummary, RunTiming, SummaryFile};
 
 /// What a run may watch as it happens: every decision with its reply, and
 /// the agent after each step (for pictures).
@@ -55,7 +55,6 @@ pub fn run_episode(
     policy: &mut dyn Policy,
     observer: &mut dyn Observer,
 ) -> Result<EpisodeRecord> {
-    let started = std::time::Instant::now();
     let mut agent = Agent::new(config.clone(), env.body(), episode.goal_category, prompts.clone());
     let mut watched = Watched {
         policy,
@@ -91,10 +90,5 @@ pub fn run_episode(
         }
         command = agent.act(&env.observation(), &mut watched);
     }
-    Ok(EpisodeRecord::new(
-        episode,
-        env,
-        &agent,
-        started.elapsed().as_secs_f64(),
-    ))
+    Ok(EpisodeRecord::new(episode, env, &agent))
 }

@@ -12,7 +12,9 @@ use crate::sim::episode::Episode;
 use crate::sim::metrics::{EpisodeMetrics, MetricsSummary};
 use crate::sim::motion::EndReason;
 
-/// One episode's outcome.
+/// One episode's outcome. Everything in it follows from the episode, the
+/// seed and the configs, so a run's `episodes.jsonl` is byte-identical for a
+/// seed whatever the thread count; timing lives in [`RunTiming`].
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct EpisodeRecord {
     pub episode_id: String,
@@ -38,12 +40,10 @@ pub struct EpisodeRecord {
     pub blocked_moves: u32,
     pub floors_visited: u32,
     pub bans: u32,
-    /// Wall time of the episode, seconds.
-    pub wall_seconds: f64,
 }
 
 impl EpisodeRecord {
-    pub fn new(episode: &Episode, env: &Env, agent: &Agent, wall_seconds: f64) -> EpisodeRecord {
+    pub fn new(episode: &Episode, env: &Env, agent: &Agent) -> EpisodeRecord {
         let stats = agent.stats();
         EpisodeRecord {
             episode_id: episode.episode_id.clone(),
@@ -62,7 +62,6 @@ impl EpisodeRecord {
             blocked_moves: stats.blocked_moves,
             floors_visited: stats.floors_visited,
             bans: stats.bans,
-            wall_seconds,
         }
     }
 }
@@ -116,13 +115,30 @@ pub struct SummaryFile {
     /// Episodes whose goal is on the start floor (`same_floor`) or only on
     /// another floor (`cross_floor`).
     pub per_floor_kind: BTreeMap<String, GroupSummary>,
+    /// How long the run took: the one part of a run's output that differs
+    /// between two runs with the same seed.
+    pub timing: RunTiming,
+}
+
+/// Wall-clock figures of a run, kept out of the per-episode records so those
+/// stay deterministic.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct RunTiming {
+    /// Worker threads the episodes ran on.
+    pub threads: usize,
+    /// The whole run, scene loading included, seconds.
+    pub wall_seconds: f64,
+    /// Time spent inside episodes, summed over episodes (so over threads), seconds.
+    pub episode_seconds: f64,
+    /// Simulator steps per second of episode time: one thread's speed.
+    pub steps_per_second: f64,
 }
 
 /// Builds a [`SummaryFile`].
 pub struct EpisodeSummary;
 
 impl EpisodeSummary {
-    pub fn of(policy: &str, seed: u64, records: &[EpisodeRecord]) -> SummaryFile {
+    pub fn of(policy: &str, seed: u64, records: &[EpisodeRecord], timing: RunTiming) -> SummaryFile {
         let all: Vec<&EpisodeRecord> = records.iter().collect();
         let mut per_category: BTreeMap<String, Vec<&EpisodeRecord>> = BTreeMap::new();
         let mut per_floor_kind: BTreeMap<String, Vec<&EpisodeRecord>> = BTreeMap::new();
@@ -143,6 +159,7 @@ impl EpisodeSummary {
                 .into_iter()
                 .map(|(k, v)| (k, GroupSummary::of(&v)))
                 .collect(),
+            timing,
         }
     }
 }
