@@ -48,6 +48,8 @@ pub(super) struct Floor {
     pub steps: u32,
     /// Step of the last floor-switch question here.
     pub last_switch_question: Option<u32>,
+    /// The agent has turned around once more before giving this floor up.
+    pub looked_again: bool,
 }
 
 /// What the agent is doing.
@@ -313,6 +315,13 @@ impl Agent {
             self.mode = Mode::GoTo { poi };
             return;
         }
+        // Before giving up on a floor, look all around once more: a stair or
+        // a frontier behind the robot may not have been in view yet.
+        if !self.floors[self.floor].looked_again {
+            self.floors[self.floor].looked_again = true;
+            self.mode = Mode::Spin(OPENING_TURNS);
+            return;
+        }
         let map = self.map();
         tracing::debug!(
             step = self.step,
@@ -517,7 +526,16 @@ impl Agent {
         };
         let z = self.feet_z();
         let moved_level = (z - start_z).abs() > 1.0;
-        let settled = if (z - last_z).abs() < 0.01 { settled + 1 } else { 0 };
+        // level ground under a step that moved: a blocked step on the stair
+        // also keeps z, and must not count as arriving
+        let walked = self.last_command == Some(Command::MoveForward) && !self.last_move_blocked();
+        let settled = if (z - last_z).abs() < 0.01 && walked {
+            settled + 1
+        } else if (z - last_z).abs() < 0.01 {
+            settled
+        } else {
+            0
+        };
         if moved_level && settled >= 1 {
             self.arrive_on_level(z);
             self.pois.remove(poi);
@@ -583,6 +601,7 @@ impl Agent {
                     map: FloorMap::new(z, here, &self.config),
                     steps: 0,
                     last_switch_question: None,
+                    looked_again: false,
                 });
                 self.stats.floors_visited += 1;
                 self.floors.len() - 1
