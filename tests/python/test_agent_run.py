@@ -47,7 +47,7 @@ min_frontier_cells = 8
 max_views = 4
 marker_edge_margin = 24.0
 reach_radius = 0.35
-stop_radius = 0.6
+stop_radius = 0.45
 confirm_gain = 2.0
 reject_factor = 0.2
 """
