@@ -112,6 +112,19 @@ fn run(command: Command) -> anyhow::Result<()> {
 /// Install the log subscriber; a filter that does not parse is an error
 /// naming the bad directive, not a silent fall back to `info`.
 fn init_logging(filter: &str) -> anyhow::Result<()> {
+    // env-filter reads a bare word as a target name, so a typo such as
+    // `--log bogus` would silence every log; only levels and targets that
+    // name a module path (`pigeon`, `pigeon::agent`, `tower_http=debug`) pass.
+    const LEVELS: [&str; 6] = ["off", "error", "warn", "info", "debug", "trace"];
+    for directive in filter.split(',').map(str::trim).filter(|d| !d.is_empty()) {
+        let bare = !directive.contains(['=', ':', '[']);
+        if bare && !LEVELS.contains(&directive.to_ascii_lowercase().as_str()) && !directive.starts_with("pigeon") {
+            anyhow::bail!(
+                "--log (or PIGEON_LOG) directive '{directive}' is neither a level ({}) nor a target=level pair",
+                LEVELS.join(", ")
+            );
+        }
+    }
     let filter = tracing_subscriber::EnvFilter::builder()
         .parse(filter)
         .map_err(|e| anyhow::anyhow!("--log (or PIGEON_LOG) '{filter}' is not a log filter: {e}"))?;
