@@ -2,32 +2,14 @@
 //! nothing per replan: a counting global allocator (this test binary only)
 //! proves it at both depth resolutions the agent is benchmarked at.
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
+mod counting_alloc;
+
+use std::sync::atomic::Ordering;
+
+use counting_alloc::ALLOCATIONS;
 
 use pigeon::agent::map::synthetic::{BoxWorld, TWO_ROOMS_TOUR, tour};
 use pigeon::agent::{AgentConfig, Body, FloorMap, Intrinsics, PlanStep, Planner};
-
-struct Counting;
-
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
 
 #[test]
 fn agent_maps_warm_updates_and_replans_allocate_nothing() {

@@ -61,14 +61,10 @@ impl Agent {
         let touched = self.objects.integrate(obs, self.step, level);
         self.collect_treads(obs, level);
         self.mark_stairs();
-        let update = {
-            let config = &self.config;
-            let body = &self.body;
-            self.floors[self.floor]
-                .map
-                .integrate(obs.depth, &obs.intrinsics, &pose, body, config)
-        };
-        let _ = update;
+        // what changed is read back through the map's frontiers and revision
+        self.floors[self.floor]
+            .map
+            .integrate(obs.depth, &obs.intrinsics, &pose, &self.body, &self.config);
         self.update_frontier_pois();
         self.update_object_pois(&touched);
         self.update_stair_pois();
