@@ -2,11 +2,12 @@
 //! VLM object navigation by Points of Interest (PIGEON).
 //!
 //! Modules follow the data flow of SPEC §2: `scene` -> ground truth ->
-//! simulator -> agent <-> policy -> dataset; `reward` and `server` score what a
+//! simulator -> agent <-> policy -> rollout -> collect -> dataset; `reward` and `server` score what a
 //! trainer samples; `cli` is the command line over all of them.
 
 pub mod agent;
 pub mod cli;
+pub mod collect;
 pub mod dataset;
 pub mod grid;
 pub mod policy;

@@ -4,6 +4,7 @@
 use clap::Subcommand;
 
 use super::bench_agent::AgentBenchArgs;
+use super::bench_collect::CollectBenchArgs;
 use super::bench_procthor::ProcthorBenchArgs;
 use super::bench_render::BenchRenderArgs;
 use super::bench_scene::SceneBenchArgs;
@@ -35,6 +36,9 @@ pub enum BenchCommand {
     /// path on the 1000 x 1000 grid (hand-written A* vs the pathfinding
     /// crate), single thread.
     Agent(AgentBenchArgs),
+    /// Collection: rows per second, bytes per row and peak memory, at all
+    /// cores and at one thread side by side (the corpora must be identical).
+    Collect(CollectBenchArgs),
 }
 
 /// Run one benchmark.
@@ -46,5 +50,6 @@ pub fn run(command: BenchCommand) -> anyhow::Result<()> {
         BenchCommand::Reward(args) => crate::server::bench::run(&args).map(|_| ()),
         BenchCommand::SceneGen(args) => super::bench_scene_gen::run(&args),
         BenchCommand::Agent(args) => super::bench_agent::run(&args),
+        BenchCommand::Collect(args) => super::bench_collect::run(&args),
     }
 }

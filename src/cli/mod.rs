@@ -7,11 +7,13 @@ use clap::{Parser, Subcommand};
 pub mod agent;
 pub mod bench;
 pub mod bench_agent;
+pub mod bench_collect;
 pub mod bench_procthor;
 pub mod bench_render;
 pub mod bench_scene;
 pub mod bench_scene_gen;
 mod bench_timing;
+pub mod collect;
 pub mod dataset;
 pub mod episodes;
 pub mod scene;
@@ -40,6 +42,9 @@ pub struct Cli {
 
 #[derive(Debug, Subcommand)]
 pub enum Command {
+    /// Collect a GRPO training corpus from a recipe (the main job): the
+    /// agent driven by the epsilon-greedy oracle, each decision a Parquet row.
+    Collect(collect::CollectArgs),
     /// Serve rewards over HTTP for GRPO trainers (default 127.0.0.1:8000).
     Serve(serve::ServeArgs),
     /// Speed benchmarks; each prints its figures (see docs/benchmarks.md).
@@ -97,6 +102,7 @@ pub fn main() -> ExitCode {
 
 fn run(command: Command) -> anyhow::Result<()> {
     match command {
+        Command::Collect(args) => collect::run(args),
         Command::Serve(args) => serve::run(args),
         Command::Bench(command) => bench::run(command),
         Command::Score(args) => score::run(args),

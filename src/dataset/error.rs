@@ -7,19 +7,21 @@ use std::path::{Path, PathBuf};
 #[derive(Debug, thiserror::Error)]
 pub enum DatasetError {
     /// A file system operation failed (create, write, sync, rename, read).
-    #[error("{}: {action}: {source}", path.display())]
+    /// The cause is part of the message and not a `source()`, so a `{:#}`
+    /// chain says it once.
+    #[error("{}: {action}: {cause}", path.display())]
     Io {
         path: PathBuf,
         action: &'static str,
-        #[source]
-        source: std::io::Error,
+        cause: std::io::Error,
     },
-    /// The Parquet encoder or decoder failed on a shard.
-    #[error("{}: parquet: {source}", path.display())]
+    /// The Parquet encoder or decoder failed on a shard. Parquet's own
+    /// message already holds its inner error (`External: ...`) and its
+    /// `source()` repeats it, so the cause is kept in the message only.
+    #[error("{}: parquet: {cause}", path.display())]
     Parquet {
         path: PathBuf,
-        #[source]
-        source: parquet::errors::ParquetError,
+        cause: parquet::errors::ParquetError,
     },
     /// Building or reading Arrow arrays failed (a bug or a foreign file).
     #[error("arrow: {0}")]
@@ -47,14 +49,14 @@ impl DatasetError {
         DatasetError::Io {
             path: path.to_path_buf(),
             action,
-            source,
+            cause: source,
         }
     }
 
     pub(crate) fn parquet(path: &Path, source: parquet::errors::ParquetError) -> Self {
         DatasetError::Parquet {
             path: path.to_path_buf(),
-            source,
+            cause: source,
         }
     }
 

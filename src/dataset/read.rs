@@ -89,7 +89,7 @@ impl ShardReader {
         for batch in self.reader {
             let batch = batch.map_err(|e| DatasetError::Parquet {
                 path: self.path.clone(),
-                source: parquet::errors::ParquetError::General(e.to_string()),
+                cause: parquet::errors::ParquetError::General(e.to_string()),
             })?;
             for row in rows_of(&batch, self.layout)? {
                 f(index, row);

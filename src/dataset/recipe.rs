@@ -86,6 +86,11 @@ pub struct Recipe {
     /// and present thresholds (every answer would score 0.5; SPEC §8).
     #[serde(default = "yes")]
     pub drop_ambiguous_confirmations: bool,
+    /// Leave out selections whose candidates all earn the same reward (one
+    /// candidate, all unreachable, all at one distance): GRPO learns nothing
+    /// from a group whose rewards cannot differ.
+    #[serde(default = "yes")]
+    pub drop_uniform_selections: bool,
 }
 
 /// ProcTHOR import settings.
@@ -654,7 +659,7 @@ val = 4
     #[test]
     fn dataset_recipe_shipped_recipes_load() {
         let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("datasets/recipes");
-        for (name, train) in [("smoke", 300), ("pigeon-30k", 30_000)] {
+        for (name, train) in [("smoke", 200), ("pigeon-30k", 30_000)] {
             let r = Recipe::load(&dir.join(format!("{name}.toml"))).unwrap();
             assert_eq!(r.name, name);
             assert_eq!(r.target_samples.train, Some(train));

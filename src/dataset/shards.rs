@@ -275,6 +275,17 @@ impl CorpusWriter {
         &self.output.stats
     }
 
+    /// Write what is queued for `split` and finish its open shard, so every
+    /// row pushed to it so far is in finished shards (a collector that is
+    /// done with a split checkpoints here; later pushes start a new shard).
+    pub fn close_split(&mut self, split: Split) -> Result<(), DatasetError> {
+        if self.poisoned {
+            return Err(DatasetError::Poisoned);
+        }
+        let result = self.finish_split(split);
+        self.check(result)
+    }
+
     /// Write what is queued, finish the last shard of each split, and
     /// return every shard (train's first, then val's, each in order).
     pub fn finish(mut self) -> Result<CorpusOutput, DatasetError> {

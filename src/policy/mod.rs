@@ -72,6 +72,9 @@ impl<V: Verifier + ?Sized> Verifier for Box<V> {
     fn image_pixels(&self) -> u32 {
         (**self).image_pixels()
     }
+    fn floor_of(&self, floor_z: f32) -> Option<usize> {
+        (**self).floor_of(floor_z)
+    }
 }
 
 #[cfg(test)]

@@ -15,6 +15,11 @@ pub trait Verifier {
     fn goal_pixels(&self, pose: &CameraPose) -> u32;
     /// Pixels of one view (width x height).
     fn image_pixels(&self) -> u32;
+    /// Index of the floor at height `floor_z`, for records a person or a
+    /// checker reads; `None` when no floor is near or the verifier has no floors.
+    fn floor_of(&self, _floor_z: f32) -> Option<usize> {
+        None
+    }
 }
 
 impl<V: Verifier + ?Sized> Verifier for &V {
@@ -29,6 +34,9 @@ impl<V: Verifier + ?Sized> Verifier for &V {
     }
     fn image_pixels(&self) -> u32 {
         (**self).image_pixels()
+    }
+    fn floor_of(&self, floor_z: f32) -> Option<usize> {
+        (**self).floor_of(floor_z)
     }
 }
 
@@ -45,5 +53,8 @@ impl Verifier for crate::sim::Judge {
     }
     fn image_pixels(&self) -> u32 {
         crate::sim::Judge::image_pixels(self)
+    }
+    fn floor_of(&self, floor_z: f32) -> Option<usize> {
+        crate::sim::Judge::floor_of(self, floor_z)
     }
 }

@@ -1,0 +1,199 @@
+//! One scene job's work: load the scene with its ground truth, sample its
+//! episodes, and run each episode with the collection policy, turning every
+//! decision into an encoded sample (or the reason it is left out).
+//!
+//! Everything here is pure in the job and the recipe, so jobs and episodes
+//! can run on any thread in any order; the driver puts their outcomes back
+//! in order.
+
+use std::sync::Arc;
+
+use anyhow::{Context, Result};
+
+use super::label::{DropReason, LabelRules, label};
+use super::plan::SceneJob;
+use crate::agent::prompts::Prompts;
+use crate::agent::{AgentConfig, Decision, Reply, Task};
+use crate::dataset::{EncodedSample, ImageOptions, Recipe, Sample, Split, sample_id};
+use crate::policy::{PolicyKind, Verifier};
+use crate::rollout::{Observer, run_episode};
+use crate::scene::Scene;
+use crate::sim::episode::Episode;
+use crate::sim::motion::MotionModel;
+use crate::sim::render::SceneMesh;
+use crate::sim::sampler::{CategoryBalance, SceneSampler};
+use crate::sim::{Env, EnvConfig, Judge};
+use crate::truth::{GroundTruth, TruthConfig};
+
+/// What every episode of a run shares.
+pub struct RunSettings {
+    pub agent: AgentConfig,
+    pub prompts: Prompts,
+    pub env: EnvConfig,
+    pub images: ImageOptions,
+    pub rules: LabelRules,
+    /// Tasks the recipe keeps (others are not even encoded).
+    pub keep: Vec<Task>,
+    pub policy: PolicyKind,
+    pub seed: u64,
+}
+
+impl RunSettings {
+    /// The settings a recipe asks for: its image size on the default
+    /// camera, the default agent and the built-in prompts, the epsilon policy.
+    pub fn from_recipe(recipe: &Recipe) -> RunSettings {
+        let mut env = EnvConfig::default();
+        env.camera.width = recipe.images.width;
+        env.camera.height = recipe.images.height;
+        RunSettings {
+            agent: AgentConfig::default(),
+            prompts: Prompts::builtin(),
+            env,
+            images: recipe.image_options(),
+            rules: LabelRules {
+                drop_ambiguous_confirmations: recipe.drop_ambiguous_confirmations,
+                drop_uniform_selections: recipe.drop_uniform_selections,
+            },
+            keep: Task::ALL.into_iter().filter(|&t| recipe.keeps(t)).collect(),
+            policy: PolicyKind::Epsilon,
+            seed: recipe.seed,
+        }
+    }
+}
+
+/// A loaded scene job: the scene, what every episode in it shares, and its episodes.
+pub struct LoadedJob {
+    pub job: SceneJob,
+    scene: Arc<Scene>,
+    truth: Arc<GroundTruth>,
+    mesh: Arc<SceneMesh>,
+    pub episodes: Vec<Episode>,
+}
+
+impl LoadedJob {
+    /// Load the job's scene and sample its episodes (seeded by the run seed
+    /// and the scene, so a scene gets the same episodes in every piece).
+    pub fn load(job: &SceneJob, recipe: &Recipe, settings: &RunSettings) -> Result<LoadedJob> {
+        let scene = job.scene.load()?;
+        let truth = GroundTruth::build(&scene, &TruthConfig::default())
+            .with_context(|| format!("ground truth of {}", job.scene.key))?;
+        let motion =
+            MotionModel::new(&scene, settings.env.motion).with_context(|| format!("scene {}", job.scene.key))?;
+        let sampler_config = &recipe.episodes.sampler;
+        let mut balance = CategoryBalance::new(&sampler_config.categories, recipe.seed ^ job.index as u64);
+        let sampler = SceneSampler {
+            scene: &scene,
+            scene_path: Some(job.scene.key.clone()),
+            world: &truth,
+            motion: &motion,
+        };
+        let episodes = sampler
+            .sample(job.episodes as usize, sampler_config, recipe.seed, &mut balance, || {})
+            .episodes;
+        let mesh = SceneMesh::build(&scene);
+        Ok(LoadedJob {
+            job: job.clone(),
+            scene: Arc::new(scene),
+            truth: Arc::new(truth),
+            mesh: Arc::new(mesh),
+            episodes,
+        })
+    }
+
+    /// Run episode `k` of the job; one outcome per decision, in the order asked.
+    pub fn run(&self, k: usize, settings: &RunSettings) -> Result<Vec<Outcome>> {
+        let episode = &self.episodes[k];
+        let mut env = Env::new(self.scene.clone(), self.truth.clone(), self.mesh.clone(), &settings.env)
+            .with_context(|| format!("episode {}", episode.episode_id))?;
+        let judge = env.judge();
+        let mut policy = settings.policy.build(Box::new(judge.clone()), episode.seed);
+        let mut labeller = Labeller {
+            judge,
+            settings,
+            episode,
+            split: self.job.split,
+            scene_key: &self.job.scene.key,
+            outcomes: Vec::new(),
+        };
+        run_episode(
+            &mut env,
+            episode,
+            &settings.agent,
+            &settings.prompts,
+            policy.as_mut(),
+            &mut labeller,
+        )?;
+        labeller.outcomes.into_iter().collect()
+    }
+}
+
+/// What became of one decision.
+#[derive(Debug)]
+pub struct Outcome {
+    pub task: Task,
+    pub sample: Result<EncodedSample, DropReason>,
+}
+
+/// Labels and encodes each decision as the policy answers it.
+struct Labeller<'a> {
+    judge: Judge,
+    settings: &'a RunSettings,
+    episode: &'a Episode,
+    split: Split,
+    /// The recipe's name for the scene (`procedural:7`, a file), so a
+    /// checker can load it again; stored in `meta.scene`.
+    scene_key: &'a str,
+    outcomes: Vec<Result<Outcome>>,
+}
+
+impl Observer for Labeller<'_> {
+    fn decision(&mut self, decision: &Decision, reply: &Reply) {
+        let outcome = self.outcome(decision, reply);
+        self.outcomes.push(outcome);
+    }
+}
+
+impl Labeller<'_> {
+    fn outcome(&self, decision: &Decision, reply: &Reply) -> Result<Outcome> {
+        let task = decision.task;
+        if !self.settings.keep.contains(&task) {
+            return Ok(Outcome {
+                task,
+                sample: Err(DropReason::TaskNotKept),
+            });
+        }
+        let mut labelled = match label(decision, reply, &self.judge as &dyn Verifier, self.settings.rules) {
+            Ok(l) => l,
+            Err(reason) => {
+                return Ok(Outcome {
+                    task,
+                    sample: Err(reason),
+                });
+            }
+        };
+        if let serde_json::Value::Object(meta) = &mut labelled.meta {
+            meta.insert("scene".into(), self.scene_key.into());
+        }
+        let episode_id = &self.episode.episode_id;
+        let sample = Sample {
+            sample_id: sample_id(episode_id, decision.step, task),
+            task,
+            scene_id: self.episode.scene_id.clone(),
+            episode_id: episode_id.clone(),
+            step: decision.step,
+            goal: decision.goal.name().to_string(),
+            prompt: decision.prompt.clone(),
+            answer: labelled.answer.to_json(),
+            images: decision.images.clone(),
+            meta: labelled.meta,
+            split: self.split,
+        };
+        let encoded = sample
+            .encode(&self.settings.images)
+            .with_context(|| format!("episode {episode_id} step {}", decision.step))?;
+        Ok(Outcome {
+            task,
+            sample: Ok(encoded),
+        })
+    }
+}
