@@ -175,6 +175,7 @@ fn check(s: &pigeon::reward::Score, cfg: &RewardConfig, what: &dyn Fn() -> Strin
 
 #[test]
 fn reward_engine_survives_120k_generated_responses() {
+    let _shared = TIMING.read();
     let mut rng = ChaCha8Rng::seed_from_u64(0x9e0_2026);
     let targets = targets();
     let configs = configs();
@@ -266,6 +267,7 @@ fn mutate(rng: &mut ChaCha8Rng, doc: &str) -> String {
 
 #[test]
 fn reward_engine_survives_60k_malformed_targets() {
+    let _shared = TIMING.read();
     let mut rng = ChaCha8Rng::seed_from_u64(7);
     let cfg = RewardConfig::default();
     let (mut accepted, mut rejected) = (0usize, 0usize);
@@ -293,6 +295,7 @@ fn reward_engine_survives_60k_malformed_targets() {
 
 #[test]
 fn reward_engine_survives_unvalidated_targets_and_configs() {
+    let _shared = TIMING.read();
     // Targets built in code skip parse_answer; scoring them must still be safe.
     let odd = [
         Selection {
@@ -363,14 +366,15 @@ fn reward_engine_survives_unvalidated_targets_and_configs() {
     }
 }
 
-/// Megabyte texts built to make a backtracking or rescanning parser go
-/// quadratic; scanning stays linear, so this test finishes in milliseconds.
-const ADVERSARIAL_LEN: usize = 1 << 20;
+/// Taken for writing by the timing test, for reading by the others: the
+/// other tests of this file keep both cores and the caches busy, which slows
+/// the long texts (out of cache) more than the short ones.
+static TIMING: std::sync::RwLock<()> = std::sync::RwLock::new(());
 
-#[test]
-fn reward_engine_survives_adversarial_megabytes() {
-    let n = ADVERSARIAL_LEN;
-    let texts = [
+/// Texts of about `n` bytes built to make a backtracking or rescanning
+/// parser go quadratic.
+fn adversarial_texts(n: usize) -> Vec<String> {
+    vec![
         format!("<{}", " ".repeat(n)),
         format!("< / {}", " ".repeat(n)),
         "< ".repeat(n / 2),
@@ -381,11 +385,61 @@ fn reward_engine_survives_adversarial_megabytes() {
         format!("<answer>{}</answer>", "1 ".repeat(n / 2)),
         format!("<answer>{}", "marker ".repeat(n / 7)),
         "-".repeat(n) + "1",
-    ];
+    ]
+}
+
+#[test]
+fn reward_engine_survives_adversarial_megabytes() {
+    let _shared = TIMING.read();
     let cfg = RewardConfig::default();
+    let texts = adversarial_texts(1 << 20);
     for answer in targets() {
         for text in &texts {
             check(&score(text, &answer, &cfg), &cfg, &|| text[..40].to_string());
         }
+    }
+}
+
+/// Scoring time grows linearly with the response: each adversarial text at
+/// 16 times the length takes at most 48 times as long (linear is 16, a
+/// quadratic scan 256). It runs alone in this file (`TIMING`), the two
+/// sizes are timed in turns and the best run of each is kept, so a busy
+/// machine slows both alike rather than failing the test.
+#[test]
+fn reward_engine_time_is_linear_in_the_response_length() {
+    let _alone = TIMING.write();
+    const SMALL: usize = 1 << 14;
+    const GROWTH: usize = 16;
+    const MAX_RATIO: f64 = 48.0;
+    const RUNS: usize = 9;
+    let cfg = RewardConfig::default();
+    let answers = targets();
+    let time = |text: &str| {
+        let t = std::time::Instant::now();
+        for answer in &answers {
+            std::hint::black_box(score(std::hint::black_box(text), answer, &cfg));
+        }
+        t.elapsed().as_secs_f64()
+    };
+    let small = adversarial_texts(SMALL);
+    let large = adversarial_texts(SMALL * GROWTH);
+    for (short, long) in small.iter().zip(&large) {
+        let (mut a, mut b) = (f64::INFINITY, f64::INFINITY);
+        for _ in 0..RUNS {
+            a = a.min(time(short));
+            b = b.min(time(long));
+        }
+        // A floor of 20 µs keeps a text the engine skips in nanoseconds from
+        // turning timer noise into a ratio.
+        let ratio = b / a.max(20e-6);
+        assert!(
+            ratio < MAX_RATIO,
+            "{:?}...: {} bytes took {:.1} µs, {} bytes {:.1} µs ({ratio:.0} times for {GROWTH} times the text)",
+            &short[..20],
+            short.len(),
+            a * 1e6,
+            long.len(),
+            b * 1e6
+        );
     }
 }

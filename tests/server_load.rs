@@ -1,7 +1,9 @@
-//! Load test: 200 concurrent keep-alive connections for 30 s against the real
-//! server on loopback, mixing the three scoring protocols; not one request may
-//! fail. Bounded in time (30 s, PIGEON_LOAD_SECS to change) and in count
-//! (2,000,000 requests).
+//! Load smoke test: 200 concurrent keep-alive connections for 3 s against the
+//! real server on loopback, mixing the three scoring protocols; not one
+//! request may fail. Bounded in time (3 s, PIGEON_LOAD_SECS to change) and in
+//! count (2,000,000 requests). The long run (30 s) is a benchmark,
+//! `pigeon bench reward --load`, with its figures in docs/benchmarks.md: 30 s
+//! in every `cargo test` cost more than they found.
 
 use std::sync::Arc;
 use std::time::Duration;
@@ -10,11 +12,11 @@ use pigeon::server::bench::load_shots;
 use pigeon::server::{self, ServerConfig, load, workload};
 
 #[test]
-fn server_two_hundred_connections_for_thirty_seconds_without_a_failure() {
+fn server_two_hundred_connections_without_a_failure() {
     let seconds: f64 = std::env::var("PIGEON_LOAD_SECS")
         .ok()
         .and_then(|s| s.parse().ok())
-        .unwrap_or(30.0);
+        .unwrap_or(3.0);
     let golden = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(workload::GOLDEN_PATH);
     let targets = workload::load_targets(&golden).unwrap();
     let shots = Arc::new(load_shots(&targets, 230, 11).unwrap());

@@ -8,9 +8,7 @@ mod sim_motion {
     use pigeon::scene::{Floor, Scene, SceneSource, Stair};
     use pigeon::sim::Pose;
     use pigeon::sim::metrics::{EpisodeMetrics, MetricsConfig};
-    use pigeon::sim::motion::{
-        Action, EndReason, MotionConfig, MotionError, MotionModel, Walker, parse_actions, wrap_angle,
-    };
+    use pigeon::sim::motion::{Action, EndReason, MotionConfig, MotionError, MotionModel, Walker, parse_actions};
     use pigeon::sim::world::NavigableMap;
 
     fn floor(elevation: f32) -> Floor {
@@ -97,9 +95,24 @@ mod sim_motion {
         // Left then forward moves towards +y (CCW from +x).
         let n = run(&model, &open, s, "3L,F");
         assert!(close(n.x, 0.0) && close(n.y, 0.25));
-        let full = run(&model, &open, s, "12L");
-        assert!(close(wrap_angle(full.yaw), 0.0) || close(full.yaw.abs(), 2.0 * PI));
-        assert!(run(&model, &open, s, "7L").yaw <= PI && run(&model, &open, s, "7L").yaw > -PI);
+        // The model itself keeps the yaw in (-pi, pi]: the poses are compared
+        // as they come out, never wrapped here.
+        for (turns, want) in [
+            ("12L", 0.0),
+            ("7L", -5.0 * FRAC_PI_6),
+            ("7R", 5.0 * FRAC_PI_6),
+            ("13R", -FRAC_PI_6),
+            ("25L", FRAC_PI_6),
+        ] {
+            let yaw = run(&model, &open, s, turns).yaw;
+            assert!(close(yaw, want), "{turns}: yaw {yaw}, want {want}");
+        }
+        // A start yaw outside the range is wrapped too.
+        assert!(close(model.start(&open, 0, 0.0, 0.0, 2.5 * PI).unwrap().yaw, FRAC_PI_2));
+        assert!(close(
+            model.start(&open, 0, 0.0, 0.0, -1.5 * PI).unwrap().yaw,
+            FRAC_PI_2
+        ));
     }
 
     #[test]

@@ -119,9 +119,20 @@ mod sim_sampler {
             let d = world.distance_to(e.goal_category, 0, [e.start.x, e.start.y]).unwrap();
             assert!((d - e.info.geodesic_distance).abs() < 1e-6);
             assert!((2.0..=5.0).contains(&d), "{d}");
+            // The straight line to the nearest goal box, measured here from
+            // the scene (not from the fixture's distance, which is derived
+            // from the same boxes and would agree with a wrong box or object).
+            let nearest_box = world.scene.floors[0]
+                .objects
+                .iter()
+                .filter(|o| o.category == e.goal_category)
+                .map(|o| box_distance(o, [e.start.x, e.start.y]))
+                .fold(f32::INFINITY, f32::min);
             assert!(
-                e.info.object_euclidean_distance >= d,
-                "straight line to the box is at least the region distance"
+                (e.info.object_euclidean_distance - nearest_box).abs() < 1e-4,
+                "object_euclidean_distance {} vs the nearest {:?} box at {nearest_box}",
+                e.info.object_euclidean_distance,
+                e.goal_category
             );
             assert_eq!(e.info.start_room_type, Some(RoomType::LivingRoom));
             assert!(e.seed < (1u64 << 53));

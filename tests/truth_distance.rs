@@ -25,19 +25,27 @@ mod truth {
         let g = gt(&open_room(20.0, 20.0, goal));
         // goal region: cells within 1 m of the 0.1 m plant footprint
         let reach = 1.0 + 0.05;
-        let mut worst = 0.0f32;
+        let mut signed = Vec::new();
         for k in 0..72 {
             let a = (k as f32) * std::f32::consts::PI / 36.0;
             for r in [3.0f32, 6.0, 8.5] {
                 let p = [goal[0] + r * a.cos(), goal[1] + r * a.sin()];
                 let d = g.distance_to(Category::Plant, 0, p).expect("reachable");
                 let want = r - reach;
-                let e = rel_err(d, want);
-                worst = worst.max(e);
-                assert!(e < 0.03, "angle {a:.2} r {r}: {d} vs {want}");
+                assert!(rel_err(d, want) < 0.03, "angle {a:.2} r {r}: {d} vs {want}");
+                signed.push((d - want) / want);
             }
         }
-        assert!(worst > 0.0);
+        // Chamfer errors come in both signs around the circle and cancel out;
+        // a metric scaled wrong by more than half a percent does not, even
+        // while every single point stays inside the 3 % above (the worst are
+        // about -2.7 % and +2.2 %).
+        let bias = signed.iter().sum::<f32>() / signed.len() as f32;
+        assert!(
+            bias.abs() < 0.005,
+            "mean relative error {bias} over {} points",
+            signed.len()
+        );
     }
 
     #[test]
@@ -91,12 +99,14 @@ mod truth {
         let g = gt(&wall_corner(goal));
         let p = [3.0, 3.0];
         let d = g.distance_to(Category::Plant, 0, p).expect("reachable");
-        // the goal region ends 1 m short of the plant; the nearest goal cell sees
-        // it within 1 m, so the distance is between the analytic length less 1.1 m
-        // and less 0.9 m
-        let full = around_disc(p, goal, [5.0, 6.0], 0.23);
-        assert!(d > full - 1.1 - 0.2 && d < full - 0.9 + 0.2, "{d} vs {full} - 1");
-        assert!(full > 8.0);
+        // The path wraps the wall end and then runs straight at the plant; it
+        // stops where the goal region starts, 1 m from the 0.1 m footprint
+        // (1.05 m from its centre), like the open room's.
+        let want = around_disc(p, goal, [5.0, 6.0], 0.23) - (1.0 + 0.05);
+        assert!(rel_err(d, want) < 0.03, "{d} vs analytic {want}");
+        // A field that leaked through the wall would give about 3.1 m.
+        let through = ((goal[0] - p[0]).powi(2) + (goal[1] - p[1]).powi(2)).sqrt() - 1.05;
+        assert!(d > through + 3.0, "{d} vs {through} straight through the wall");
     }
 
     #[test]

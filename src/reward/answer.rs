@@ -479,14 +479,56 @@ mod tests {
         }
     }
 
+    /// Both entry points against targets written out by hand (not against
+    /// each other: `parse_answer` goes through `parse_answer_value`, so
+    /// comparing the two would pass whatever the shared code does).
     #[test]
     fn decoded_and_text_targets_parse_alike() {
-        for text in [
-            r#"{"v":1,"task":"stair_select","candidates":[2,5],"distances":[null,3]}"#,
-            r#"{"v":1,"task":"object_confirm","pixel_count":7,"image_pixels":100,"absent_threshold":0.5}"#,
-        ] {
+        let cases = [
+            (
+                r#"{"v":1,"task":"stair_select","candidates":[2,5],"distances":[null,3]}"#,
+                Ok(Answer::new(Target::StairSelect(Selection {
+                    candidates: vec![2, 5],
+                    distances: vec![None, Some(3.0)],
+                }))),
+            ),
+            (
+                r#"{"v":1,"task":"object_confirm","pixel_count":7,"image_pixels":100,"absent_threshold":0.005,"goal":"tv"}"#,
+                Ok(Answer {
+                    goal: Some("tv".into()),
+                    target: Target::ObjectConfirm(Confirmation {
+                        pixel_count: 7,
+                        image_pixels: 100,
+                        present_threshold: DEFAULT_PRESENT_THRESHOLD,
+                        absent_threshold: 0.005,
+                    }),
+                }),
+            ),
+            (
+                r#"{"v":1,"task":"floor_switch","should_switch":1}"#,
+                Err(("should_switch", "answer field `should_switch`: must be true or false")),
+            ),
+            (
+                r#"{"v":1,"task":"frontier_select","candidates":[1,1],"distances":[0,0]}"#,
+                Err(("candidates[1]", "answer field `candidates[1]`: repeats marker id 1")),
+            ),
+            (r#"[1]"#, Err(("$", "answer field `$`: must be a JSON object"))),
+        ];
+        for (text, want) in cases {
             let value: Value = serde_json::from_str(text).unwrap();
-            assert_eq!(parse_answer_value(&value), parse_answer(text));
+            for (path, got) in [("text", parse_answer(text)), ("decoded", parse_answer_value(&value))] {
+                match (&got, &want) {
+                    (Ok(got), Ok(want)) => assert_eq!(got, want, "{path}: {text}"),
+                    (Err(e), Err((field, message))) => {
+                        assert_eq!(
+                            (e.field(), e.to_string().as_str()),
+                            (*field, *message),
+                            "{path}: {text}"
+                        )
+                    }
+                    _ => panic!("{path}: {text}: got {got:?}, want {want:?}"),
+                }
+            }
         }
     }
 
