@@ -153,3 +153,40 @@ fn procthor_error_a_truncated_gzip_is_a_file_error_after_the_whole_houses() {
     assert!(err.to_string().contains("cut.jsonl.gz: read failed"), "{err}");
     assert!(procthor::import_file(&cut, &db).is_err());
 }
+
+/// One pretty-printed house in a file named for lines: the first line is `{`,
+/// and the error says that each line must hold one house.
+#[test]
+fn procthor_error_a_pretty_printed_house_named_jsonl_gz_says_one_house_a_line() {
+    use std::io::Write;
+    let db = AssetDb::load(&fixtures().join("test-asset-database.json")).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("pretty.jsonl.gz");
+    let mut gz = flate2::write::GzEncoder::new(std::fs::File::create(&path).unwrap(), flate2::Compression::fast());
+    gz.write_all(serde_json::to_string_pretty(&house()).unwrap().as_bytes())
+        .unwrap();
+    gz.finish().unwrap();
+    let err = procthor::import_file(&path, &db).unwrap_err();
+    let msg = err.to_string();
+    assert!(err.is_house_error(), "{msg}");
+    assert!(
+        msg.contains("pretty.jsonl.gz: house #0 ('pretty-0'): (line): EOF while parsing"),
+        "{msg}"
+    );
+    assert!(
+        msg.contains("each line of a .jsonl or .jsonl.gz file must hold one whole house"),
+        "{msg}"
+    );
+    // The same house as a single .json imports, and its errors get no such hint.
+    let single = dir.path().join("pretty.json");
+    std::fs::write(&single, serde_json::to_string_pretty(&house()).unwrap()).unwrap();
+    assert!(procthor::import_file(&single, &db).is_ok());
+    let cut = HouseText {
+        index: 0,
+        text: "{\"rooms\": [".into(),
+    };
+    let err = procthor::import_house_text("cut.json", true, &cut, &db)
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("EOF while parsing") && !err.contains("each line"), "{err}");
+}

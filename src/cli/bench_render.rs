@@ -1,22 +1,21 @@
 //! `pigeon bench render`: renderer speed on one core.
 
-use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::{Result, bail};
 use clap::Args;
 
-use super::sim::load_scene;
+use super::scene_input::load_scene;
 use crate::scene::procedural::{CountRange, ProceduralConfig, generate};
 use crate::sim::render::{Camera, Layers, Renderer, SceneMesh, instance_pixel_counts_into, viewpoints};
 
 /// Arguments of `pigeon bench render`.
 #[derive(Debug, Args)]
 pub struct BenchRenderArgs {
-    /// Scene in the native JSON format to render (default: the procedural
+    /// Scene to render, a native JSON file or `procedural:SEED` (default: the procedural
     /// two-floor 10-room house of `--house-seed`).
     #[arg(long)]
-    pub scene: Option<PathBuf>,
+    pub scene: Option<String>,
     /// Seed of the procedural house used when no `--scene` is given.
     #[arg(long, default_value_t = 1)]
     pub house_seed: u64,

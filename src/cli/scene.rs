@@ -63,8 +63,8 @@ pub struct GenerateArgs {
 
 #[derive(Debug, Args)]
 pub struct StatsArgs {
-    /// A native scene JSON file.
-    pub scene: PathBuf,
+    /// A native scene JSON file or `procedural:SEED`.
+    pub scene: String,
 }
 
 /// Run one scene subcommand.
@@ -114,10 +114,10 @@ fn generate(args: GenerateArgs) -> anyhow::Result<()> {
 }
 
 fn print_stats(args: StatsArgs) -> anyhow::Result<()> {
-    let scene = native::load(&args.scene)?;
+    let scene = super::scene_input::load_scene(&args.scene)?;
     let mut s = stats(&scene);
-    let gt = GroundTruth::build(&scene, &TruthConfig::default())
-        .with_context(|| format!("{}: ground truth", args.scene.display()))?;
+    let gt =
+        GroundTruth::build(&scene, &TruthConfig::default()).with_context(|| format!("{}: ground truth", args.scene))?;
     for (floor, layers) in s.per_floor.iter_mut().zip(gt.floors()) {
         floor.navigable_area_m2 = Some((f64::from(layers.navigable_area()) * 100.0).round() / 100.0);
     }

@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use anyhow::Context;
 use clap::Args;
 
-use crate::scene::{Category, native};
+use crate::scene::Category;
 use crate::truth::bev::{BevOptions, render};
 use crate::truth::{GroundTruth, TruthConfig};
 
@@ -18,8 +18,8 @@ walkable floor becomes a heat map of metres to the nearest instance (colour bar 
 reach any instance is striped red, and the goal regions are outlined in white."
 )]
 pub struct BevArgs {
-    /// A native scene JSON file.
-    pub scene: PathBuf,
+    /// A native scene JSON file or `procedural:SEED`.
+    pub scene: String,
     /// Where to write the PNG (all floors side by side, with a legend).
     #[arg(long)]
     pub out: PathBuf,
@@ -39,8 +39,8 @@ pub fn run(args: BevArgs) -> anyhow::Result<()> {
             "--pixels-per-metre {p}: must be between 2 and 400"
         );
     }
-    let scene = native::load(&args.scene)?;
-    let gt = GroundTruth::build(&scene, &TruthConfig::default()).with_context(|| args.scene.display().to_string())?;
+    let scene = super::scene_input::load_scene(&args.scene)?;
+    let gt = GroundTruth::build(&scene, &TruthConfig::default()).with_context(|| args.scene.clone())?;
     let img = render(
         &scene,
         &gt,

@@ -1,13 +1,11 @@
 //! `pigeon scene distance`: geodesic distance from a point to the nearest
 //! instance of a category (schema: `schemas/distance-query.schema.json`).
 
-use std::path::PathBuf;
-
 use anyhow::{Context, bail};
 use clap::Args;
 use serde::Serialize;
 
-use crate::scene::{Category, native};
+use crate::scene::Category;
 use crate::truth::{GroundTruth, TruthConfig};
 
 #[derive(Debug, Args)]
@@ -19,8 +17,8 @@ Output fields: scene, category, from {x, y, floor}, navigable, distance (metres 
 instance, or null), object (its id, or null), goal_on_floor, goal_floors. Schema: schemas/distance-query.schema.json."
 )]
 pub struct DistanceArgs {
-    /// A native scene JSON file.
-    pub scene: PathBuf,
+    /// A native scene JSON file or `procedural:SEED`.
+    pub scene: String,
     /// Goal category (snake_case name, e.g. `bed`, `tv_monitor`).
     #[arg(long)]
     pub category: Category,
@@ -87,16 +85,16 @@ fn parse_from(text: &str) -> anyhow::Result<QueryPoint> {
 
 pub fn run(args: DistanceArgs) -> anyhow::Result<()> {
     let from = parse_from(&args.from)?;
-    let scene = native::load(&args.scene)?;
+    let scene = super::scene_input::load_scene(&args.scene)?;
     if from.floor >= scene.floors.len() {
         bail!(
             "--from: floor {} does not exist ({} has {} floors)",
             from.floor,
-            args.scene.display(),
+            args.scene,
             scene.floors.len()
         );
     }
-    let gt = GroundTruth::build(&scene, &TruthConfig::default()).with_context(|| args.scene.display().to_string())?;
+    let gt = GroundTruth::build(&scene, &TruthConfig::default()).with_context(|| args.scene.clone())?;
     let answer = query(&scene, &gt, args.category, from);
     println!("{}", serde_json::to_string_pretty(&answer)?);
     Ok(())

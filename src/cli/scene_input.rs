@@ -1,6 +1,8 @@
-//! Scene arguments of the simulator commands: native scene JSON files,
-//! directories of them, or procedural seeds (`procedural:SEED` or
-//! `procedural:START..END`, END exclusive).
+//! Scene arguments, the one parser for every command that takes a scene
+//! (`scene stats|bev|distance`, `sim render|walk|sheet`, `episodes`,
+//! `bench render --scene`): native scene JSON files, directories of them,
+//! or procedural seeds (`procedural:SEED` or `procedural:START..END`, END
+//! exclusive).
 
 use std::path::{Path, PathBuf};
 
@@ -30,11 +32,23 @@ impl SceneRef {
     /// Load (or generate) the scene.
     pub fn load(&self) -> Result<Scene> {
         match self {
+            // A path that does not exist may be a mistyped `procedural:`.
+            SceneRef::File(p) if !p.exists() => native::load(p).with_context(|| {
+                format!(
+                    "scene '{}' (a scene argument is a native scene file, a directory of them, or procedural:SEED[..END])",
+                    p.display()
+                )
+            }),
             SceneRef::File(p) => Ok(native::load(p)?),
             SceneRef::Procedural(seed) => try_generate(*seed, &ProceduralConfig::default())
                 .with_context(|| format!("generating procedural:{seed}")),
         }
     }
+}
+
+/// Load (or generate) the one scene `arg` names: a file or `procedural:SEED`.
+pub fn load_scene(arg: &str) -> Result<Scene> {
+    single_scene(arg)?.load()
 }
 
 /// Parse one scene argument that names a single scene (a file or
@@ -94,7 +108,9 @@ fn expand(arg: &str) -> Result<Vec<SceneRef>> {
         }
         return Ok(files.into_iter().map(SceneRef::File).collect());
     }
-    if !path.is_file() {
+    // A missing file is left to the loader, whose error names the file and
+    // the OS error (and `SceneRef::load` the forms a scene argument takes).
+    if path.exists() && !path.is_file() {
         bail!("scene '{arg}' is neither a file, a directory nor procedural:SEED[..END]");
     }
     Ok(vec![SceneRef::File(path.to_path_buf())])

@@ -5,6 +5,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result, bail};
 use clap::{Args, Subcommand};
 
+use super::scene_input::load_scene;
 use crate::scene::Scene;
 use crate::sim::render::{Camera, Layers, Pose, Renderer, SceneMesh, picture};
 
@@ -27,8 +28,8 @@ pub enum SimCommand {
 /// Arguments of `pigeon sim sheet`.
 #[derive(Debug, Args)]
 pub struct SheetArgs {
-    /// Scene in the native JSON format.
-    pub scene: PathBuf,
+    /// Scene: a native JSON file or `procedural:SEED`.
+    pub scene: String,
     /// Where to write the sheet PNG.
     #[arg(long)]
     pub out: PathBuf,
@@ -60,8 +61,8 @@ pub struct SheetArgs {
 /// Arguments of `pigeon sim render`.
 #[derive(Debug, Args)]
 pub struct RenderArgs {
-    /// Scene in the native JSON format.
-    pub scene: PathBuf,
+    /// Scene: a native JSON file or `procedural:SEED`.
+    pub scene: String,
     /// Agent pose `X,Y,YAW`: plan metres and yaw in degrees, counter-clockwise
     /// from +x (e.g. `2.5,1.0,90`).
     #[arg(long, allow_hyphen_values = true)]
@@ -102,11 +103,6 @@ pub fn run(command: SimCommand) -> Result<()> {
     }
 }
 
-/// Read a native scene file (version-checked and validated).
-pub fn load_scene(path: &Path) -> Result<Scene> {
-    Ok(crate::scene::native::load(path)?)
-}
-
 /// Read camera settings from TOML, defaults for what the file leaves out.
 pub fn load_camera(path: Option<&Path>) -> Result<Camera> {
     let camera = match path {
@@ -116,7 +112,11 @@ pub fn load_camera(path: Option<&Path>) -> Result<Camera> {
             toml::from_str(&text).with_context(|| format!("parsing camera {}", p.display()))?
         }
     };
-    camera.validate().map_err(|e| anyhow::anyhow!("{e}"))?;
+    // `validate` says what is wrong as a String: there is no cause to keep.
+    camera.validate().map_err(|e| match path {
+        Some(p) => anyhow::anyhow!("{}: {e}", p.display()),
+        None => anyhow::anyhow!("default camera: {e}"),
+    })?;
     Ok(camera)
 }
 
@@ -145,7 +145,7 @@ fn render(args: &RenderArgs) -> Result<()> {
         format!(
             "--floor {} does not exist in {} ({} floors)",
             args.floor,
-            args.scene.display(),
+            args.scene,
             scene.floors.len()
         )
     })?;
@@ -199,7 +199,7 @@ fn sheet(args: &SheetArgs) -> Result<()> {
         crate::sim::render::viewpoints(&scene, args.count, args.seed)
     };
     if poses.is_empty() {
-        bail!("{} has no clear floor to stand on", args.scene.display());
+        bail!("{} has no clear floor to stand on", args.scene);
     }
     let looked_at: std::collections::HashMap<_, _> = if args.objects {
         scene

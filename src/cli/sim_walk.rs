@@ -15,7 +15,7 @@ use serde::Serialize;
 
 use std::sync::Arc;
 
-use crate::cli::scene_input::single_scene;
+use crate::cli::scene_input::{SceneRef, single_scene};
 use crate::scene::{Category, Scene};
 use crate::sim::episode::{Episode, StartPose, read_episodes, write_jsonl_atomically};
 use crate::sim::motion::{Action, EndReason, MotionConfig, MotionModel, parse_actions};
@@ -93,10 +93,42 @@ pub struct WalkLogRecord {
     pub frame: Option<String>,
 }
 
-/// Run `pigeon sim walk`.
+/// Run `pigeon sim walk`: resolve the scene, build the env, start it,
+/// take the actions, write what was seen.
 pub fn walk(args: &WalkArgs) -> Result<()> {
     let episode = args.episode.as_deref().map(find_episode).transpose()?;
-    let scene_arg = match (&args.scene, &episode) {
+    let (scene_ref, scene) = walk_scene(args, episode.as_ref())?;
+    let goal = args.goal.or(episode.as_ref().map(|e| e.goal_category));
+    let actions = read_actions(args)?;
+    let config = env_config(args)?;
+    check_action_count(&actions, &config.motion)?;
+    let truth = Arc::new(
+        GroundTruth::build(&scene, &TruthConfig::default())
+            .with_context(|| format!("ground truth of {}", scene_ref.label()))?,
+    );
+    let mesh = Arc::new(SceneMesh::build(&scene));
+    let scene = Arc::new(scene);
+    let mut env = Env::new(scene.clone(), truth.clone(), mesh, &config).context(scene_ref.label())?;
+    match &episode {
+        Some(e) => {
+            env.reset(e)?;
+        }
+        None => begin_given_start(&mut env, args.start.as_deref(), &scene, &truth, goal)?,
+    }
+    std::fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
+    let log = take_actions(&mut env, &actions, args, goal)?;
+    write_jsonl_atomically(&args.out.join("walk.jsonl"), log.iter())?;
+    eprintln!("{}", end_summary(&env));
+    if let Some(category) = goal {
+        write_metrics(&env, &args.out, category)?;
+    }
+    Ok(())
+}
+
+/// The scene to walk: SCENE, else the episode's `scene_path`; an episode
+/// must be for the scene it is walked in.
+fn walk_scene(args: &WalkArgs, episode: Option<&Episode>) -> Result<(SceneRef, Scene)> {
+    let scene_arg = match (&args.scene, episode) {
         (Some(s), _) => s.clone(),
         (None, Some(e)) => e
             .scene_path
@@ -106,7 +138,7 @@ pub fn walk(args: &WalkArgs) -> Result<()> {
     };
     let scene_ref = single_scene(&scene_arg)?;
     let scene = scene_ref.load()?;
-    if let Some(e) = &episode
+    if let Some(e) = episode
         && e.scene_id != scene.id
     {
         bail!(
@@ -117,8 +149,12 @@ pub fn walk(args: &WalkArgs) -> Result<()> {
             scene.id
         );
     }
-    let goal = args.goal.or(episode.as_ref().map(|e| e.goal_category));
-    let actions = read_actions(args)?;
+    Ok((scene_ref, scene))
+}
+
+/// Camera and motion from their TOML files, the success distance from the
+/// command line; checked.
+fn env_config(args: &WalkArgs) -> Result<EnvConfig> {
     let config = EnvConfig {
         camera: crate::cli::sim::load_camera(args.camera.as_deref())?,
         motion: load_toml::<MotionConfig>(args.motion.as_deref(), "motion config")?,
@@ -128,67 +164,61 @@ pub fn walk(args: &WalkArgs) -> Result<()> {
     if !(args.success_distance.is_finite() && args.success_distance >= 0.0) {
         bail!("--success-distance must be a non-negative number");
     }
-    config.validate().map_err(|e| anyhow::anyhow!("{e}"))?;
-    check_action_count(&actions, &config.motion)?;
-    let truth = Arc::new(
-        GroundTruth::build(&scene, &TruthConfig::default())
-            .map_err(|e| anyhow::anyhow!("ground truth of {}: {e}", scene_ref.label()))?,
-    );
-    let mesh = Arc::new(SceneMesh::build(&scene));
-    let scene = Arc::new(scene);
-    let mut env = Env::new(scene.clone(), truth.clone(), mesh, &config)
-        .map_err(|e| anyhow::anyhow!("{}: {e}", scene_ref.label()))?;
-    match (&args.start, &episode) {
-        (_, Some(e)) => {
-            env.reset(e).map_err(|err| anyhow::anyhow!("{err}"))?;
-        }
-        (given, None) => {
-            let (id, start) = match given {
-                Some(text) => {
-                    let (x, y, yaw_deg, floor) = parse_start(text)?;
-                    (
-                        "--start",
-                        StartPose {
-                            x,
-                            y,
-                            floor,
-                            yaw: yaw_deg.to_radians(),
-                        },
-                    )
-                }
-                None => ("default start", default_start(&scene, &*truth, env.motion())?),
-            };
-            let d0 = goal.and_then(|c| truth.distance_to(c, start.floor, [start.x, start.y]));
-            let spec = EpisodeStart {
-                id,
-                start,
-                goal,
-                start_goal_distance: d0,
-                seed: 0,
-            };
-            if let Err(err) = env.begin(&spec) {
-                let reason = match err {
-                    EnvError::Episode { reason, .. } => reason,
-                    other => other.to_string(),
-                };
-                bail!("{id}: {reason}");
-            }
-        }
-    }
-    std::fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
+    config.validate()?;
+    Ok(config)
+}
 
-    let frame_of = |step: u32, env: &Env| -> Result<Option<String>> {
-        if args.no_frames {
-            return Ok(None);
+/// Start a walk without an episode file: at `--start`, else at the default
+/// start; `d0` for SPL is the goal's distance from there.
+fn begin_given_start(
+    env: &mut Env,
+    start: Option<&str>,
+    scene: &Scene,
+    truth: &GroundTruth,
+    goal: Option<Category>,
+) -> Result<()> {
+    let (id, start) = match start {
+        Some(text) => {
+            let (x, y, yaw_deg, floor) = parse_start(text)?;
+            (
+                "--start",
+                StartPose {
+                    x,
+                    y,
+                    floor,
+                    yaw: yaw_deg.to_radians(),
+                },
+            )
         }
-        let name = format!("frame_{step:04}.png");
-        let obs = env.observation();
-        let k = obs.intrinsics;
-        let img =
-            image::RgbImage::from_raw(k.width, k.height, obs.rgb.to_vec()).context("the view has no RGB image")?;
-        picture::save_png(&img, &args.out.join(&name))?;
-        Ok(Some(name))
+        None => ("default start", default_start(scene, truth, env.motion())?),
     };
+    let d0 = goal.and_then(|c| truth.distance_to(c, start.floor, [start.x, start.y]));
+    let spec = EpisodeStart {
+        id,
+        start,
+        goal,
+        start_goal_distance: d0,
+        seed: 0,
+    };
+    if let Err(err) = env.begin(&spec) {
+        // The reason alone: the id is said here, not twice.
+        let reason = match err {
+            EnvError::Episode { reason, .. } => reason,
+            other => other.to_string(),
+        };
+        bail!("{id}: {reason}");
+    }
+    Ok(())
+}
+
+/// Take the actions, writing a frame after each (unless --no-frames); the
+/// log's first line is the start.
+fn take_actions(
+    env: &mut Env,
+    actions: &[Action],
+    args: &WalkArgs,
+    goal: Option<Category>,
+) -> Result<Vec<WalkLogRecord>> {
     let record = |action: Option<Action>, env: &Env| -> Result<WalkLogRecord> {
         Ok(WalkLogRecord {
             step: env.steps(),
@@ -197,18 +227,35 @@ pub fn walk(args: &WalkArgs) -> Result<()> {
             collided: env.collided(),
             ended: env.ended(),
             distance_to_goal: goal.map(|_| env.distance_to_goal()),
-            frame: frame_of(env.steps(), env)?,
+            frame: if args.no_frames {
+                None
+            } else {
+                Some(save_frame(env, &args.out)?)
+            },
         })
     };
-
-    let mut log = vec![record(None, &env)?];
-    for &action in &actions {
-        env.act(action).map_err(|e| anyhow::anyhow!("{e}"))?;
-        log.push(record(Some(action), &env)?);
+    let mut log = vec![record(None, env)?];
+    for &action in actions {
+        env.act(action)?;
+        log.push(record(Some(action), env)?);
     }
-    write_jsonl_atomically(&args.out.join("walk.jsonl"), log.iter())?;
+    Ok(log)
+}
+
+/// Save the current view as `frame_NNNN.png` in `out`; its file name.
+fn save_frame(env: &Env, out: &Path) -> Result<String> {
+    let name = format!("frame_{:04}.png", env.steps());
+    let obs = env.observation();
+    let k = obs.intrinsics;
+    let img = image::RgbImage::from_raw(k.width, k.height, obs.rgb.to_vec()).context("the view has no RGB image")?;
+    picture::save_png(&img, &out.join(&name))?;
+    Ok(name)
+}
+
+/// One line on where the walk ended.
+fn end_summary(env: &Env) -> String {
     let end = env.pose();
-    eprintln!(
+    format!(
         "{} actions, {} collisions, {:.2} m walked; end ({:.2}, {:.2}) floor {} yaw {:.0} deg{}",
         env.steps(),
         env.collisions(),
@@ -221,24 +268,23 @@ pub fn walk(args: &WalkArgs) -> Result<()> {
             Some(r) => format!(" ({r})"),
             None => String::new(),
         }
+    )
+}
+
+/// Write `metrics.json` (one JSON line, through a temporary file) and say
+/// the figures.
+fn write_metrics(env: &Env, out: &Path, category: Category) -> Result<()> {
+    let metrics = env.metrics();
+    write_jsonl_atomically(&out.join("metrics.json"), std::iter::once(&metrics))?;
+    eprintln!(
+        "goal {category}: success {}, SPL {:.3}, SoftSPL {:.3}, distance to goal {}",
+        metrics.success,
+        metrics.spl,
+        metrics.soft_spl,
+        metrics
+            .distance_to_goal
+            .map_or("unreachable".into(), |d| format!("{d:.2} m"))
     );
-    if let Some(category) = goal {
-        let metrics = env.metrics();
-        let path = args.out.join("metrics.json");
-        let tmp = args.out.join("metrics.json.tmp");
-        std::fs::write(&tmp, serde_json::to_string_pretty(&metrics)? + "\n")
-            .with_context(|| format!("writing {}", tmp.display()))?;
-        std::fs::rename(&tmp, &path).with_context(|| format!("writing {}", path.display()))?;
-        eprintln!(
-            "goal {category}: success {}, SPL {:.3}, SoftSPL {:.3}, distance to goal {}",
-            metrics.success,
-            metrics.spl,
-            metrics.soft_spl,
-            metrics
-                .distance_to_goal
-                .map_or("unreachable".into(), |d| format!("{d:.2} m"))
-        );
-    }
     Ok(())
 }
 
@@ -270,6 +316,7 @@ fn read_actions(args: &WalkArgs) -> Result<Vec<Action>> {
         ),
         (None, None) => bail!("give --actions or --actions-file"),
     };
+    // `parse_actions` says what is wrong as a String: there is no cause to keep.
     parse_actions(&text).map_err(|e| anyhow::anyhow!("{origin}: {e}"))
 }
 

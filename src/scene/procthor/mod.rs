@@ -51,7 +51,9 @@ pub fn import_house_text(file: &str, single: bool, house: &HouseText, assets: &A
         index: house.index,
         id: Some(default_id.clone()),
     };
-    let parsed = parse(&house.text).map_err(|e| ImportError::house(file, reference.clone(), e))?;
+    let parsed = parse(&house.text)
+        .map_err(|e| if single { e } else { line_hint(e) })
+        .map_err(|e| ImportError::house(file, reference.clone(), e))?;
     let (id, source_house) = match parsed.id.as_deref().map(str::trim).filter(|s| !s.is_empty()) {
         Some(own) => (sanitise_id(own), own.to_string()),
         None if single => (default_id, "0".to_string()),
@@ -75,6 +77,21 @@ pub fn import_file(path: &Path, assets: &AssetDb) -> Result<Vec<Scene>, ImportEr
     reader
         .map(|house| import_house_text(&file, single, &house?, assets))
         .collect()
+}
+
+/// A line of a `.jsonl(.gz)` that ends inside its JSON value is most likely
+/// the first line of a pretty-printed house in a file named for lines: say
+/// what the format wants rather than only where the text ran out.
+fn line_hint(mut e: FieldError) -> FieldError {
+    if e.message.starts_with("EOF while parsing") {
+        e.field = "(line)".to_string();
+        e.message = format!(
+            "{}: each line of a .jsonl or .jsonl.gz file must hold one whole house as one JSON object \
+             (a single pretty-printed house belongs in a .json file)",
+            e.message
+        );
+    }
+    e
 }
 
 fn parse(text: &str) -> Result<House, FieldError> {
