@@ -334,3 +334,29 @@ fn a_full_disk_stops_with_a_clear_error_and_no_partial_shard() {
     std::fs::remove_dir_all(&dir).ok();
     std::fs::remove_file(recipe_file).ok();
 }
+
+#[test]
+fn a_corrupt_recipe_is_named_with_its_field_and_nothing_is_written() {
+    let dir = tmp("corrupt");
+    let recipe_file = dir.with_extension("toml");
+    std::fs::write(
+        &recipe_file,
+        recipe_text(Some(5), 2).replace("width = 320", "width = \"wide\""),
+    )
+    .unwrap();
+    let out = Command::new(BIN)
+        .args(["collect", "--recipe"])
+        .arg(&recipe_file)
+        .arg("--out")
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains(&recipe_file.display().to_string()) && stderr.contains("images.width"),
+        "{stderr}"
+    );
+    assert!(!dir.exists(), "nothing is created for a recipe that does not load");
+    std::fs::remove_file(recipe_file).ok();
+}

@@ -6,6 +6,7 @@
 //! can run on any thread in any order; the driver puts their outcomes back
 //! in order.
 
+use std::collections::HashMap;
 use std::sync::Arc;
 
 use anyhow::{Context, Result};
@@ -113,6 +114,7 @@ impl LoadedJob {
             episode,
             split: self.job.split,
             scene_key: &self.job.scene.key,
+            asked: HashMap::new(),
             outcomes: Vec::new(),
         };
         run_episode(
@@ -143,18 +145,23 @@ struct Labeller<'a> {
     /// The recipe's name for the scene (`procedural:7`, a file), so a
     /// checker can load it again; stored in `meta.scene`.
     scene_key: &'a str,
+    /// Decisions asked so far per (step, task), for unique sample ids.
+    asked: HashMap<(u32, Task), u32>,
     outcomes: Vec<Result<Outcome>>,
 }
 
 impl Observer for Labeller<'_> {
     fn decision(&mut self, decision: &Decision, reply: &Reply) {
-        let outcome = self.outcome(decision, reply);
+        let seen = self.asked.entry((decision.step, decision.task)).or_insert(0);
+        let repeat = *seen;
+        *seen += 1;
+        let outcome = self.outcome(decision, reply, repeat);
         self.outcomes.push(outcome);
     }
 }
 
 impl Labeller<'_> {
-    fn outcome(&self, decision: &Decision, reply: &Reply) -> Result<Outcome> {
+    fn outcome(&self, decision: &Decision, reply: &Reply, repeat: u32) -> Result<Outcome> {
         let task = decision.task;
         if !self.settings.keep.contains(&task) {
             return Ok(Outcome {
@@ -176,7 +183,7 @@ impl Labeller<'_> {
         }
         let episode_id = &self.episode.episode_id;
         let sample = Sample {
-            sample_id: sample_id(episode_id, decision.step, task),
+            sample_id: sample_id(episode_id, decision.step, task, repeat),
             task,
             scene_id: self.episode.scene_id.clone(),
             episode_id: episode_id.clone(),

@@ -139,7 +139,7 @@ fn example_sample(
         tags.join("\n")
     );
     Sample {
-        sample_id: sample_id(episode_id, step, task),
+        sample_id: sample_id(episode_id, step, task, 0),
         task,
         scene_id: scene_id.to_string(),
         episode_id: episode_id.to_string(),

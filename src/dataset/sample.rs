@@ -74,10 +74,16 @@ pub struct Sample {
     pub split: Split,
 }
 
-/// The id the collector gives a sample: `{episode_id}_s{step:03}_{task}`,
-/// unique because an agent asks at most one decision of each task per step.
-pub fn sample_id(episode_id: &str, step: u32, task: Task) -> String {
-    format!("{episode_id}_s{step:03}_{task}")
+/// The id the collector gives a sample: `{episode_id}_s{step:03}_{task}`
+/// for the first decision of `task` at `step`, and `..._{task}_{n}` for the
+/// n-th (`repeat` = n - 1 >= 1): an agent can ask the same task twice in one
+/// step (two suspect objects, or a frontier picked and found reached at once).
+pub fn sample_id(episode_id: &str, step: u32, task: Task, repeat: u32) -> String {
+    if repeat == 0 {
+        format!("{episode_id}_s{step:03}_{task}")
+    } else {
+        format!("{episode_id}_s{step:03}_{task}_{}", repeat + 1)
+    }
 }
 
 /// A checked sample whose images are compressed, ready for a shard.
@@ -215,7 +221,7 @@ mod tests {
             }),
         };
         Sample {
-            sample_id: sample_id("procedural-3_0", 7, Task::FrontierSelect),
+            sample_id: sample_id("procedural-3_0", 7, Task::FrontierSelect, 0),
             task: Task::FrontierSelect,
             scene_id: "procedural-3".into(),
             episode_id: "procedural-3_0".into(),
@@ -231,7 +237,8 @@ mod tests {
 
     #[test]
     fn dataset_sample_id_is_padded_and_names_the_task() {
-        assert_eq!(sample_id("ep_4", 7, Task::StairSelect), "ep_4_s007_stair_select");
+        assert_eq!(sample_id("ep_4", 7, Task::StairSelect, 0), "ep_4_s007_stair_select");
+        assert_eq!(sample_id("ep_4", 7, Task::StairSelect, 1), "ep_4_s007_stair_select_2");
     }
 
     #[test]

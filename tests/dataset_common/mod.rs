@@ -57,7 +57,7 @@ pub fn sample(i: u32, scene: &str, split: Split) -> Sample {
             .join(" ")
     );
     Sample {
-        sample_id: sample_id(&episode_id, i, task),
+        sample_id: sample_id(&episode_id, i, task, 0),
         task,
         scene_id: scene.to_string(),
         episode_id,
