@@ -320,3 +320,76 @@ fn procthor_fixture_houses_are_valid_and_fully_reachable() {
         assert!(report.is_ok(), "{}: {report}", scene.id);
     }
 }
+
+/// `four_rooms.json` with its object ids rewritten by `rename` (old id to new
+/// id) and `objectType` set on the objects named in `typed`, imported.
+fn import_renamed(rename: &[(&str, &str)], typed: &[(&str, &str)]) -> Scene {
+    let text = std::fs::read_to_string(fixtures().join("four_rooms.json")).expect("fixture");
+    let mut house: serde_json::Value = serde_json::from_str(&text).expect("fixture JSON");
+    fn walk(o: &mut serde_json::Value, rename: &[(&str, &str)], typed: &[(&str, &str)]) {
+        let id = o["id"].as_str().unwrap_or_default().to_string();
+        if let Some(&(_, t)) = typed.iter().find(|(old, _)| *old == id) {
+            o["objectType"] = serde_json::json!(t);
+        }
+        if let Some(&(_, new)) = rename.iter().find(|(old, _)| *old == id) {
+            o["id"] = serde_json::json!(new);
+        }
+        if let Some(children) = o.get_mut("children").and_then(|c| c.as_array_mut()) {
+            for c in children {
+                walk(c, rename, typed);
+            }
+        }
+    }
+    for o in house["objects"].as_array_mut().expect("objects") {
+        walk(o, rename, typed);
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("renamed.json");
+    std::fs::write(&path, serde_json::to_vec(&house).unwrap()).unwrap();
+    let mut scenes = procthor::import_file(&path, &assets()).unwrap_or_else(|e| panic!("{e}"));
+    scenes.remove(0)
+}
+
+#[test]
+fn an_objects_type_comes_from_the_house_or_its_asset_whatever_its_id_says() {
+    // ids in every style ProcTHOR writes: typed (`Bowl|surface|2|7`), small
+    // objects (`small|4|5`), numeric (`2|0|0`), and a prefix that names
+    // another type than the asset's
+    let s = import_renamed(
+        &[
+            ("HousePlant|3|3", "small|3|3"),
+            ("Bowl|surface|2|7", "small|2|7"),
+            ("Mug|surface|2|1", "small|4|5"),
+            ("Television|surface|3|2", "3|2|0"),
+            ("Sofa|3|0", "Chair|3|0"),
+        ],
+        &[("Fridge|2|3", "Fridge")],
+    );
+    let expect = [
+        ("small|3|3", "HousePlant", Category::Plant),
+        ("small|2|7", "Bowl", Category::from_procthor("Bowl")),
+        ("small|4|5", "Mug", Category::from_procthor("Mug")),
+        ("3|2|0", "Television", Category::TvMonitor),
+        ("Chair|3|0", "Sofa", Category::Sofa),
+        ("Fridge|2|3", "Fridge", Category::from_procthor("Fridge")),
+        ("Chair|2|9", "Chair", Category::Chair),
+    ];
+    for (id, source_type, category) in expect {
+        let o = object(&s, id);
+        assert_eq!(o.source_type.as_deref(), Some(source_type), "{id}");
+        assert_eq!(o.category, category, "{id}");
+    }
+    assert!(
+        s.floors[0]
+            .objects
+            .iter()
+            .all(|o| o.source_type.as_deref() != Some("small")),
+        "no object is typed by a `small|` prefix"
+    );
+}
+
+#[test]
+fn an_object_type_in_the_house_wins_over_its_asset() {
+    let s = import_renamed(&[], &[("Sofa|3|0", "ArmChair")]);
+    assert_eq!(object(&s, "Sofa|3|0").source_type.as_deref(), Some("ArmChair"));
+}

@@ -148,3 +148,34 @@ def test_imported_scenes_match_the_scene_schema(imported):
     out, summary = imported
     for s in summary["scenes"]:
         jsonschema.validate(json.loads(pathlib.Path(s["file"]).read_text()), schema)
+
+
+def test_small_objects_count_under_their_real_categories(tmp_path):
+    """ProcTHOR-10K names small objects `small|R|K`; their type is their
+    asset's, so `scene stats` counts a plant renamed so as a plant."""
+    house = json.loads((FIXTURES / "four_rooms.json").read_text())
+
+    def rename(objects):
+        for o in objects:
+            if not o["id"].startswith(("door", "window")):
+                o["id"] = "small|" + "|".join(o["id"].split("|")[-2:])
+            rename(o.get("children", []))
+
+    def stats_of(house, name):
+        src = tmp_path / f"{name}.json"
+        src.write_text(json.dumps(house))
+        out = tmp_path / name
+        proc, _ = run_import(src, out, "--asset-db", str(real_asset_db()))
+        assert proc.returncode == 0, proc.stderr
+        (scene,) = list(out.glob("*.json"))
+        proc = subprocess.run([pigeon_bin(), "scene", "stats", str(scene), "--log", "warn"],
+                              capture_output=True, text=True, timeout=60)
+        assert proc.returncode == 0, proc.stderr
+        return json.loads(proc.stdout)
+
+    typed = stats_of(house, "typed")
+    rename(house["objects"])
+    assert all(o["id"].startswith("small|") for o in walk(house["objects"]))
+    small = stats_of(house, "small")
+    assert small["objects_by_category"] == typed["objects_by_category"]
+    assert small["objects_by_category"].get("plant", 0) >= 1

@@ -5,7 +5,7 @@
 //! parsed once per run and indexed by `assetId`, so importing a whole
 //! ProcTHOR-10K split costs one parse.
 
-use std::collections::HashMap;
+use std::collections::{HashMap, HashSet};
 use std::path::{Path, PathBuf};
 
 use serde::Deserialize;
@@ -31,6 +31,9 @@ pub struct Asset {
 pub struct AssetDb {
     path: PathBuf,
     assets: HashMap<String, Asset>,
+    /// Every object type some asset has (lower case), to tell a type in an
+    /// object id (`Fridge|2|1`) from another prefix (`small|4|5`).
+    types: HashSet<String>,
 }
 
 /// The asset database could not be found or read.
@@ -105,15 +108,25 @@ impl AssetDb {
         if assets.is_empty() {
             return Err(format("(top level)".into(), "holds no assets".into()));
         }
+        let types = assets
+            .values()
+            .map(|a| a.object_type.trim().to_ascii_lowercase())
+            .collect();
         Ok(AssetDb {
             path: path.to_path_buf(),
             assets,
+            types,
         })
     }
 
     /// The asset named `asset_id`, if the database has it.
     pub fn get(&self, asset_id: &str) -> Option<&Asset> {
         self.assets.get(asset_id)
+    }
+
+    /// Whether some asset has the object type `name` (case does not matter).
+    pub fn knows_type(&self, name: &str) -> bool {
+        self.types.contains(&name.trim().to_ascii_lowercase())
     }
 
     /// Number of assets indexed.

@@ -112,12 +112,7 @@ fn convert_object(
         .ok_or_else(|| unknown_asset(format!("{field}.assetId"), &object.asset_id, assets))?;
     finite(&object.position, &format!("{field}.position"))?;
     finite(&object.rotation, &format!("{field}.rotation"))?;
-    let object_type = object
-        .object_type
-        .as_deref()
-        .filter(|t| !t.trim().is_empty())
-        .or_else(|| typed_id_prefix(&object.id))
-        .unwrap_or(&asset.object_type);
+    let object_type = object_type_of(object, &asset.object_type, assets);
     let (size, yaw) = plan_box(asset.extents, &object.rotation);
     let p = object.position;
     out.push(Object {
@@ -127,7 +122,7 @@ fn convert_object(
         size,
         yaw,
         shape: None,
-        source_type: Some(object_type.to_string()),
+        source_type: (!object_type.is_empty()).then(|| object_type.to_string()),
     });
     for (j, child) in object.children.iter().enumerate() {
         convert_object(child, format!("{field}.children[{j}]"), assets, out, seen)?;
@@ -143,8 +138,25 @@ fn finite(v: &Vec3, field: &str) -> Result<(), FieldError> {
     }
 }
 
-/// The type in a typed id (`"Fridge|2|1"`, `"Book|surface|2|0"`); `None` for
-/// the older numeric ids (`"2|0|0"`).
+/// The object's type: its own `objectType`, else its asset's, else the type
+/// its id starts with when that is a type the asset database knows. Ids are
+/// not a reliable source: ProcTHOR names small objects `small|4|5`, whose
+/// prefix is no type at all (a houseplant, a vase or a laptop), so a prefix
+/// never overrides what the house or the asset says.
+fn object_type_of<'a>(object: &'a HouseObject, asset_type: &'a str, assets: &AssetDb) -> &'a str {
+    let named = |t: &&str| !t.trim().is_empty();
+    object
+        .object_type
+        .as_deref()
+        .filter(named)
+        .or_else(|| Some(asset_type).filter(named))
+        .or_else(|| typed_id_prefix(&object.id).filter(|t| assets.knows_type(t)))
+        .unwrap_or("")
+}
+
+/// The type-like head of an id (`"Fridge|2|1"`, `"Book|surface|2|0"`,
+/// `"small|4|5"`); `None` for the older numeric ids (`"2|0|0"`). Whether it
+/// is a type is for the asset database to say.
 pub fn typed_id_prefix(id: &str) -> Option<&str> {
     let head = id.split('|').next()?.trim();
     head.chars().next().filter(char::is_ascii_alphabetic).map(|_| head)
