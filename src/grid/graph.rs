@@ -173,6 +173,7 @@ impl GraphBuilder {
             .map(|(a, to)| (to_node(a), to.into_iter().map(|(b, c)| (to_node(b), c)).collect()))
             .collect();
         let moves = tiling.move_table();
+        check_border(&tiling, &moves, &t_nav, (w, h, layers));
         let reverse = MOVES.map(|(dx, dy, _)| {
             MOVES
                 .iter()
@@ -211,6 +212,44 @@ impl GraphBuilder {
             links,
             buckets: (max_cost as usize + 1).next_power_of_two(),
             metres_per_unit: CELLS_PER_UNIT * geometry.cell,
+        }
+    }
+}
+
+/// Check, for the graph being built, what the search's unchecked indexing
+/// relies on (`PAD`'s const assert only says the pad is wide enough): every
+/// move from a cell within two cells of the grid's edge lands on a node of
+/// the same layer, on the node of the cell it reaches when that cell is on
+/// the grid, else on a blocked pad node. Interior cells' moves stay on the
+/// grid, so the edge band is all that needs checking (a few thousand
+/// nodes, next to the millions the layout above touches).
+fn check_border(tiling: &Tiling, moves: &[[isize; 16]], navigable: &[bool], (w, h, layers): (usize, usize, usize)) {
+    let band = |c: usize, r: usize| c < 2 || r < 2 || c + 2 >= w || r + 2 >= h;
+    for layer in 0..layers {
+        let nodes = layer * tiling.layer_nodes..(layer + 1) * tiling.layer_nodes;
+        for r in 0..h {
+            for c in (0..w).filter(|&c| band(c, r)) {
+                let node = tiling.node(layer, r * w + c);
+                for (k, &(dx, dy, _)) in MOVES.iter().enumerate() {
+                    let to = node.checked_add_signed(moves[node % TILE_NODES][k]);
+                    let (tc, tr) = (c as i64 + i64::from(dx), r as i64 + i64::from(dy));
+                    let on_grid = (0..w as i64).contains(&tc) && (0..h as i64).contains(&tr);
+                    let ok = match to {
+                        Some(to) if nodes.contains(&to) => {
+                            if on_grid {
+                                to == tiling.node(layer, tr as usize * w + tc as usize)
+                            } else {
+                                !navigable[to]
+                            }
+                        }
+                        _ => false,
+                    };
+                    assert!(
+                        ok,
+                        "move ({dx}, {dy}) from cell ({c}, {r}) of layer {layer} leaves the graph's blocked border"
+                    );
+                }
+            }
         }
     }
 }

@@ -12,8 +12,8 @@ use std::ops::Range;
 use serde::de::{self, DeserializeSeed, Deserializer, IgnoredAny, MapAccess, SeqAccess, Visitor};
 
 use super::batch_scan::scan_batch;
-use super::ground_truth::GroundTruth;
 use super::json_string::{Escaped, JsonStr};
+use super::raw_answer::RawAnswer;
 
 /// A response's text: borrowed from the body, a range of the arena (serde
 /// path), or the body's string with escapes not yet decoded (scanner).
@@ -26,15 +26,17 @@ pub enum Text<'a> {
 
 /// One parsed item.
 #[derive(Debug)]
-pub struct ArenaItem<'a> {
+pub struct ParsedItem<'a> {
     pub response: Text<'a>,
-    pub ground_truth: GroundTruth<'a>,
+    pub ground_truth: RawAnswer<'a>,
 }
 
-/// A parsed batch body; responses resolve against `arena`.
+/// A parsed batch body. Most texts are borrowed from the body (or left
+/// escaped, by the scanner); only responses with escapes read by the serde
+/// path are decoded, into the one shared `arena` they resolve against.
 #[derive(Debug, Default)]
-pub struct ArenaBatch<'a> {
-    pub items: Vec<ArenaItem<'a>>,
+pub struct ParsedBatch<'a> {
+    pub items: Vec<ParsedItem<'a>>,
     pub config: Option<serde_json::Value>,
     pub arena: String,
 }
@@ -57,7 +59,7 @@ fn take_arena(len: usize) -> String {
     arena
 }
 
-impl Drop for ArenaBatch<'_> {
+impl Drop for ParsedBatch<'_> {
     fn drop(&mut self) {
         let arena = std::mem::take(&mut self.arena);
         if arena.capacity() > 0 && arena.capacity() <= KEEP_ARENA_BYTES {
@@ -70,7 +72,7 @@ impl Drop for ArenaBatch<'_> {
     }
 }
 
-impl<'a> ArenaBatch<'a> {
+impl<'a> ParsedBatch<'a> {
     /// The text of a response, for scoring.
     pub fn text(&'a self, text: &'a Text<'a>) -> JsonStr<'a> {
         match text {
@@ -83,9 +85,9 @@ impl<'a> ArenaBatch<'a> {
 
 /// Parse a batch body, or `None` when it is not a well-formed batch (the
 /// caller then reports the error with the derived parser).
-pub fn parse_batch(bytes: &[u8]) -> Option<ArenaBatch<'_>> {
+pub fn parse_batch(bytes: &[u8]) -> Option<ParsedBatch<'_>> {
     // The scanner borrows everything from the body; only serde needs the arena.
-    let mut batch = ArenaBatch::default();
+    let mut batch = ParsedBatch::default();
     if scan_batch(bytes, &mut batch).is_some() {
         return Some(batch);
     }
@@ -97,7 +99,7 @@ pub fn parse_batch(bytes: &[u8]) -> Option<ArenaBatch<'_>> {
 }
 
 /// The serde path alone, into an empty `batch`.
-fn parse_with_serde<'a>(bytes: &'a [u8], mut batch: ArenaBatch<'a>) -> Option<ArenaBatch<'a>> {
+fn parse_with_serde<'a>(bytes: &'a [u8], mut batch: ParsedBatch<'a>) -> Option<ParsedBatch<'a>> {
     let mut de = serde_json::Deserializer::from_slice(bytes);
     BatchSeed { out: &mut batch }.deserialize(&mut de).ok()?;
     de.end().ok()?;
@@ -105,7 +107,7 @@ fn parse_with_serde<'a>(bytes: &'a [u8], mut batch: ArenaBatch<'a>) -> Option<Ar
 }
 
 struct BatchSeed<'o, 'a> {
-    out: &'o mut ArenaBatch<'a>,
+    out: &'o mut ParsedBatch<'a>,
 }
 
 impl<'de: 'a, 'a> DeserializeSeed<'de> for BatchSeed<'_, 'a> {
@@ -146,7 +148,7 @@ impl<'de: 'a, 'a> Visitor<'de> for BatchSeed<'_, 'a> {
 }
 
 struct ItemsSeed<'o, 'a> {
-    out: &'o mut ArenaBatch<'a>,
+    out: &'o mut ParsedBatch<'a>,
 }
 
 impl<'de: 'a, 'a> DeserializeSeed<'de> for ItemsSeed<'_, 'a> {
@@ -179,18 +181,18 @@ struct ItemSeed<'o> {
 }
 
 impl<'de> DeserializeSeed<'de> for ItemSeed<'_> {
-    type Value = ArenaItem<'de>;
-    fn deserialize<D: Deserializer<'de>>(self, d: D) -> Result<ArenaItem<'de>, D::Error> {
+    type Value = ParsedItem<'de>;
+    fn deserialize<D: Deserializer<'de>>(self, d: D) -> Result<ParsedItem<'de>, D::Error> {
         d.deserialize_map(self)
     }
 }
 
 impl<'de> Visitor<'de> for ItemSeed<'_> {
-    type Value = ArenaItem<'de>;
+    type Value = ParsedItem<'de>;
     fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
         f.write_str("an item object")
     }
-    fn visit_map<M: MapAccess<'de>>(self, mut map: M) -> Result<ArenaItem<'de>, M::Error> {
+    fn visit_map<M: MapAccess<'de>>(self, mut map: M) -> Result<ParsedItem<'de>, M::Error> {
         let mut response = None;
         let mut ground_truth = None;
         while let Some(key) = map.next_key::<std::borrow::Cow<'de, str>>()? {
@@ -200,7 +202,7 @@ impl<'de> Visitor<'de> for ItemSeed<'_> {
                         arena: &mut *self.arena,
                     })?);
                 }
-                "ground_truth" if ground_truth.is_none() => ground_truth = Some(map.next_value::<GroundTruth<'de>>()?),
+                "ground_truth" if ground_truth.is_none() => ground_truth = Some(map.next_value::<RawAnswer<'de>>()?),
                 "response" | "ground_truth" => return Err(de::Error::custom("duplicate field")),
                 _ => {
                     map.next_value::<IgnoredAny>()?;
@@ -208,7 +210,7 @@ impl<'de> Visitor<'de> for ItemSeed<'_> {
             }
         }
         match (response, ground_truth) {
-            (Some(response), Some(ground_truth)) => Ok(ArenaItem { response, ground_truth }),
+            (Some(response), Some(ground_truth)) => Ok(ParsedItem { response, ground_truth }),
             (None, _) => Err(de::Error::missing_field("response")),
             (_, None) => Err(de::Error::missing_field("ground_truth")),
         }
@@ -254,7 +256,7 @@ mod tests {
         assert_eq!(batch.items.len(), 2);
         assert!(matches!(batch.items[0].response, Text::Body("plain")));
         assert_eq!(batch.text(&batch.items[1].response).decoded(), "a\nbé");
-        assert!(matches!(batch.items[1].ground_truth, GroundTruth::Document(_)));
+        assert!(matches!(batch.items[1].ground_truth, RawAnswer::Document(_)));
         assert_eq!(batch.config.as_ref().unwrap()["format_weight"], 0.2);
     }
 
@@ -274,12 +276,12 @@ mod tests {
     }
 
     /// The items of a batch as plain values, to compare the two paths.
-    fn flat(batch: &ArenaBatch<'_>) -> Vec<(String, GroundTruth<'static>)> {
-        let owned = |g: &GroundTruth<'_>| match g {
-            GroundTruth::Text(t) => GroundTruth::Text(std::borrow::Cow::Owned(t.to_string())),
-            GroundTruth::Escaped(t) => GroundTruth::Text(std::borrow::Cow::Owned(t.decode())),
-            GroundTruth::Document(d) => GroundTruth::Document(d.clone()),
-            GroundTruth::Other(o) => GroundTruth::Other(o),
+    fn flat(batch: &ParsedBatch<'_>) -> Vec<(String, RawAnswer<'static>)> {
+        let owned = |g: &RawAnswer<'_>| match g {
+            RawAnswer::Text(t) => RawAnswer::Text(std::borrow::Cow::Owned(t.to_string())),
+            RawAnswer::Escaped(t) => RawAnswer::Text(std::borrow::Cow::Owned(t.decode())),
+            RawAnswer::Document(d) => RawAnswer::Document(d.clone()),
+            RawAnswer::Other(o) => RawAnswer::Other(o),
         };
         batch
             .items
@@ -328,10 +330,10 @@ mod tests {
     fn paths_agree(body: &[u8]) -> bool {
         let text = String::from_utf8_lossy(body);
         let scanned = {
-            let mut b = ArenaBatch::default();
+            let mut b = ParsedBatch::default();
             scan_batch(body, &mut b).map(|()| (flat(&b), b.config.clone()))
         };
-        let serde = parse_with_serde(body, ArenaBatch::default()).map(|b| (flat(&b), b.config.clone()));
+        let serde = parse_with_serde(body, ParsedBatch::default()).map(|b| (flat(&b), b.config.clone()));
         let accepted = scanned.is_some();
         if let Some(scanned) = scanned {
             assert_eq!(Some(scanned), serde, "{text}");
@@ -342,7 +344,7 @@ mod tests {
         // bodies are): whatever the halves accept is what serde accepts.
         if let Ok(utf8) = std::str::from_utf8(body) {
             for at in (0..body.len()).filter(|&at| body[at] == b'{' && could_start_item(body, at)) {
-                let mut b = ArenaBatch::default();
+                let mut b = ParsedBatch::default();
                 if scan_halves(utf8, at, &mut b).is_some() {
                     assert_eq!(Some((flat(&b), b.config.clone())), serde, "cut at {at}: {text}");
                 }
@@ -482,9 +484,9 @@ mod tests {
             let at = (body.len() / 2..body.len())
                 .find(|&at| body[at] == b'{' && could_start_item(&body, at))
                 .unwrap();
-            let mut halves = ArenaBatch::default();
+            let mut halves = ParsedBatch::default();
             assert!(scan_halves(text, at, &mut halves).is_some());
-            let serde = parse_with_serde(&body, ArenaBatch::default()).unwrap();
+            let serde = parse_with_serde(&body, ParsedBatch::default()).unwrap();
             assert_eq!(flat(&halves), flat(&serde));
             assert_eq!(halves.config, serde.config);
             assert_eq!(flat(&parse_batch(&body).unwrap()), flat(&serde));

@@ -13,15 +13,15 @@ use std::borrow::Cow;
 use serde::Deserialize;
 use serde::de::IgnoredAny;
 
-use super::batch_parse::{ArenaBatch, ArenaItem, Text};
-use super::ground_truth::GroundTruth;
+use super::batch_parse::{ParsedBatch, ParsedItem, Text};
 use super::json_string::{JsonStr, scan_string};
+use super::raw_answer::RawAnswer;
 
 /// Bodies at least this large are scanned in two halves at once.
 const SPLIT_MIN_BYTES: usize = 1 << 20;
 
 /// Fill `out` (empty) from `b`, or `None` to let serde decide.
-pub fn scan_batch<'a>(b: &'a [u8], out: &mut ArenaBatch<'a>) -> Option<()> {
+pub fn scan_batch<'a>(b: &'a [u8], out: &mut ParsedBatch<'a>) -> Option<()> {
     // One pass over the whole body instead of one per string: invalid UTF-8
     // anywhere is an error for serde too.
     let text = std::str::from_utf8(b).ok()?;
@@ -49,7 +49,7 @@ pub fn scan_batch<'a>(b: &'a [u8], out: &mut ArenaBatch<'a>) -> Option<()> {
 /// two, in the same state at the cut, and their items joined are its items.
 /// `None` if the cut was not between items (it falls inside a string when
 /// a response ends with `},{`), or anything else fails.
-pub(super) fn scan_halves<'a>(text: &'a str, at: usize, out: &mut ArenaBatch<'a>) -> Option<()> {
+pub(super) fn scan_halves<'a>(text: &'a str, at: usize, out: &mut ParsedBatch<'a>) -> Option<()> {
     let (first, second) = rayon::join(
         || {
             let mut s = Scanner::at(text, 0);
@@ -128,7 +128,7 @@ struct Scanner<'a> {
     text: &'a str,
     pos: usize,
     /// The last string ground truth: its contents as written, and its value.
-    last_ground_truth: Option<(&'a str, GroundTruth<'a>)>,
+    last_ground_truth: Option<(&'a str, RawAnswer<'a>)>,
 }
 
 impl<'a> Scanner<'a> {
@@ -176,7 +176,7 @@ impl<'a> Scanner<'a> {
     /// closing quote, is taken without scanning its escapes again. The
     /// contents were a whole valid string, which cannot end inside an
     /// escape, so that quote closes this string too.
-    fn string_ground_truth(&mut self) -> Option<GroundTruth<'a>> {
+    fn string_ground_truth(&mut self) -> Option<RawAnswer<'a>> {
         if let Some((raw, value)) = &self.last_ground_truth {
             let end = self.pos + raw.len();
             if self.b.get(end) == Some(&b'"') && self.b.get(self.pos..end) == Some(raw.as_bytes()) {
@@ -186,8 +186,8 @@ impl<'a> Scanner<'a> {
         }
         let start = self.pos;
         let value = match self.string()? {
-            JsonStr::Plain(text) => GroundTruth::Text(Cow::Borrowed(text)),
-            JsonStr::Escaped(text) => GroundTruth::Escaped(text),
+            JsonStr::Plain(text) => RawAnswer::Text(Cow::Borrowed(text)),
+            JsonStr::Escaped(text) => RawAnswer::Escaped(text),
         };
         self.last_ground_truth = Some((self.text.get(start..self.pos - 1)?, value.clone()));
         Some(value)
@@ -250,7 +250,7 @@ impl<'a> Scanner<'a> {
 
     /// Items after the `[` (or a `,`) until the closing `]`, or until the
     /// next item would start at `stop`.
-    fn items_until(&mut self, out: &mut Vec<ArenaItem<'a>>, stop: Option<usize>) -> Option<ItemsEnd> {
+    fn items_until(&mut self, out: &mut Vec<ParsedItem<'a>>, stop: Option<usize>) -> Option<ItemsEnd> {
         if self.pos != stop.unwrap_or(usize::MAX) && self.eat(b']') {
             return Some(ItemsEnd::Closed);
         }
@@ -282,7 +282,7 @@ impl<'a> Scanner<'a> {
         (self.pos == self.b.len()).then_some(())
     }
 
-    fn item(&mut self) -> Option<ArenaItem<'a>> {
+    fn item(&mut self) -> Option<ParsedItem<'a>> {
         self.expect(b'{')?;
         let mut response = None;
         let mut ground_truth = None;
@@ -300,7 +300,7 @@ impl<'a> Scanner<'a> {
                         ground_truth = Some(if self.eat(b'"') {
                             self.string_ground_truth()?
                         } else {
-                            self.value::<GroundTruth<'a>>()?
+                            self.value::<RawAnswer<'a>>()?
                         });
                     }
                     "response" | "ground_truth" => return None,
@@ -314,7 +314,7 @@ impl<'a> Scanner<'a> {
                 }
             }
         }
-        Some(ArenaItem {
+        Some(ParsedItem {
             response: response?,
             ground_truth: ground_truth?,
         })

@@ -10,8 +10,8 @@ use std::collections::HashMap;
 use rayon::prelude::*;
 
 use super::error::{ApiError, ErrorCode};
-use super::ground_truth::{GroundTruth, GroundTruthError};
 use super::json_string::JsonStr;
+use super::raw_answer::{RawAnswer, RawAnswerError};
 use super::telemetry::TaskTotals;
 use crate::reward::{Answer, RewardConfig, Score, score};
 
@@ -20,7 +20,7 @@ use crate::reward::{Answer, RewardConfig, Score, score};
 pub struct Pair<'r, 'a> {
     /// Decoded by the worker that scores it, when it has escapes.
     pub response: JsonStr<'r>,
-    pub ground_truth: &'r GroundTruth<'a>,
+    pub ground_truth: &'r RawAnswer<'a>,
 }
 
 /// Where a list of pairs came from, so that errors name the right field.
@@ -44,7 +44,7 @@ pub fn score_pairs(
     parallel: bool,
     totals: &TaskTotals,
 ) -> Result<Vec<Score>, ApiError> {
-    let chunks: Vec<Result<Scored, (usize, GroundTruthError)>> = if parallel && pairs.len() > CHUNK {
+    let chunks: Vec<Result<Scored, (usize, RawAnswerError)>> = if parallel && pairs.len() > CHUNK {
         pairs
             .par_chunks(CHUNK)
             .enumerate()
@@ -81,10 +81,10 @@ fn score_chunk(
     pairs: &[Pair<'_, '_>],
     offset: usize,
     config: &RewardConfig,
-) -> Result<Scored, (usize, GroundTruthError)> {
+) -> Result<Scored, (usize, RawAnswerError)> {
     let mut scores = Vec::with_capacity(pairs.len());
     let mut by_task: Vec<(&'static str, (u64, f64))> = Vec::new();
-    let mut previous: Option<(&GroundTruth, Answer)> = None;
+    let mut previous: Option<(&RawAnswer, Answer)> = None;
     let mut decoded = String::new();
     for (i, pair) in pairs.iter().enumerate() {
         let reuse = matches!(&previous, Some((gt, _)) if *gt == pair.ground_truth);
@@ -115,10 +115,10 @@ fn score_chunk(
     Ok(Scored { scores, by_task })
 }
 
-fn to_api(error: GroundTruthError, origin: Origin, index: usize) -> ApiError {
+fn to_api(error: RawAnswerError, origin: Origin, index: usize) -> ApiError {
     let (message, inner_field) = match error {
-        GroundTruthError::Answer(err) => (format!("malformed ground truth: {err}"), err.field().to_string()),
-        GroundTruthError::NotAnswer(found) => (
+        RawAnswerError::Answer(err) => (format!("malformed ground truth: {err}"), err.field().to_string()),
+        RawAnswerError::NotAnswer(found) => (
             format!("ground truth must be the answer JSON as a string or an object, found {found}"),
             String::new(),
         ),

@@ -9,7 +9,7 @@ use anyhow::Context;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use super::ground_truth::GroundTruth;
+use super::raw_answer::RawAnswer;
 
 /// The golden vectors shared by the engine's and the server's tests.
 pub const GOLDEN_PATH: &str = "reward-tests/golden.jsonl";
@@ -37,7 +37,7 @@ pub fn load_targets(path: &Path) -> anyhow::Result<Vec<Target>> {
         let Some(ground_truth) = value.get("ground_truth") else {
             continue;
         };
-        if GroundTruth::from_value(ground_truth).parse().is_err() {
+        if RawAnswer::from_value(ground_truth).parse().is_err() {
             continue;
         }
         let response = value.get("response").and_then(|r| r.as_str()).unwrap_or("");

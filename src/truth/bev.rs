@@ -139,190 +139,267 @@ pub fn render(scene: &Scene, gt: &GroundTruth, options: &BevOptions) -> RgbImage
     draw_text_mut(&mut img, TEXT, lay.gap as i32, 10, PxScale::from(22.0), &font, &title);
 
     for fi in 0..gt.floor_count() {
-        let x0 = lay.gap + fi as u32 * (lay.panel_w + lay.gap);
-        draw_floor(
-            &mut img,
-            &font,
+        let panel = FloorPanel {
+            font: &font,
             scene,
             gt,
-            fi,
-            x0,
-            &lay,
-            options.category,
-            field.as_deref(),
-            max_d,
-        );
+            floor: fi,
+            x0: lay.gap + fi as u32 * (lay.panel_w + lay.gap),
+            lay: &lay,
+            category: options.category,
+            heat: field.as_deref().zip(max_d),
+        };
+        panel.draw(&mut img);
     }
     let lx = lay.gap + floors * (lay.panel_w + lay.gap);
     draw_legend(&mut img, &font, scene, lx, lay.top, options.category, max_d);
     img
 }
 
-#[allow(clippy::too_many_arguments)]
-fn draw_floor(
-    img: &mut RgbImage,
-    font: &FontRef,
-    scene: &Scene,
-    gt: &GroundTruth,
-    fi: usize,
+/// One floor's panel of the picture: where it goes and what it shows.
+struct FloorPanel<'a> {
+    font: &'a FontRef<'a>,
+    scene: &'a Scene,
+    gt: &'a GroundTruth,
+    floor: usize,
+    /// Left edge of the panel in the picture (its top is `lay.top`).
     x0: u32,
-    lay: &Layout,
+    lay: &'a Layout,
+    /// The category whose goal regions are outlined and objects highlighted.
     category: Option<Category>,
-    field: Option<&super::DistanceField>,
-    max_d: Option<f32>,
-) {
-    let layers = gt.floor(fi);
-    let g = *layers.geometry();
-    let y0 = lay.top;
-    let ppm = lay.ppm;
-    let ymax = g.origin[1] + g.height as f32 * g.cell;
-    let to_px =
-        |p: [f32; 2]| -> (f32, f32) { (x0 as f32 + (p[0] - g.origin[0]) * ppm, y0 as f32 + (ymax - p[1]) * ppm) };
-    let elevation = layers.elevation();
-    draw_text_mut(
-        img,
-        TEXT,
-        x0 as i32,
-        (y0 - 28) as i32,
-        PxScale::from(18.0),
-        font,
-        &format!("floor {fi}  (z = {elevation:.2} m)"),
-    );
+    /// The category's distance field and the distance drawn hottest.
+    heat: Option<(&'a super::DistanceField, f32)>,
+}
 
-    // goal mask of the category on this floor
-    let mut goal = vec![false; g.len()];
-    if let Some(c) = category {
-        for r in gt.goal_regions().iter().filter(|r| r.category == c && r.floor == fi) {
-            for &i in &r.cells {
-                goal[i as usize] = true;
+/// Label objects smaller than this footprint (m²) only when highlighted.
+const SMALL_OBJECT_M2: f32 = 0.12;
+/// Tread lines: the first 12 % of each tread's depth.
+const TREAD_LINE: f32 = 0.12;
+
+impl FloorPanel<'_> {
+    /// Draw the whole panel: caption, cells, objects, goal outlines, stair
+    /// labels, scale bar, in that order (each on top of the one before).
+    fn draw(&self, img: &mut RgbImage) {
+        self.caption(img);
+        self.cells(img);
+        let order = self.objects_lowest_first();
+        self.footprints(img, &order);
+        // labels after all footprints, so no footprint covers a label
+        self.object_labels(img, &order);
+        if self.category.is_some() {
+            self.goal_outlines(img);
+        }
+        self.stair_labels(img);
+        self.scale_bar(img);
+    }
+
+    fn layers(&self) -> &super::layers::FloorLayers {
+        self.gt.floor(self.floor)
+    }
+
+    /// Plan y of the panel's top edge.
+    fn ymax(&self) -> f32 {
+        let g = self.layers().geometry();
+        g.origin[1] + g.height as f32 * g.cell
+    }
+
+    /// Picture position of a plan point.
+    fn to_px(&self, p: [f32; 2]) -> (f32, f32) {
+        let g = self.layers().geometry();
+        let ppm = self.lay.ppm;
+        (
+            self.x0 as f32 + (p[0] - g.origin[0]) * ppm,
+            self.lay.top as f32 + (self.ymax() - p[1]) * ppm,
+        )
+    }
+
+    /// Plan point at the centre of panel pixel `(px, py)`.
+    fn plan_at(&self, px: u32, py: u32) -> (f32, f32) {
+        let g = self.layers().geometry();
+        let ppm = self.lay.ppm;
+        (
+            g.origin[0] + (px as f32 + 0.5) / ppm,
+            self.ymax() - (py as f32 + 0.5) / ppm,
+        )
+    }
+
+    /// Grid cell under panel pixel `(px, py)`.
+    fn cell_at(&self, px: u32, py: u32) -> Option<usize> {
+        let (x, y) = self.plan_at(px, py);
+        self.layers().geometry().index_of([x, y])
+    }
+
+    fn caption(&self, img: &mut RgbImage) {
+        let elevation = self.layers().elevation();
+        draw_text_mut(
+            img,
+            TEXT,
+            self.x0 as i32,
+            (self.lay.top - 28) as i32,
+            PxScale::from(18.0),
+            self.font,
+            &format!("floor {}  (z = {elevation:.2} m)", self.floor),
+        );
+    }
+
+    /// Every pixel of the panel from the cell under it.
+    fn cells(&self, img: &mut RgbImage) {
+        for py in 0..self.lay.panel_h {
+            for px in 0..self.lay.panel_w {
+                if let Some(i) = self.cell_at(px, py) {
+                    img.put_pixel(self.x0 + px, self.lay.top + py, self.cell_colour(i, px, py));
+                }
             }
         }
     }
-    let nav = layers.navigable();
-    let heat = field.is_some();
-    let cell_at = |px: u32, py: u32| -> Option<usize> {
-        let x = g.origin[0] + (px as f32 + 0.5) / ppm;
-        let y = ymax - (py as f32 + 0.5) / ppm;
-        g.index_of([x, y])
-    };
-    for py in 0..lay.panel_h {
-        for px in 0..lay.panel_w {
-            let Some(i) = cell_at(px, py) else { continue };
-            let (x, y) = (g.origin[0] + (px as f32 + 0.5) / ppm, ymax - (py as f32 + 0.5) / ppm);
-            let mut c = match layers.room_type_at(i) {
-                Some(t) => {
-                    let base = room_colour(t);
-                    if nav[i] {
-                        base
-                    } else {
-                        mix(base, Rgb([120, 120, 120]), 0.35)
-                    }
-                }
-                None => OUTSIDE,
-            };
-            if let (Some(f), Some(maxd)) = (field, max_d) {
-                match f.cell(fi, i) {
-                    Some(v) => c = heat_colour(v / maxd),
-                    None if nav[i] => {
-                        c = if ((px + py) / 4) % 2 == 0 {
-                            UNREACHABLE_A
-                        } else {
-                            UNREACHABLE_B
-                        }
-                    }
-                    None => {}
-                }
-            }
-            let st = layers.stairs()[i];
-            if st > 0 {
-                let s = &scene.stairs[st as usize - 1];
-                let (t, _) = s.local([x, y]);
-                let tread = s.run / s.steps.max(1) as f32;
-                let phase = (t / tread).fract();
-                let base = if heat && nav[i] { c } else { STAIR };
-                c = if phase < 0.12 { TREAD } else { base };
-            }
-            if layers.stairwell()[i] > 0 {
-                c = if ((px + py) % 10) < 2 || ((px + 1000 - py) % 10) < 2 {
-                    WELL
-                } else {
-                    mix(WELL, Rgb([255, 255, 255]), 0.6)
-                };
-            }
-            if layers.doors()[i] && !layers.walls()[i] {
-                c = if nav[i] || !heat { DOOR } else { mix(DOOR, c, 0.5) };
-            }
-            if layers.walls()[i] {
-                c = WALL;
-            }
-            img.put_pixel(x0 + px, y0 + py, c);
-        }
-    }
 
-    // objects, lowest first so the topmost stays visible
-    let floor = &scene.floors[fi];
-    let mut order: Vec<usize> = (0..floor.objects.len()).collect();
-    let top = |k: usize| floor.objects[k].center[2] + floor.objects[k].size[2] * 0.5;
-    order.sort_by(|&a, &b| top(a).total_cmp(&top(b)));
-    for &k in &order {
-        let o = &floor.objects[k];
-        let fp = o.footprint();
-        let pts: Vec<Point<i32>> = fp
-            .iter()
-            .map(|&p| {
-                let (x, y) = to_px(p);
-                Point::new(x.round() as i32, y.round() as i32)
-            })
-            .collect();
-        let degenerate = pts.windows(2).any(|w| w[0] == w[1]) || pts[0] == pts[3];
-        let highlight = category == Some(o.category);
-        let fill = object_colour(o.category);
-        if !degenerate {
-            draw_polygon_mut(
-                img,
-                &pts,
-                if highlight {
-                    fill
+    /// The colour of cell `i` at panel pixel `(px, py)` (stripes and
+    /// hatching depend on the pixel): room (dimmed off the navigable area),
+    /// heat, stair treads, stairwell, door, wall, each over the last.
+    fn cell_colour(&self, i: usize, px: u32, py: u32) -> Rgb<u8> {
+        let layers = self.layers();
+        let nav = layers.navigable();
+        let mut c = match layers.room_type_at(i) {
+            Some(t) => {
+                let base = room_colour(t);
+                if nav[i] {
+                    base
                 } else {
-                    mix(fill, Rgb([255, 255, 255]), 0.25)
-                },
-            );
-        }
-        let edge = if highlight {
-            Rgb([255, 255, 255])
-        } else {
-            Rgb([30, 30, 30])
+                    mix(base, Rgb([120, 120, 120]), 0.35)
+                }
+            }
+            None => OUTSIDE,
         };
-        for j in 0..4 {
-            let a = to_px(fp[j]);
-            let b = to_px(fp[(j + 1) % 4]);
-            draw_line_segment_mut(img, a, b, edge);
+        if let Some((f, maxd)) = self.heat {
+            match f.cell(self.floor, i) {
+                Some(v) => c = heat_colour(v / maxd),
+                None if nav[i] => {
+                    c = if ((px + py) / 4).is_multiple_of(2) {
+                        UNREACHABLE_A
+                    } else {
+                        UNREACHABLE_B
+                    }
+                }
+                None => {}
+            }
         }
-    }
-    // labels after all footprints, so no footprint covers a label
-    for &k in &order {
-        let o = &floor.objects[k];
-        let area = o.size[0] * o.size[1];
-        let highlight = category == Some(o.category);
-        if area < 0.12 && !highlight {
-            continue;
+        let heat = self.heat.is_some();
+        let st = layers.stairs()[i];
+        if st > 0 {
+            let s = &self.scene.stairs[st as usize - 1];
+            let (x, y) = self.plan_at(px, py);
+            let (t, _) = s.local([x, y]);
+            let tread = s.run / s.steps.max(1) as f32;
+            let phase = (t / tread).fract();
+            let base = if heat && nav[i] { c } else { STAIR };
+            c = if phase < TREAD_LINE { TREAD } else { base };
         }
-        let (cx, cy) = to_px([o.center[0], o.center[1]]);
-        let scale = PxScale::from(if highlight { 14.0 } else { 11.0 });
-        let text = o.category.name();
-        let (tw, th) = text_size(scale, font, text);
-        let (tx, ty) = ((cx - tw as f32 * 0.5) as i32, (cy - th as f32 * 0.5) as i32);
-        for (dx, dy) in [(-1, 0), (1, 0), (0, -1), (0, 1)] {
-            draw_text_mut(img, Rgb([255, 255, 255]), tx + dx, ty + dy, scale, font, text);
+        if layers.stairwell()[i] > 0 {
+            c = if ((px + py) % 10) < 2 || ((px + 1000 - py) % 10) < 2 {
+                WELL
+            } else {
+                mix(WELL, Rgb([255, 255, 255]), 0.6)
+            };
         }
-        draw_text_mut(img, TEXT, tx, ty, scale, font, text);
+        if layers.doors()[i] && !layers.walls()[i] {
+            c = if nav[i] || !heat { DOOR } else { mix(DOOR, c, 0.5) };
+        }
+        if layers.walls()[i] {
+            c = WALL;
+        }
+        c
     }
 
-    // goal region outlines: a goal cell whose neighbour is not a goal cell
-    if category.is_some() {
-        for py in 1..lay.panel_h - 1 {
-            for px in 1..lay.panel_w - 1 {
-                let inside = |qx: u32, qy: u32| cell_at(qx, qy).is_some_and(|i| goal[i]);
+    /// The floor's objects, lowest top first so the topmost stays visible.
+    fn objects_lowest_first(&self) -> Vec<usize> {
+        let floor = &self.scene.floors[self.floor];
+        let mut order: Vec<usize> = (0..floor.objects.len()).collect();
+        let top = |k: usize| floor.objects[k].center[2] + floor.objects[k].size[2] * 0.5;
+        order.sort_by(|&a, &b| top(a).total_cmp(&top(b)));
+        order
+    }
+
+    fn footprints(&self, img: &mut RgbImage, order: &[usize]) {
+        let floor = &self.scene.floors[self.floor];
+        for &k in order {
+            let o = &floor.objects[k];
+            let fp = o.footprint();
+            let pts: Vec<Point<i32>> = fp
+                .iter()
+                .map(|&p| {
+                    let (x, y) = self.to_px(p);
+                    Point::new(x.round() as i32, y.round() as i32)
+                })
+                .collect();
+            let degenerate = pts.windows(2).any(|w| w[0] == w[1]) || pts[0] == pts[3];
+            let highlight = self.category == Some(o.category);
+            let fill = object_colour(o.category);
+            if !degenerate {
+                draw_polygon_mut(
+                    img,
+                    &pts,
+                    if highlight {
+                        fill
+                    } else {
+                        mix(fill, Rgb([255, 255, 255]), 0.25)
+                    },
+                );
+            }
+            let edge = if highlight {
+                Rgb([255, 255, 255])
+            } else {
+                Rgb([30, 30, 30])
+            };
+            for j in 0..4 {
+                let a = self.to_px(fp[j]);
+                let b = self.to_px(fp[(j + 1) % 4]);
+                draw_line_segment_mut(img, a, b, edge);
+            }
+        }
+    }
+
+    fn object_labels(&self, img: &mut RgbImage, order: &[usize]) {
+        let floor = &self.scene.floors[self.floor];
+        for &k in order {
+            let o = &floor.objects[k];
+            let area = o.size[0] * o.size[1];
+            let highlight = self.category == Some(o.category);
+            if area < SMALL_OBJECT_M2 && !highlight {
+                continue;
+            }
+            let (cx, cy) = self.to_px([o.center[0], o.center[1]]);
+            let scale = PxScale::from(if highlight { 14.0 } else { 11.0 });
+            let text = o.category.name();
+            let (tw, th) = text_size(scale, self.font, text);
+            let (tx, ty) = ((cx - tw as f32 * 0.5) as i32, (cy - th as f32 * 0.5) as i32);
+            for (dx, dy) in [(-1, 0), (1, 0), (0, -1), (0, 1)] {
+                draw_text_mut(img, Rgb([255, 255, 255]), tx + dx, ty + dy, scale, self.font, text);
+            }
+            draw_text_mut(img, TEXT, tx, ty, scale, self.font, text);
+        }
+    }
+
+    /// Goal region outlines: a goal cell whose neighbour is not a goal
+    /// cell, light, with a dark line outside it.
+    fn goal_outlines(&self, img: &mut RgbImage) {
+        let g = self.layers().geometry();
+        let mut goal = vec![false; g.len()];
+        if let Some(c) = self.category {
+            for r in self
+                .gt
+                .goal_regions()
+                .iter()
+                .filter(|r| r.category == c && r.floor == self.floor)
+            {
+                for &i in &r.cells {
+                    goal[i as usize] = true;
+                }
+            }
+        }
+        let (x0, y0) = (self.x0, self.lay.top);
+        let inside = |qx: u32, qy: u32| self.cell_at(qx, qy).is_some_and(|i| goal[i]);
+        for py in 1..self.lay.panel_h - 1 {
+            for px in 1..self.lay.panel_w - 1 {
                 if !inside(px, py) {
                     continue;
                 }
@@ -344,72 +421,79 @@ fn draw_floor(
         }
     }
 
-    // stair labels
-    for s in &scene.stairs {
-        let label = if s.lower_floor == fi {
-            format!("UP to {}", s.upper_floor)
-        } else if s.upper_floor == fi {
-            format!("DOWN to {}", s.lower_floor)
-        } else {
-            continue;
-        };
-        let mid = s.world(s.run * 0.5, 0.0);
-        let (cx, cy) = to_px(mid);
-        let scale = PxScale::from(12.0);
-        let (tw, th) = text_size(scale, font, &label);
-        let (tx, ty) = ((cx - tw as f32 * 0.5) as i32, (cy - th as f32 * 0.5) as i32);
-        draw_filled_rect_mut(
-            img,
-            Rect::at(tx - 3, ty - 2).of_size(tw + 6, th + 4),
-            Rgb([255, 255, 255]),
-        );
-        draw_text_mut(img, TEXT, tx, ty, scale, font, &label);
-        if s.lower_floor == fi {
-            // arrow up the stair
-            let a = to_px(s.world(s.run * 0.15, 0.0));
-            let b = to_px(s.world(s.run * 0.85, 0.0));
-            let head_l = to_px(s.world(s.run * 0.85 - 0.25, 0.18));
-            let head_r = to_px(s.world(s.run * 0.85 - 0.25, -0.18));
-            for (p, q) in [(a, b), (b, head_l), (b, head_r)] {
-                for o in [-0.5f32, 0.0, 0.5] {
-                    draw_line_segment_mut(img, (p.0 + o, p.1), (q.0 + o, q.1), TREAD);
-                    draw_line_segment_mut(img, (p.0, p.1 + o), (q.0, q.1 + o), TREAD);
+    /// "UP to n" / "DOWN to n" on each stair of this floor, and an arrow up
+    /// the stairs that start here.
+    fn stair_labels(&self, img: &mut RgbImage) {
+        let fi = self.floor;
+        for s in &self.scene.stairs {
+            let label = if s.lower_floor == fi {
+                format!("UP to {}", s.upper_floor)
+            } else if s.upper_floor == fi {
+                format!("DOWN to {}", s.lower_floor)
+            } else {
+                continue;
+            };
+            let mid = s.world(s.run * 0.5, 0.0);
+            let (cx, cy) = self.to_px(mid);
+            let scale = PxScale::from(12.0);
+            let (tw, th) = text_size(scale, self.font, &label);
+            let (tx, ty) = ((cx - tw as f32 * 0.5) as i32, (cy - th as f32 * 0.5) as i32);
+            draw_filled_rect_mut(
+                img,
+                Rect::at(tx - 3, ty - 2).of_size(tw + 6, th + 4),
+                Rgb([255, 255, 255]),
+            );
+            draw_text_mut(img, TEXT, tx, ty, scale, self.font, &label);
+            if s.lower_floor == fi {
+                let a = self.to_px(s.world(s.run * 0.15, 0.0));
+                let b = self.to_px(s.world(s.run * 0.85, 0.0));
+                let head_l = self.to_px(s.world(s.run * 0.85 - 0.25, 0.18));
+                let head_r = self.to_px(s.world(s.run * 0.85 - 0.25, -0.18));
+                for (p, q) in [(a, b), (b, head_l), (b, head_r)] {
+                    for o in [-0.5f32, 0.0, 0.5] {
+                        draw_line_segment_mut(img, (p.0 + o, p.1), (q.0 + o, q.1), TREAD);
+                        draw_line_segment_mut(img, (p.0, p.1 + o), (q.0, q.1 + o), TREAD);
+                    }
                 }
             }
         }
     }
 
-    // scale bar, bottom left under the panel
-    let bar_m = if lay.panel_w as f32 / ppm > 12.0 { 2.0 } else { 1.0 };
-    let bx = x0 as i32;
-    let by = (y0 + lay.panel_h + 14) as i32;
-    let bw = (bar_m * ppm).round() as u32;
-    draw_filled_rect_mut(img, Rect::at(bx, by).of_size(bw, 6), TEXT);
-    draw_filled_rect_mut(
-        img,
-        Rect::at(bx + (bw / 2) as i32, by + 1).of_size(bw / 2 - 1, 4),
-        Rgb([255, 255, 255]),
-    );
-    draw_text_mut(
-        img,
-        TEXT,
-        bx + bw as i32 + 8,
-        by - 5,
-        PxScale::from(14.0),
-        font,
-        &format!("{bar_m:.0} m"),
-    );
-    let cells = format!("grid {} x {} @ {:.0} cm", g.width, g.height, g.cell * 100.0);
-    let (tw, _) = text_size(PxScale::from(12.0), font, &cells);
-    draw_text_mut(
-        img,
-        Rgb([110, 110, 110]),
-        (x0 + lay.panel_w).saturating_sub(tw) as i32,
-        by - 3,
-        PxScale::from(12.0),
-        font,
-        &cells,
-    );
+    /// Scale bar bottom left under the panel, grid size bottom right.
+    fn scale_bar(&self, img: &mut RgbImage) {
+        let (lay, ppm, x0) = (self.lay, self.lay.ppm, self.x0);
+        let g = self.layers().geometry();
+        let bar_m = if lay.panel_w as f32 / ppm > 12.0 { 2.0 } else { 1.0 };
+        let bx = x0 as i32;
+        let by = (lay.top + lay.panel_h + 14) as i32;
+        let bw = (bar_m * ppm).round() as u32;
+        draw_filled_rect_mut(img, Rect::at(bx, by).of_size(bw, 6), TEXT);
+        draw_filled_rect_mut(
+            img,
+            Rect::at(bx + (bw / 2) as i32, by + 1).of_size(bw / 2 - 1, 4),
+            Rgb([255, 255, 255]),
+        );
+        draw_text_mut(
+            img,
+            TEXT,
+            bx + bw as i32 + 8,
+            by - 5,
+            PxScale::from(14.0),
+            self.font,
+            &format!("{bar_m:.0} m"),
+        );
+        let cells = format!("grid {} x {} @ {:.0} cm", g.width, g.height, g.cell * 100.0);
+        let (tw, _) = text_size(PxScale::from(12.0), self.font, &cells);
+        draw_text_mut(
+            img,
+            Rgb([110, 110, 110]),
+            (x0 + lay.panel_w).saturating_sub(tw) as i32,
+            by - 3,
+            PxScale::from(12.0),
+            self.font,
+            &cells,
+        );
+    }
 }
 
 fn swatch(img: &mut RgbImage, font: &FontRef, x: u32, y: u32, c: Rgb<u8>, text: &str) {

@@ -15,8 +15,8 @@ use serde::{Deserialize, Serialize};
 use super::{json_response, run_sized};
 use crate::server::body::{JsonBytes, parse};
 use crate::server::error::{ApiError, ErrorCode};
-use crate::server::ground_truth::GroundTruth;
 use crate::server::json_string::JsonStr;
+use crate::server::raw_answer::RawAnswer;
 use crate::server::scoring::{Origin, Pair, score_pairs};
 use crate::server::state::AppState;
 
@@ -31,7 +31,7 @@ pub struct GetRewardRequest<'a> {
     pub prompts: Vec<serde_json::Value>,
     /// `data[label_key]`: the answer JSON, as a string or an object.
     #[serde(default, borrow)]
-    pub labels: Vec<GroundTruth<'a>>,
+    pub labels: Vec<RawAnswer<'a>>,
 }
 
 /// What OpenRLHF reads back.

@@ -12,8 +12,8 @@ use crate::reward::Score;
 use crate::server::batch_parse::parse_batch;
 use crate::server::body::{JsonBytes, parse};
 use crate::server::error::{ApiError, ErrorCode};
-use crate::server::ground_truth::GroundTruth;
 use crate::server::json_string::JsonStr;
+use crate::server::raw_answer::RawAnswer;
 use crate::server::scoring::{Origin, Pair, score_pairs};
 use crate::server::state::AppState;
 
@@ -26,7 +26,7 @@ pub struct RewardItem<'a> {
     pub response: Cow<'a, str>,
     /// The answer JSON, as a string or an object.
     #[serde(borrow)]
-    pub ground_truth: GroundTruth<'a>,
+    pub ground_truth: RawAnswer<'a>,
 }
 
 /// `POST /v1/rewards` body, as the derived parser reads it (the reference
@@ -46,7 +46,7 @@ pub struct SingleRequest<'a> {
     #[serde(borrow)]
     pub response: Cow<'a, str>,
     #[serde(borrow)]
-    pub ground_truth: GroundTruth<'a>,
+    pub ground_truth: RawAnswer<'a>,
     #[serde(default)]
     pub config: Option<serde_json::Value>,
 }
