@@ -104,6 +104,9 @@ pub struct Planner {
     pub drift_threshold: f32,
     /// Distance from the path within which drifting is allowed, metres.
     pub cross_track: f32,
+    /// Heading error up to which a sidestep (below) may still step forward,
+    /// radians (two turns).
+    pub sidestep_limit: f32,
     /// Distance of one forward step, metres (for the landing check).
     pub forward_step: f32,
     /// Distance from the path beyond which it is planned again, metres.
@@ -115,6 +118,9 @@ pub struct Planner {
     cursor: usize,
     key: Option<PlanKey>,
     stale: bool,
+    /// The turn begun because the step along the path's heading was
+    /// blocked, continued until a clear step is found (see `next`).
+    sidestep: Option<Command>,
     search: Search,
 }
 
@@ -137,6 +143,7 @@ impl Planner {
             turn_threshold: (0.5 * body.turn_angle_deg).to_radians(),
             drift_threshold: body.turn_angle_deg.to_radians(),
             cross_track: 0.15,
+            sidestep_limit: (2.0 * body.turn_angle_deg).to_radians(),
             forward_step: body.forward_step,
             off_path: 0.3,
             goal_tolerance: 0.5,
@@ -145,6 +152,7 @@ impl Planner {
             cursor: 0,
             key: None,
             stale: true,
+            sidestep: None,
             search: Search::default(),
         }
     }
@@ -167,6 +175,7 @@ impl Planner {
         self.path.clear();
         self.key = None;
         self.stale = true;
+        self.sidestep = None;
     }
 
     /// Nodes the last search expanded (for the benchmark).
@@ -210,15 +219,44 @@ impl Planner {
         let target = self.lookahead_point(position);
         let heading = (target[1] - position[1]).atan2(target[0] - position[0]);
         let err = wrap_angle(heading - yaw);
-        if err.abs() <= self.turn_threshold
-            || (err.abs() <= self.drift_threshold && off <= self.cross_track && self.step_lands(map, position, yaw))
-        {
-            PlanStep::Command(Command::MoveForward)
-        } else if err > 0.0 {
-            PlanStep::Command(Command::TurnLeft)
-        } else {
-            PlanStep::Command(Command::TurnRight)
+        // A step into cells the map knows are blocked (a collision marked
+        // from the last bump, say) is never taken, however small the heading
+        // error: the path may pass a few centimetres beside the mark, which
+        // the 30-degree headings cannot follow, and pushing on would bump
+        // into the same spot again and again.
+        let clear = self.step_clear(map, position, yaw);
+        // Turning away from a blocked step: keep turning the same way until a
+        // step is clear within `sidestep_limit` of the path's heading, and
+        // take it. Turning back toward the path at once would face the same
+        // blocked step again, and the robot would swing between the two
+        // headings for ever.
+        if let Some(turn) = self.sidestep {
+            if clear && err.abs() <= self.sidestep_limit {
+                self.sidestep = None;
+                return PlanStep::Command(Command::MoveForward);
+            }
+            if err.abs() <= self.sidestep_limit {
+                return PlanStep::Command(turn);
+            }
+            self.sidestep = None;
         }
+        if clear
+            && (err.abs() <= self.turn_threshold
+                || (err.abs() <= self.drift_threshold
+                    && off <= self.cross_track
+                    && self.step_lands(map, position, yaw)))
+        {
+            return PlanStep::Command(Command::MoveForward);
+        }
+        let turn = if err > 0.0 {
+            Command::TurnLeft
+        } else {
+            Command::TurnRight
+        };
+        if !clear && err.abs() <= self.drift_threshold {
+            self.sidestep = Some(turn);
+        }
+        PlanStep::Command(turn)
     }
 
     /// Length in metres of the shortest path on `map` from `from` to `goal`
@@ -317,6 +355,17 @@ impl Planner {
                     Traversal::Restricted => from_restricted,
                     Traversal::Blocked => false,
                 })
+        })
+    }
+
+    /// Whether one forward step from `position` along `yaw` stays off cells
+    /// the map knows are blocked (obstacles and collisions).
+    fn step_clear(&self, map: &FloorMap, position: [f32; 2], yaw: f32) -> bool {
+        let (s, c) = yaw.sin_cos();
+        (1..=4).all(|k| {
+            let t = self.forward_step * k as f32 / 4.0;
+            map.cell_of([position[0] + c * t, position[1] + s * t])
+                .is_some_and(|i| map.traversal(i) != Traversal::Blocked)
         })
     }
 

@@ -710,7 +710,7 @@ mod tests {
         let rev = plain.revision();
         plain.mark_stair_cells(stairs.iter().copied());
         assert!(plain.revision() > rev);
-        assert!(stairs.iter().all(|&i| !plain.is_obstacle(i) && plain.is_navigable(i)));
+        assert!(stairs.iter().all(|&i| !plain.is_obstacle(i) && !plain.is_inflated(i)));
         // ... and marked before, they never take any.
         let mut marked = FloorMap::new(0.0, [1.5, 2.0], &config);
         marked.mark_stair_cells(stairs.iter().copied());

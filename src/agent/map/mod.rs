@@ -32,7 +32,8 @@ pub(crate) mod flag {
     pub const OBSTACLE: u8 = 1;
     /// The camera saw the floor here (or the space between it and the floor it saw).
     pub const EXPLORED: u8 = 2;
-    /// Marked as stairs by the agent: traversable whatever its height.
+    /// Marked as stairs by the agent: no obstacle whatever its height, but
+    /// off-limits to the floor planner (see [`FloorMap::traversal`]).
     pub const STAIR: u8 = 4;
     /// Inside a banned disk.
     pub const BANNED: u8 = 8;
@@ -57,12 +58,13 @@ pub(crate) fn blocking(f: u8) -> bool {
 /// How the planner may use a cell.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Traversal {
-    /// Explored free floor (or a marked stair): plan through it at full speed.
+    /// Explored free floor: plan through it at full speed.
     Free,
     /// Never seen: plan through it optimistically, at a penalty.
     Unknown,
-    /// Within the robot's radius of an obstacle, banned, or sinking: never
-    /// entered from a free cell; only left when the robot already stands in it.
+    /// Within the robot's radius of an obstacle, banned, sinking, or a marked
+    /// stair: never entered from a free cell; only left when the robot
+    /// already stands in it.
     Restricted,
     /// An obstacle or collision cell: never entered.
     Blocked,
@@ -195,7 +197,7 @@ impl FloorMap {
     }
 
     /// Whether the planner may enter the cell from free floor: explored free
-    /// or unknown, not inflated, banned or sinking (marked stairs excepted).
+    /// or unknown, not inflated, banned, sinking or a marked stair.
     pub fn is_navigable(&self, i: usize) -> bool {
         matches!(self.traversal(i), Traversal::Free | Traversal::Unknown)
     }
@@ -207,11 +209,16 @@ impl FloorMap {
         if blocking(f) {
             return Traversal::Blocked;
         }
-        let stair = f & flag::STAIR != 0;
-        if (self.inflation[i] > 0 && !stair) || f & flag::BANNED != 0 || (f & flag::SINKING != 0 && !stair) {
+        // A stair is walked only along its run, by the climb (navigator.rs),
+        // never by the planner: a path across it meets the stair's side,
+        // which the robot cannot step onto once the treads rise above its
+        // climb limit (the simulator blocks it), and one into a stairwell
+        // from above meets the rail. So marked stairs are restricted like
+        // inflation: never entered from free floor, only left.
+        if self.inflation[i] > 0 || f & (flag::BANNED | flag::SINKING | flag::STAIR) != 0 {
             return Traversal::Restricted;
         }
-        if f & flag::EXPLORED != 0 || stair {
+        if f & flag::EXPLORED != 0 {
             Traversal::Free
         } else {
             Traversal::Unknown
@@ -529,7 +536,8 @@ mod tests {
         m.mark_stair_cells([i]);
         assert!(!m.is_obstacle(i) && m.is_stair(i) && m.revision() == 2);
         assert_eq!(m.traversal(near), Traversal::Unknown);
-        assert_eq!(m.traversal(i), Traversal::Free);
+        // no obstacle, but the planner keeps off it: stairs are climbed, not crossed
+        assert_eq!(m.traversal(i), Traversal::Restricted);
     }
 
     #[test]
