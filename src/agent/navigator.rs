@@ -41,6 +41,14 @@ const RECOVERY_AFTER: u32 = 3;
 /// Steps a climb may take before the stair is given up.
 const MAX_CLIMB_STEPS: u32 = 60;
 
+/// Blocked moves after which a climb that has not left its level is given
+/// up: the robot is against the stair's side or back, not on its treads.
+const MAX_CLIMB_BLOCKS: u32 = 8;
+
+/// A stair entry where a climb failed is not offered again within this
+/// distance, metres (it would be placed at the same spot and fail the same way).
+const FAILED_ENTRY_RADIUS: f32 = 1.0;
+
 /// One floor as the agent knows it.
 pub(super) struct Floor {
     pub map: FloorMap,
@@ -74,6 +82,7 @@ pub(super) enum Mode {
         steps: u32,
         last_z: f32,
         settled: u32,
+        blocked: u32,
     },
     /// Stopped.
     Done,
@@ -147,6 +156,8 @@ pub struct Agent {
     /// Blocked MOVE_FORWARDs in a row, and turns left of a recovery.
     pub(super) blocked_streak: u32,
     pub(super) recovery_turns: u32,
+    /// Stair entries (floor, plan point) where a climb got nowhere.
+    pub(super) failed_entries: Vec<(usize, [f32; 2])>,
 }
 
 impl Agent {
@@ -180,6 +191,7 @@ impl Agent {
             treads: std::collections::HashMap::new(),
             blocked_streak: 0,
             recovery_turns: 0,
+            failed_entries: Vec::new(),
         }
     }
 
@@ -436,6 +448,7 @@ impl Agent {
                     steps: 0,
                     last_z: self.feet_z(),
                     settled: 0,
+                    blocked: 0,
                 };
             }
         }
@@ -520,6 +533,7 @@ impl Agent {
             steps,
             last_z,
             settled,
+            blocked,
         } = self.mode
         else {
             return None;
@@ -542,8 +556,15 @@ impl Agent {
             self.mode = Mode::Spin(OPENING_TURNS);
             return None;
         }
-        if steps >= MAX_CLIMB_STEPS {
-            // the stair did not take us anywhere: stop trying it
+        let bumped = self.last_command == Some(Command::MoveForward) && self.last_move_blocked();
+        let blocked = blocked + u32::from(bumped);
+        let nowhere = (z - start_z).abs() < 0.1 && blocked >= MAX_CLIMB_BLOCKS;
+        if steps >= MAX_CLIMB_STEPS || nowhere {
+            // the stair did not take us anywhere: stop trying it here
+            tracing::debug!(step = self.step, poi, steps, blocked, z, "climb given up");
+            if let Some(p) = self.pois.get(poi) {
+                self.failed_entries.push((p.floor, p.point));
+            }
             self.pois.remove(poi);
             self.mode = Mode::Choose;
             return None;
@@ -556,14 +577,13 @@ impl Agent {
         let want = (aim[1] - here[1]).atan2(aim[0] - here[0]);
         let err = wrap(want - yaw);
         let half_turn = self.body.turn_angle_deg.to_radians() * 0.5;
-        let blocked = self.last_command == Some(Command::MoveForward) && self.last_move_blocked();
         let command = if err.abs() > half_turn {
             if err > 0.0 {
                 Command::TurnLeft
             } else {
                 Command::TurnRight
             }
-        } else if blocked && steps % 2 == 1 {
+        } else if bumped && steps % 2 == 1 {
             // nudged by the stair's side: turn a little and try again
             Command::TurnLeft
         } else {
@@ -577,6 +597,7 @@ impl Agent {
             steps: steps + 1,
             last_z: z,
             settled,
+            blocked,
         };
         Some(command)
     }
@@ -634,6 +655,13 @@ impl Agent {
 
     pub(super) fn level_tolerance() -> f32 {
         LEVEL_TOLERANCE
+    }
+
+    /// Whether a stair entry at `point` on `floor` is where a climb failed.
+    pub(super) fn entry_failed(&self, floor: usize, point: [f32; 2]) -> bool {
+        self.failed_entries
+            .iter()
+            .any(|&(f, p)| f == floor && dist(p, point) < FAILED_ENTRY_RADIUS)
     }
 }
 

@@ -242,6 +242,9 @@ impl Agent {
             let Some(entry) = stair_entry(map, treads, level, self.here().0) else {
                 continue;
             };
+            if self.entry_failed(floor, entry.point) {
+                continue;
+            }
             let direction = if center_z > level + 0.25 { 1 } else { -1 };
             self.pois.add(Poi {
                 id: 0,

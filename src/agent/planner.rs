@@ -121,6 +121,9 @@ pub struct Planner {
     /// The turn begun because the step along the path's heading was
     /// blocked, continued until a clear step is found (see `next`).
     sidestep: Option<Command>,
+    /// A heading to turn to and step along once, when no step near the
+    /// path's heading is clear.
+    commit: Option<f32>,
     search: Search,
 }
 
@@ -153,6 +156,7 @@ impl Planner {
             key: None,
             stale: true,
             sidestep: None,
+            commit: None,
             search: Search::default(),
         }
     }
@@ -176,6 +180,7 @@ impl Planner {
         self.key = None;
         self.stale = true;
         self.sidestep = None;
+        self.commit = None;
     }
 
     /// Nodes the last search expanded (for the benchmark).
@@ -230,6 +235,14 @@ impl Planner {
         // take it. Turning back toward the path at once would face the same
         // blocked step again, and the robot would swing between the two
         // headings for ever.
+        if let Some(want) = self.commit {
+            let e = wrap_angle(want - yaw);
+            if e.abs() <= self.turn_threshold {
+                self.commit = None;
+                return PlanStep::Command(Command::MoveForward);
+            }
+            return PlanStep::Command(if e > 0.0 { Command::TurnLeft } else { Command::TurnRight });
+        }
         if let Some(turn) = self.sidestep {
             if clear && err.abs() <= self.sidestep_limit {
                 self.sidestep = None;
@@ -238,7 +251,27 @@ impl Planner {
             if err.abs() <= self.sidestep_limit {
                 return PlanStep::Command(turn);
             }
+            // Every heading near the path's is blocked (a corner hemmed in
+            // by collision marks): step along the clear heading nearest the
+            // path's, whatever it is, and plan again from there; with none
+            // clear, try the path's own heading (the map may be wrong).
             self.sidestep = None;
+            let turn_angle = 2.0 * self.turn_threshold;
+            let want = (0..12)
+                .map(|k| wrap_angle(yaw + k as f32 * turn_angle))
+                .filter(|&h| self.step_clear(map, position, h))
+                .min_by(|a, b| wrap_angle(heading - a).abs().total_cmp(&wrap_angle(heading - b).abs()))
+                .unwrap_or(heading);
+            self.commit = Some(want);
+            let e = wrap_angle(want - yaw);
+            return PlanStep::Command(if e.abs() <= self.turn_threshold {
+                self.commit = None;
+                Command::MoveForward
+            } else if e > 0.0 {
+                Command::TurnLeft
+            } else {
+                Command::TurnRight
+            });
         }
         if clear
             && (err.abs() <= self.turn_threshold

@@ -1,11 +1,15 @@
 //! Where to step onto a stair, and which way to walk on it.
 //!
-//! A stair seen by the detector is a patch of plan cells (its treads). Its
-//! long axis is the run. Of the run's two ends, the one whose measured
-//! heights lie nearest the agent's floor is where this floor meets the
-//! stair: the bottom seen from below, the top edge seen from above. The
-//! agent enters there, from an explored cell beyond that end, and walks
-//! along the axis into the stair.
+//! A stair seen by the detector is a cloud of 3D points (treads, risers,
+//! its sides, and from below or behind its back). The highest point over
+//! each small plan bin is the walking surface there: a side face reaches up
+//! to the treads beside it, a riser to its tread. Those surface points rise
+//! along the run, so their plane's slope gives the run's direction. The agent
+//! enters at the end where the surface meets its own floor: the low end
+//! seen from below, the top edge seen from above. An end whose surface is
+//! far from the floor (the back of a stair, seen from under its top) is no
+//! entry: until the right end has been seen the stair gets no PoI, and the
+//! robot does not walk into the stair's back or side.
 
 use super::map::FloorMap;
 use super::poi::dist;
@@ -15,6 +19,16 @@ const ENTRY_REACH: f32 = 1.2;
 
 /// Cells this close to an end (along the run) speak for its height, metres.
 const END_BAND: f32 = 0.6;
+
+/// Plan bins over which the highest tread point is the surface, metres.
+const SURFACE_BIN: f32 = 0.1;
+
+/// An end is an entry only if its surface is this close to the floor, metres
+/// (the lowest 0.6 m of a 35-degree stair rises about 0.4 m).
+const ENTRY_HEIGHT_TOLERANCE: f32 = 0.45;
+
+/// The stair's surface this far above (below) the floor: it goes up (down).
+const CLIMB_HEIGHT: f32 = 0.25;
 
 /// A stair's run: where the agent enters and the way it walks.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -35,19 +49,51 @@ impl StairEntry {
     }
 }
 
-/// The entry of a stair whose tread cells are `cells` (plan points), seen
-/// from the floor at `level`; `None` when the patch is too small or no
-/// explored cell lies beyond the end that meets this floor.
+/// The highest point over each `SURFACE_BIN` plan bin of `points`.
+pub fn surface(points: &[[f32; 3]]) -> Vec<[f32; 3]> {
+    let key = |p: &[f32; 3]| ((p[0] / SURFACE_BIN).floor() as i64, (p[1] / SURFACE_BIN).floor() as i64);
+    let mut sorted: Vec<[f32; 3]> = points
+        .iter()
+        .copied()
+        .filter(|p| p.iter().all(|v| v.is_finite()))
+        .collect();
+    sorted.sort_by(|a, b| key(a).cmp(&key(b)));
+    let mut out: Vec<[f32; 3]> = Vec::new();
+    let mut last = None;
+    for p in sorted {
+        let k = key(&p);
+        if last == Some(k) {
+            let top = out.last_mut().expect("a bin was started");
+            if p[2] > top[2] {
+                *top = p;
+            }
+        } else {
+            out.push(p);
+            last = Some(k);
+        }
+    }
+    out
+}
+
+/// The entry of a stair whose 3D points are `treads`, seen from the floor
+/// at `level`; `None` when the patch is too small, the end that meets this
+/// floor has not been seen, or no explored cell lies beyond it.
 pub fn stair_entry(map: &FloorMap, treads: &[[f32; 3]], level: f32, here: [f32; 2]) -> Option<StairEntry> {
-    if treads.len() < 6 {
+    let top = surface(treads);
+    if top.len() < 6 {
         return None;
     }
-    let cells: Vec<[f32; 2]> = treads.iter().map(|p| [p[0], p[1]]).collect();
+    let cells: Vec<[f32; 2]> = top.iter().map(|p| [p[0], p[1]]).collect();
     let cells = cells.as_slice();
     let (center, long_axis) = principal_axis(cells)?;
-    // The treads' slope says which way the run goes better than the patch's
-    // shape, which is only the part of the stair in view.
-    let axis = uphill(treads).unwrap_or(long_axis);
+    // The surface's slope says which way the run goes better than the
+    // patch's shape, which is only the part of the stair in view.
+    let slope = uphill(&top);
+    let mean_z = top.iter().map(|p| p[2]).sum::<f32>() / top.len() as f32;
+    if slope.is_none() && (mean_z - level).abs() <= CLIMB_HEIGHT {
+        return top_edge_entry(map, cells, center, long_axis, here);
+    }
+    let axis = slope.unwrap_or(long_axis);
     let along = |p: [f32; 2]| (p[0] - center[0]) * axis[0] + (p[1] - center[1]) * axis[1];
     let across = |p: [f32; 2]| (p[0] - center[0]) * -axis[1] + (p[1] - center[1]) * axis[0];
     let (tmin, tmax) = cells.iter().fold((f32::INFINITY, f32::NEG_INFINITY), |(a, b), &p| {
@@ -55,45 +101,179 @@ pub fn stair_entry(map: &FloorMap, treads: &[[f32; 3]], level: f32, here: [f32; 
         (a.min(t), b.max(t))
     });
     let half_width = cells.iter().map(|&p| across(p).abs()).fold(0.0f32, f32::max).max(0.3);
-    // how far each end's measured heights are from this floor's level
-    let end_gap = |t_end: f32| -> Option<f32> {
-        let gaps: Vec<f32> = treads
+    // the median surface height near an end
+    let end_height = |t_end: f32| -> Option<f32> {
+        let mut h: Vec<f32> = top
             .iter()
             .filter(|p| (along([p[0], p[1]]) - t_end).abs() <= END_BAND)
-            .map(|p| (p[2] - level).abs())
+            .map(|p| p[2])
             .collect();
-        (!gaps.is_empty()).then(|| gaps.iter().sum::<f32>() / gaps.len() as f32)
+        h.sort_by(f32::total_cmp);
+        h.get(h.len() / 2).copied()
     };
     let point_at = |t: f32| [center[0] + axis[0] * t, center[1] + axis[1] * t];
-    let low_end_first = match (end_gap(tmin), end_gap(tmax)) {
-        (Some(a), Some(b)) => a <= b,
-        (Some(_), None) => true,
-        (None, Some(_)) => false,
-        (None, None) => dist(point_at(tmin), here) <= dist(point_at(tmax), here),
+    // (end, outward sign): with a measured slope the entry is the low end
+    // for a stair that goes up from here and the high end for one that goes
+    // down; without one, whichever end lies nearer the floor.
+    let end = match slope {
+        Some(_) if mean_z > level + CLIMB_HEIGHT => (tmin, -1.0f32),
+        Some(_) if mean_z < level - CLIMB_HEIGHT => (tmax, 1.0f32),
+        _ => {
+            let gap = |t: f32| end_height(t).map_or(f32::INFINITY, |h| (h - level).abs());
+            if gap(tmin) <= gap(tmax) {
+                (tmin, -1.0)
+            } else {
+                (tmax, 1.0)
+            }
+        }
     };
-    let ends = if low_end_first {
-        [(tmin, -1.0f32), (tmax, 1.0)]
-    } else {
-        [(tmax, 1.0), (tmin, -1.0)]
-    };
-    for (t_end, outward) in ends {
-        if let Some(point) = entry_cell(
-            map,
-            |p| (along(p) - t_end) * outward,
-            |p| across(p).abs(),
-            half_width,
-            here,
-        ) {
-            let direction = [-axis[0] * outward, -axis[1] * outward];
-            return Some(StairEntry {
-                point,
-                axis_origin: point_at(t_end),
-                direction,
-                run: tmax - tmin,
-            });
+    let (t_end, outward) = end;
+    tracing::debug!(
+        bins = top.len(),
+        ?center,
+        ?axis,
+        sloped = slope.is_some(),
+        tmin,
+        tmax,
+        half_width,
+        mean_z,
+        end_low = ?end_height(tmin),
+        end_high = ?end_height(tmax),
+        "stair entry"
+    );
+    if !end_height(t_end).is_some_and(|h| (h - level).abs() <= ENTRY_HEIGHT_TOLERANCE) {
+        return None;
+    }
+    let point = entry_cell(
+        map,
+        |p| (along(p) - t_end) * outward,
+        |p| across(p).abs(),
+        half_width,
+        here,
+    )?;
+    Some(StairEntry {
+        point,
+        axis_origin: point_at(t_end),
+        direction: [-axis[0] * outward, -axis[1] * outward],
+        run: tmax - tmin,
+    })
+}
+
+/// A stair going down, seen from above with the camera level: its treads
+/// fall away more steeply than the lowest ray of the view, so all that shows
+/// is the top edge, a level strip at the floor's height, with the stairwell
+/// (sinking cells: the floor below seen over the edge) on one side. The run
+/// leaves the edge square to it, toward the well; the entry is on the other
+/// side, facing the well across the edge's middle. `None` while no well is
+/// seen beside the edge.
+fn top_edge_entry(
+    map: &FloorMap,
+    cells: &[[f32; 2]],
+    center: [f32; 2],
+    edge: [f32; 2],
+    here: [f32; 2],
+) -> Option<StairEntry> {
+    let normal = [-edge[1], edge[0]];
+    let along = |p: [f32; 2]| (p[0] - center[0]) * edge[0] + (p[1] - center[1]) * edge[1];
+    let out = |p: [f32; 2]| (p[0] - center[0]) * normal[0] + (p[1] - center[1]) * normal[1];
+    let half_length = cells.iter().map(|&p| along(p).abs()).fold(0.0f32, f32::max).max(0.3);
+    // sinking cells on either side of the edge, up to a metre from it
+    let g = *map.geometry();
+    let r = 1.2f32.max(half_length);
+    let (mut minus, mut plus) = (0u32, 0u32);
+    if let Some((c0, r0, c1, r1)) = g.cell_box([center[0] - r, center[1] - r], [center[0] + r, center[1] + r]) {
+        for row in r0..=r1 {
+            for col in c0..=c1 {
+                let i = g.index(col, row);
+                let p = g.center(col, row);
+                if !map.is_sinking(i) || map.is_stair(i) || along(p).abs() > half_length {
+                    continue;
+                }
+                let o = out(p);
+                if (0.1..=1.0).contains(&o) {
+                    plus += 1;
+                } else if (-1.0..=-0.1).contains(&o) {
+                    minus += 1;
+                }
+            }
         }
     }
-    None
+    // a fifth of a square metre of well, at least
+    const MIN_WELL_CELLS: u32 = 80;
+    let sign = if plus >= minus { 1.0f32 } else { -1.0 };
+    if plus.max(minus) < MIN_WELL_CELLS {
+        return None;
+    }
+    // The well beyond the edge is as wide as the stair and runs along it:
+    // its cells say where the middle is and which way the run goes better
+    // than a partly seen edge (a few degrees off over a 4 m run is the
+    // stair's side).
+    let mut well: Vec<[f32; 2]> = Vec::new();
+    let reach = 2.0f32;
+    if let Some((c0, r0, c1, r1)) = g.cell_box(
+        [center[0] - reach, center[1] - reach],
+        [center[0] + reach, center[1] + reach],
+    ) {
+        for row in r0..=r1 {
+            for col in c0..=c1 {
+                let i = g.index(col, row);
+                let p = g.center(col, row);
+                let o = out(p) * sign;
+                if map.is_sinking(i) && !map.is_stair(i) && (0.05..=reach).contains(&o) && along(p).abs() <= 1.0 {
+                    well.push(p);
+                }
+            }
+        }
+    }
+    let mut direction = [normal[0] * sign, normal[1] * sign];
+    let mut origin = center;
+    if let Some((c, a)) = principal_axis(&well)
+        && elongation(&well, c, a) > 2.0
+    {
+        // the run leaves the edge: the well's axis, pointing away from it
+        let a = if a[0] * direction[0] + a[1] * direction[1] >= 0.0 {
+            a
+        } else {
+            [-a[0], -a[1]]
+        };
+        // the centre line through the well's centroid, where it meets the edge
+        let t = (center[0] - c[0]) * a[0] + (center[1] - c[1]) * a[1];
+        origin = [c[0] + a[0] * t, c[1] + a[1] * t];
+        direction = a;
+    }
+    let d = direction;
+    let beyond = |p: [f32; 2]| -((p[0] - origin[0]) * d[0] + (p[1] - origin[1]) * d[1]);
+    let lateral = |p: [f32; 2]| ((p[0] - origin[0]) * -d[1] + (p[1] - origin[1]) * d[0]).abs();
+    let point = entry_cell(map, beyond, lateral, half_length.max(0.45), here)?;
+    tracing::debug!(
+        ?origin,
+        ?direction,
+        plus,
+        minus,
+        half_length,
+        well = well.len(),
+        "stair top edge entry"
+    );
+    Some(StairEntry {
+        point,
+        axis_origin: origin,
+        direction,
+        run: 0.0,
+    })
+}
+
+/// Spread along `axis` over spread across it (standard deviations) of
+/// points around `c`.
+fn elongation(points: &[[f32; 2]], c: [f32; 2], axis: [f32; 2]) -> f32 {
+    let (mut a, mut b) = (0.0f32, 0.0f32);
+    for p in points {
+        let (x, y) = (p[0] - c[0], p[1] - c[1]);
+        let t = x * axis[0] + y * axis[1];
+        let u = -x * axis[1] + y * axis[0];
+        a += t * t;
+        b += u * u;
+    }
+    (a / b.max(1e-6)).sqrt()
 }
 
 /// The explored navigable cell beyond an end (0 < `beyond` <= ENTRY_REACH)
