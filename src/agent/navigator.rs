@@ -45,6 +45,21 @@ const MAX_CLIMB_STEPS: u32 = 60;
 /// up: the robot is against the stair's side or back, not on its treads.
 const MAX_CLIMB_BLOCKS: u32 = 8;
 
+/// A failed entry's run within this angle of a new entry's, radians, makes
+/// the new one the same failure (20 degrees: the stair's side is about that
+/// far off over a 1 m wide, 4 m long run).
+const FAILED_ENTRY_ANGLE: f32 = 0.35;
+
+/// After bumping into a stair's side, the run's centre line is taken to lie
+/// this far inside it, metres: about half the walkable width of a 0.9-1.05 m
+/// stair once the robot's own radius is taken off both sides.
+const CLIMB_SIDE_MARGIN: f32 = 0.2;
+
+/// On a stair the robot keeps within this distance of the run's centre
+/// line, metres, before it turns to the other heading of its 30-degree
+/// lattice that brackets the run (about one step's drift at 15 degrees off).
+const CLIMB_BAND: f32 = 0.06;
+
 /// A stair entry where a climb failed is not offered again within this
 /// distance, metres (it would be placed at the same spot and fail the same way).
 const FAILED_ENTRY_RADIUS: f32 = 1.0;
@@ -156,8 +171,8 @@ pub struct Agent {
     /// Blocked MOVE_FORWARDs in a row, and turns left of a recovery.
     pub(super) blocked_streak: u32,
     pub(super) recovery_turns: u32,
-    /// Stair entries (floor, plan point) where a climb got nowhere.
-    pub(super) failed_entries: Vec<(usize, [f32; 2])>,
+    /// Stair entries (floor, plan point, heading) where a climb got nowhere.
+    pub(super) failed_entries: Vec<(usize, [f32; 2], f32)>,
 }
 
 impl Agent {
@@ -563,32 +578,40 @@ impl Agent {
             // the stair did not take us anywhere: stop trying it here
             tracing::debug!(step = self.step, poi, steps, blocked, z, "climb given up");
             if let Some(p) = self.pois.get(poi) {
-                self.failed_entries.push((p.floor, p.point));
+                self.failed_entries.push((p.floor, p.point, p.heading));
             }
             self.pois.remove(poi);
             self.mode = Mode::Choose;
             return None;
         }
-        // steer toward the run's centre line, 0.75 m ahead
         let (here, yaw) = self.here();
         let dir = [heading.cos(), heading.sin()];
-        let t = (here[0] - origin[0]) * dir[0] + (here[1] - origin[1]) * dir[1] + 0.75;
-        let aim = [origin[0] + dir[0] * t, origin[1] + dir[1] * t];
-        let want = (aim[1] - here[1]).atan2(aim[0] - here[0]);
-        let err = wrap(want - yaw);
-        let half_turn = self.body.turn_angle_deg.to_radians() * 0.5;
-        let command = if err.abs() > half_turn {
-            if err > 0.0 {
-                Command::TurnLeft
+        let normal = [-dir[1], dir[0]];
+        let lateral = |o: [f32; 2]| (here[0] - o[0]) * normal[0] + (here[1] - o[1]) * normal[1];
+        let mut origin = origin;
+        if bumped {
+            // Against one of the stair's sides: the one the heading drifts
+            // toward (or, walking straight along the run, the one the robot
+            // is nearer). The centre line seen from the floor was only a
+            // guess from the part of the stair in view; this side is known.
+            let drift = wrap(yaw - heading).sin();
+            let u = lateral(origin);
+            let side = if drift.abs() > 0.05 {
+                drift.signum()
+            } else if u < 0.0 {
+                -1.0
             } else {
-                Command::TurnRight
-            }
-        } else if bumped && steps % 2 == 1 {
-            // nudged by the stair's side: turn a little and try again
-            Command::TurnLeft
-        } else {
-            Command::MoveForward
-        };
+                1.0
+            };
+            let shift = u - side * CLIMB_SIDE_MARGIN;
+            origin = [origin[0] + normal[0] * shift, origin[1] + normal[1] * shift];
+        }
+        let command = climb_command(
+            lateral(origin),
+            wrap(yaw - heading),
+            self.body.forward_step,
+            self.body.turn_angle_deg.to_radians(),
+        );
         self.mode = Mode::Climb {
             poi,
             heading,
@@ -657,11 +680,52 @@ impl Agent {
         LEVEL_TOLERANCE
     }
 
-    /// Whether a stair entry at `point` on `floor` is where a climb failed.
-    pub(super) fn entry_failed(&self, floor: usize, point: [f32; 2]) -> bool {
-        self.failed_entries
-            .iter()
-            .any(|&(f, p)| f == floor && dist(p, point) < FAILED_ENTRY_RADIUS)
+    /// Whether a stair entry at `point` on `floor`, walking along `heading`,
+    /// is where a climb failed. The same spot with a run far from the failed
+    /// one's is a new guess (the first one came from a partial view), and is
+    /// offered again.
+    pub(super) fn entry_failed(&self, floor: usize, point: [f32; 2], heading: f32) -> bool {
+        self.failed_entries.iter().any(|&(f, p, h)| {
+            f == floor && dist(p, point) < FAILED_ENTRY_RADIUS && wrap(h - heading).abs() < FAILED_ENTRY_ANGLE
+        })
+    }
+}
+
+/// The command that keeps a robot `lateral` metres left of a stair's centre
+/// line, heading `off` radians left of the run, on the line.
+///
+/// The robot can face only the headings of its turn lattice, which in
+/// general miss the run's by up to half a turn, and 15 degrees off drifts a
+/// metre sideways over a 4 m run: more than the walkable half width of a
+/// stair. So it walks along the nearest lattice heading while the next step
+/// stays within `CLIMB_BAND` of the line (or gets closer to it), and
+/// otherwise turns toward the lattice heading, at most 45 degrees off the
+/// run, whose next step lands nearest the line.
+fn climb_command(lateral: f32, off: f32, step: f32, turn: f32) -> Command {
+    use std::f32::consts::FRAC_PI_4;
+    let along_run = |o: f32| o.abs() <= FRAC_PI_4 + 1e-3;
+    // how far off the line the next step lands, with a slight preference
+    // for headings nearer the run's
+    let cost = |o: f32| (lateral + step * o.sin()).abs() + 0.01 * o.abs();
+    // the best of the other lattice headings within 45 degrees of the run,
+    // as turns from here
+    let best = (-6i32..=6)
+        .filter(|&k| k != 0)
+        .map(|k| (k, wrap(off + k as f32 * turn)))
+        .filter(|&(_, o)| along_run(o))
+        .min_by(|a, b| cost(a.1).total_cmp(&cost(b.1)));
+    // A turn costs a step, so the current heading is kept unless another
+    // one's next step lands clearly nearer the line. Both lattice headings
+    // may overshoot the band from where the robot is; comparing them (not
+    // each with the band) keeps it from turning back and forth for ever.
+    let keep = along_run(off)
+        && ((lateral + step * off.sin()).abs() <= CLIMB_BAND || best.is_none_or(|(_, o)| cost(off) <= cost(o) + 0.01));
+    match best {
+        _ if keep => Command::MoveForward,
+        Some((k, _)) if k > 0 => Command::TurnLeft,
+        Some(_) => Command::TurnRight,
+        // no heading of the lattice comes within 45 degrees of the run
+        None => Command::MoveForward,
     }
 }
 
@@ -670,4 +734,52 @@ pub(super) fn wrap(a: f32) -> f32 {
     use std::f32::consts::{PI, TAU};
     let w = a.rem_euclid(TAU);
     if w > PI { w - TAU } else { w }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Walk `climb_command` along a 4.5 m run whose heading is `offset`
+    /// off the robot's turn lattice, starting `lateral` metres off the
+    /// centre line; the largest lateral error once on the line and the
+    /// distance made along the run.
+    fn walk(offset_deg: f32, lateral: f32) -> (f32, f32) {
+        let (step, turn) = (0.25f32, 30f32.to_radians());
+        let (mut u, mut t, mut off) = (lateral, 0.0f32, offset_deg.to_radians());
+        let mut worst = 0.0f32;
+        let mut on_line = lateral.abs() <= CLIMB_BAND;
+        for _ in 0..40 {
+            match climb_command(u, off, step, turn) {
+                Command::MoveForward => {
+                    u += step * off.sin();
+                    t += step * off.cos();
+                }
+                Command::TurnLeft => off = wrap(off + turn),
+                Command::TurnRight => off = wrap(off - turn),
+                c => panic!("{c:?}"),
+            }
+            on_line |= u.abs() <= CLIMB_BAND;
+            if on_line {
+                worst = worst.max(u.abs());
+            }
+            if t >= 4.5 {
+                break;
+            }
+        }
+        (worst, t)
+    }
+
+    #[test]
+    fn agent_climb_keeps_to_the_centre_line_off_the_turn_lattice() {
+        for offset in [0.0f32, 7.3, -7.3, 14.9, -14.9, 40.0, -100.0, 180.0] {
+            let (worst, along) = walk(offset, 0.0);
+            assert!(along >= 4.5, "offset {offset}: only {along} m along the run");
+            // a 0.9 m stair leaves about +-0.25 m to the robot's centre
+            assert!(worst <= 0.12, "offset {offset}: {worst} m off the centre line");
+        }
+        // starting beside the line, it comes back to it and stays there
+        let (worst, along) = walk(12.0, -0.25);
+        assert!(along >= 4.5 && worst <= 0.12, "{worst} {along}");
+    }
 }

@@ -228,23 +228,41 @@ impl Agent {
             if existing.is_some_and(|(_, created)| self.step < created + STAIR_REFRESH_STEPS) {
                 continue;
             }
+            // placed anew below, unless the agent is already climbing it
+            let walking_to = existing.is_some_and(|(poi, _)| matches!(self.mode, Mode::GoTo { poi: p } if p == poi));
             if let Some((poi, _)) = existing {
-                // placed anew below, unless the agent is on its way there
-                if matches!(self.mode, Mode::GoTo { poi: p } | Mode::Climb { poi: p, .. } if p == poi) {
+                if matches!(self.mode, Mode::Climb { poi: p, .. } if p == poi) {
                     continue;
                 }
-                self.pois.remove(poi);
+                if !walking_to {
+                    self.pois.remove(poi);
+                }
             }
             let Some(obj) = self.objects.get(id) else { continue };
             let map = &self.floors[floor].map;
             let center_z = obj.center()[2];
             let treads = self.treads.get(&id).map(Vec::as_slice).unwrap_or(&[]);
-            let Some(entry) = stair_entry(map, treads, level, self.here().0) else {
-                continue;
-            };
-            if self.entry_failed(floor, entry.point) {
+            let entry = stair_entry(map, treads, level, self.here().0)
+                .filter(|e| !self.entry_failed(floor, e.point, e.heading()));
+            if let Some((poi, _)) = existing.filter(|_| walking_to) {
+                // On the way there: the entry and the run follow what the
+                // stair now shows (seen from nearer, the first guess at its
+                // run may be far off); with no entry now, the old one stays.
+                let step = self.step;
+                if let (Some(e), Some(p)) = (entry, self.pois.get_mut(poi)) {
+                    p.point = e.point;
+                    p.heading = e.heading();
+                    p.facing = e.heading();
+                    p.axis_origin = e.axis_origin;
+                }
+                if let Some(p) = self.pois.get_mut(poi) {
+                    p.created = step;
+                }
                 continue;
             }
+            let Some(entry) = entry else {
+                continue;
+            };
             let direction = if center_z > level + 0.25 { 1 } else { -1 };
             self.pois.add(Poi {
                 id: 0,

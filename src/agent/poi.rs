@@ -51,6 +51,10 @@ impl PoiSet {
         self.pois.iter().find(|p| p.id == id)
     }
 
+    pub fn get_mut(&mut self, id: u32) -> Option<&mut Poi> {
+        self.pois.iter_mut().find(|p| p.id == id)
+    }
+
     pub fn remove(&mut self, id: u32) -> Option<Poi> {
         let i = self.pois.iter().position(|p| p.id == id)?;
         Some(self.pois.swap_remove(i))
