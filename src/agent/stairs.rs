@@ -30,6 +30,16 @@ const ENTRY_HEIGHT_TOLERANCE: f32 = 0.45;
 /// The stair's surface this far above (below) the floor: it goes up (down).
 const CLIMB_HEIGHT: f32 = 0.25;
 
+/// Surface points this close to a candidate slope plane are on it, metres
+/// (the treads' saw-tooth lies within about half a riser of the plane).
+const SLOPE_INLIER: f32 = 0.12;
+
+/// Plane slopes (rise over run) a stair may have: 17 to 56 degrees.
+const SLOPE_RANGE: std::ops::RangeInclusive<f32> = 0.3..=1.5;
+
+/// Candidate planes tried by [`on_slope`].
+const SLOPE_TRIES: usize = 96;
+
 /// A stair's run: where the agent enters and the way it walks.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct StairEntry {
@@ -75,11 +85,67 @@ pub fn surface(points: &[[f32; 3]]) -> Vec<[f32; 3]> {
     out
 }
 
+/// The surface points that lie on the stair's slope, or all of them when no
+/// slope holds at least 40 % of them (a stair seen only by its level top
+/// edge).
+///
+/// A stair's mask also catches points that are not its walking surface:
+/// pixels at the mask's rim take the depth of the wall behind, and from
+/// below a scissor stair the flight above shows through the well and fuses
+/// into the same object. Those points spread the patch metres across and
+/// tilt a least-squares slope by tens of degrees, which sends the climb into
+/// the stair's side. The slope plane with most points within
+/// `SLOPE_INLIER` (candidates through point triples picked by a fixed
+/// stride, so the result is deterministic) keeps only the stair's own
+/// surface.
+pub fn on_slope(points: &[[f32; 3]]) -> Vec<[f32; 3]> {
+    let n = points.len();
+    if n < 6 {
+        return points.to_vec();
+    }
+    let mut best: Option<(usize, [f32; 3])> = None;
+    for k in 0..SLOPE_TRIES {
+        let (i, j, l) = (k * 7 % n, (k * 31 + n / 3) % n, (k * 101 + 2 * n / 3) % n);
+        let (p, q, r) = (points[i], points[j], points[l]);
+        let u = [q[0] - p[0], q[1] - p[1], q[2] - p[2]];
+        let v = [r[0] - p[0], r[1] - p[1], r[2] - p[2]];
+        let normal = [
+            u[1] * v[2] - u[2] * v[1],
+            u[2] * v[0] - u[0] * v[2],
+            u[0] * v[1] - u[1] * v[0],
+        ];
+        // a plan triangle of at least 0.02 m2, or the plane is ill-defined
+        if normal[2].abs() < 0.04 {
+            continue;
+        }
+        let (a, b) = (-normal[0] / normal[2], -normal[1] / normal[2]);
+        if !SLOPE_RANGE.contains(&(a * a + b * b).sqrt()) {
+            continue;
+        }
+        let plane = [a, b, p[2] - a * p[0] - b * p[1]];
+        let count = points
+            .iter()
+            .filter(|p| (p[2] - plane[0] * p[0] - plane[1] * p[1] - plane[2]).abs() <= SLOPE_INLIER)
+            .count();
+        if best.is_none_or(|(c, _)| count > c) {
+            best = Some((count, plane));
+        }
+    }
+    match best {
+        Some((count, plane)) if count >= 6 && count * 5 >= n * 2 => points
+            .iter()
+            .copied()
+            .filter(|p| (p[2] - plane[0] * p[0] - plane[1] * p[1] - plane[2]).abs() <= SLOPE_INLIER)
+            .collect(),
+        _ => points.to_vec(),
+    }
+}
+
 /// The entry of a stair whose 3D points are `treads`, seen from the floor
 /// at `level`; `None` when the patch is too small, the end that meets this
 /// floor has not been seen, or no explored cell lies beyond it.
 pub fn stair_entry(map: &FloorMap, treads: &[[f32; 3]], level: f32, here: [f32; 2]) -> Option<StairEntry> {
-    let top = surface(treads);
+    let top = on_slope(&surface(treads));
     if top.len() < 6 {
         return None;
     }
@@ -371,6 +437,35 @@ mod tests {
         let (c, a) = principal_axis(&pts).unwrap();
         assert!((c[0] - 1.45).abs() < 1e-3 && (c[1] - 3.95).abs() < 1e-3);
         assert!(a[1].abs() > 0.999, "{a:?}");
+    }
+
+    #[test]
+    fn agent_stairs_on_slope_drops_what_is_not_the_stairs_surface() {
+        // a 1 m wide stair rising along -x at 0.7, treads 0.25 m deep
+        let mut pts = Vec::new();
+        for i in 0..16 {
+            for j in 0..10 {
+                let x = 5.0 - i as f32 * 0.25;
+                pts.push([x, 5.0 + j as f32 * 0.1, i as f32 * 0.175]);
+            }
+        }
+        let stair = pts.len();
+        // a wall behind the mask's rim and a flight above climbing the other way
+        for k in 0..40 {
+            pts.push([3.0 + k as f32 * 0.05, 3.0, 0.3 + k as f32 * 0.05]);
+            pts.push([1.5 + k as f32 * 0.1, 7.2, 2.85 + k as f32 * 0.07]);
+        }
+        let kept = on_slope(&pts);
+        assert!(kept.len() >= stair * 9 / 10, "{} of {stair}", kept.len());
+        assert!(
+            kept.iter().all(|p| (4.9..=6.0).contains(&p[1])),
+            "a point off the stair was kept"
+        );
+        let d = uphill(&kept).unwrap();
+        assert!(d[0] < -0.99, "{d:?}");
+        // a level strip has no slope: all of it stays
+        let level: Vec<[f32; 3]> = (0..20).map(|k| [k as f32 * 0.1, 0.0, 2.9]).collect();
+        assert_eq!(on_slope(&level).len(), level.len());
     }
 
     #[test]
