@@ -450,9 +450,10 @@ mod tests {
             }
         }
         let stair = pts.len();
-        // a wall behind the mask's rim and a flight above climbing the other way
+        // the wall behind the mask's rim, and the flight above climbing the
+        // other way (seen through the well)
         for k in 0..40 {
-            pts.push([3.0 + k as f32 * 0.05, 3.0, 0.3 + k as f32 * 0.05]);
+            pts.push([3.0 + k as f32 * 0.05, 3.0, 2.0 + (k % 5) as f32 * 0.1]);
             pts.push([1.5 + k as f32 * 0.1, 7.2, 2.85 + k as f32 * 0.07]);
         }
         let kept = on_slope(&pts);

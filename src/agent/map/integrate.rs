@@ -710,7 +710,11 @@ mod tests {
         let rev = plain.revision();
         plain.mark_stair_cells(stairs.iter().copied());
         assert!(plain.revision() > rev);
-        assert!(stairs.iter().all(|&i| !plain.is_obstacle(i) && !plain.is_inflated(i)));
+        assert!(stairs.iter().all(|&i| !plain.is_obstacle(i)));
+        // ... with their inflation: the steps' parts left unmarked (beyond
+        // x = 4.2, and the box's rim) still inflate the cells next to them
+        let (c0, r0, c1, r1) = g.cell_box([3.0, 1.9], [3.9, 2.1]).unwrap();
+        assert!((r0..=r1).all(|r| (c0..=c1).all(|c| !plain.is_inflated(g.index(c, r)))));
         // ... and marked before, they never take any.
         let mut marked = FloorMap::new(0.0, [1.5, 2.0], &config);
         marked.mark_stair_cells(stairs.iter().copied());
