@@ -67,7 +67,7 @@ pub fn surface(points: &[[f32; 3]]) -> Vec<[f32; 3]> {
         .copied()
         .filter(|p| p.iter().all(|v| v.is_finite()))
         .collect();
-    sorted.sort_by(|a, b| key(a).cmp(&key(b)));
+    sorted.sort_by_key(key);
     let mut out: Vec<[f32; 3]> = Vec::new();
     let mut last = None;
     for p in sorted {
