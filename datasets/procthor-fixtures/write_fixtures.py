@@ -21,6 +21,7 @@ import copy
 import gzip
 import io
 import json
+import math
 import os
 
 HERE = os.path.dirname(os.path.abspath(__file__))
@@ -271,6 +272,37 @@ def four_rooms():
     return h.house()
 
 
+def l_corner(turn):
+    """Issue 13's leak pattern: a 5 x 5 m bedroom whose walls meet in an L
+    at (5, 5), a living room wrapped round the outside of that corner (x 5..8
+    or z 5..8), a hallway below both (z -3..0) with a door to each. The bed
+    stands 2.5 cm from the inside of the corner (ProcTHOR puts furniture
+    against wall faces that have no thickness; our 0.1 m walls overlap its
+    footprint by 2.5 cm), turned `turn` degrees."""
+    h = HouseBuilder("l-corner", 2.6)
+    a_north, a_east, a_south, a_west = h.room(2, "Bedroom", [(0, 0), (5, 0), (5, 5), (0, 5)])
+    c = h.room(3, "LivingRoom", [(5, 0), (8, 0), (8, 8), (0, 8), (0, 5), (5, 5)])
+    # the hallway's top side is split where the bedroom and living room meet
+    b = h.room(4, "Hallway", [(0, -3), (8, -3), (8, 0), (5, 0), (0, 0)])
+    c_south = c[4]  # (8, 0) -> (5, 0)
+    b_to_a, b_to_c = b[0], b[1]  # (0, 0) -> (5, 0), (5, 0) -> (8, 0)
+    # bedroom's south face runs (5, 0) -> (0, 0): hole 3.5..4.4 is x 1.5..0.6
+    h.door("door|2|4", "Doorway_2", "room|2", "room|4", a_south, b_to_a, 3.5, 4.4, 2.07)
+    # living room's south face runs (8, 0) -> (5, 0): hole 0.5..1.4 is x 7.5..6.6
+    h.door("door|3|4", "Doorway_2", "room|3", "room|4", c_south, b_to_c, 0.5, 1.4, 2.07)
+    w, d = TEST_SIZES["Bed"][0], TEST_SIZES["Bed"][2]
+    # Unity's rotation.y turns clockwise seen from above
+    t = math.radians(turn)
+    ex = abs(w / 2 * math.cos(t)) + abs(d / 2 * math.sin(t))
+    ez = abs(w / 2 * math.sin(t)) + abs(d / 2 * math.cos(t))
+    tuck = 5 - 0.025
+    h.objects = [
+        obj("Bed|2|0", "Bed_1", (round(tuck - ex, 4), 0.455, round(tuck - ez, 4)), (0, turn, 0)),
+        obj("Sofa|3|0", "RoboTHOR_sofa_ektorp_v", (6.5, 0.45, 7.45), (0, 180, 0)),
+    ]
+    return h.house()
+
+
 # Sizes for test-asset-database.json: ours, by type (x width, y height, z depth).
 TEST_SIZES = {
     "Sofa": (2.0, 0.9, 0.9), "TVStand": (1.2, 0.6, 0.45), "Television": (1.1, 0.7, 0.2),
@@ -368,7 +400,10 @@ def main():
     write_json("l_room.json", l_shape)
     write_json("four_rooms.json", four)
     write_jsonl_gz("houses.jsonl.gz", [rect, l_shape, four])
-    write_json("test-asset-database.json", test_asset_db([rect, l_shape, four]))
+    corner, corner_turned = l_corner(0), l_corner(20)
+    write_json("l_corner.json", corner)
+    write_json("l_corner_turned.json", corner_turned)
+    write_json("test-asset-database.json", test_asset_db([rect, l_shape, four, corner, corner_turned]))
 
     def no_child_position(h):
         del h["objects"][1]["children"][0]["position"]

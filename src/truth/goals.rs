@@ -3,7 +3,9 @@
 use crate::scene::{Category, Object};
 
 use super::layers::FloorLayers;
-use crate::grid::SummedArea;
+use super::raster::paint_polygon;
+use super::walls::WallPiece;
+use crate::grid::{GridGeometry, SummedArea};
 
 /// The goal region of one object instance: navigable cells on its floor
 /// within `goal_radius` (horizontal) of its footprint that see the footprint
@@ -62,66 +64,89 @@ impl Footprint {
         ];
         (w, d)
     }
+}
 
-    fn contains(&self, p: [f32; 2], pad: f32) -> bool {
-        let l = self.to_local(p);
-        l[0].abs() <= self.hx + pad && l[1].abs() <= self.hy + pad
+/// What a floor's walls let a goal region see: their exact pieces, and a
+/// summed-area table of the cells within one cell of any piece, so a sight
+/// line whose cell box holds none of those cells is clear without a test.
+/// (A segment meeting a piece passes through a cell whose square meets the
+/// piece; that cell's centre is within one cell of the piece, inside the
+/// segment's cell box.)
+pub(crate) struct WallSight {
+    near: SummedArea,
+}
+
+/// A piece whose solid holds the sight line's footprint end (to this many
+/// metres) has the object standing in it.
+const EMBEDDED_EPS: f32 = 1e-4;
+
+impl WallSight {
+    pub fn new(layers: &FloorLayers) -> WallSight {
+        let g = layers.geometry();
+        let mut near = vec![false; g.len()];
+        for piece in layers.wall_pieces() {
+            paint_polygon(g, &piece.corners(g.cell), &mut near, true);
+        }
+        WallSight {
+            near: SummedArea::new(g.width, g.height, |i| near[i]),
+        }
+    }
+
+    /// No cell near a wall in the cell box spanned by cell `from` and point `to`.
+    fn open_box(&self, g: &GridGeometry, from: (usize, usize), to: [f32; 2]) -> bool {
+        let Some((tc, tr)) = g.cell_of(to) else { return false };
+        self.near
+            .count(from.0.min(tc), from.1.min(tr), from.0.max(tc), from.1.max(tr))
+            == 0
     }
 }
 
-/// The goal region of `object` standing on `layers`' floor.
-/// `walls` counts the floor's wall cells: a cell whose straight line to the
-/// footprint has no wall cell in its bounding box sees it without a walk.
+/// Does the straight line from `p` to the footprint point `q` nearest to it
+/// cross no wall? Tested against the walls' exact pieces. An object standing
+/// partly inside a wall (ProcTHOR's furniture is placed against faces that
+/// have no thickness, so ours overlap it by up to half the wall) has its
+/// nearest point `q` inside that piece; the piece then blocks only lines
+/// from the far side of its centre line, the side the object is not on.
+fn sees(pieces: &[&WallPiece], p: [f32; 2], q: [f32; 2], centre: [f32; 2]) -> bool {
+    pieces.iter().all(|w| {
+        if !w.meets_segment(p, q) {
+            return true;
+        }
+        let embedded = w.contains(q, EMBEDDED_EPS);
+        let (side_p, side_o) = (w.across(p), w.across(centre));
+        embedded && side_p * side_o >= 0.0
+    })
+}
+
+/// The goal region of `object` standing on `layers`' floor: navigable cells
+/// within `goal_radius` of its footprint whose straight line to the nearest
+/// footprint point crosses no wall (see [`sees`]).
 pub(crate) fn goal_region(
     floor: usize,
     object: &Object,
     layers: &FloorLayers,
-    walls_sat: &SummedArea,
+    sight: &WallSight,
     goal_radius: f32,
 ) -> GoalRegion {
     let g = layers.geometry();
     let fp = Footprint::of(object);
-    let corners = object.footprint();
-    let mut min = [f32::INFINITY; 2];
-    let mut max = [f32::NEG_INFINITY; 2];
-    for p in corners {
-        for k in 0..2 {
-            min[k] = min[k].min(p[k] - goal_radius);
-            max[k] = max[k].max(p[k] + goal_radius);
-        }
-    }
+    let (min, max) = reach_box(object, goal_radius);
     let mut cells = Vec::new();
-    let Some((c0, r0, c1, r1)) = g.cell_box(min, max) else {
-        return GoalRegion {
-            floor,
-            category: object.category,
-            cells,
-        };
-    };
-    let nav = layers.navigable();
-    let walls = layers.walls();
-    let any_wall = walls_sat.count(c0, r0, c1, r1) > 0;
-    let step = g.cell * 0.5;
-    for r in r0..=r1 {
-        for c in c0..=c1 {
-            let i = g.index(c, r);
-            if !nav[i] {
-                continue;
+    if let Some((c0, r0, c1, r1)) = g.cell_box(min, max) {
+        let pieces = pieces_near(layers, min, max, g.cell);
+        let nav = layers.navigable();
+        for r in r0..=r1 {
+            for c in c0..=c1 {
+                let i = g.index(c, r);
+                if !nav[i] {
+                    continue;
+                }
+                let p = g.center(c, r);
+                let (q, d) = fp.closest(p);
+                if d <= goal_radius && (sight.open_box(g, (c, r), q) || sees(&pieces, p, q, fp.c)) {
+                    cells.push(i as u32);
+                }
             }
-            let p = g.center(c, r);
-            let (q, d) = fp.closest(p);
-            if d > goal_radius {
-                continue;
-            }
-            if any_wall
-                && !no_wall_near(g, walls_sat, (c, r), q)
-                && !clear_line(p, q, step, |s| {
-                    g.index_of(s).is_some_and(|j| walls[j]) && !fp.contains(s, g.cell * 0.5)
-                })
-            {
-                continue;
-            }
-            cells.push(i as u32);
         }
     }
     GoalRegion {
@@ -131,21 +156,27 @@ pub(crate) fn goal_region(
     }
 }
 
-/// No wall cell in the cell box spanned by cell `from` and point `to`.
-fn no_wall_near(g: &super::GridGeometry, walls_sat: &SummedArea, from: (usize, usize), to: [f32; 2]) -> bool {
-    let Some((tc, tr)) = g.cell_of(to) else { return false };
-    walls_sat.count(from.0.min(tc), from.1.min(tr), from.0.max(tc), from.1.max(tr)) == 0
+/// Plan box of every point within `goal_radius` of the object's footprint.
+fn reach_box(object: &Object, goal_radius: f32) -> ([f32; 2], [f32; 2]) {
+    let mut min = [f32::INFINITY; 2];
+    let mut max = [f32::NEG_INFINITY; 2];
+    for p in object.footprint() {
+        for k in 0..2 {
+            min[k] = min[k].min(p[k] - goal_radius);
+            max[k] = max[k].max(p[k] + goal_radius);
+        }
+    }
+    (min, max)
 }
 
-/// Walk from `a` to `b` in steps of at most `step`; false if `blocked` holds
-/// at any sample.
-fn clear_line(a: [f32; 2], b: [f32; 2], step: f32, blocked: impl Fn([f32; 2]) -> bool) -> bool {
-    let dx = b[0] - a[0];
-    let dy = b[1] - a[1];
-    let len = (dx * dx + dy * dy).sqrt();
-    let n = (len / step).ceil() as usize;
-    (1..=n).all(|k| {
-        let t = k as f32 / n as f32;
-        !blocked([a[0] + dx * t, a[1] + dy * t])
-    })
+/// The wall pieces that come within `pad` of the box `min`..`max`.
+fn pieces_near(layers: &FloorLayers, min: [f32; 2], max: [f32; 2], pad: f32) -> Vec<&WallPiece> {
+    layers
+        .wall_pieces()
+        .iter()
+        .filter(|w| {
+            let (lo, hi) = w.bounds(pad);
+            lo[0] <= max[0] && hi[0] >= min[0] && lo[1] <= max[1] && hi[1] >= min[1]
+        })
+        .collect()
 }

@@ -8,10 +8,10 @@ use crate::scene::{Category, Scene};
 use super::config::{TruthConfig, TruthError};
 use super::field::DistanceField;
 use super::floor_field::FloorField;
-use super::goals::{GoalRegion, goal_region};
+use super::goals::{GoalRegion, WallSight, goal_region};
 use super::graph::NavGraph;
 use super::layers::{FloorLayers, build_floors};
-use crate::grid::{GridGeometry, SummedArea};
+use crate::grid::GridGeometry;
 
 type FieldSlot = Arc<OnceLock<Arc<DistanceField>>>;
 type FloorFieldSlot = Arc<OnceLock<Arc<FloorField>>>;
@@ -52,13 +52,10 @@ impl GroundTruth {
     pub fn build(scene: &Scene, config: &TruthConfig) -> Result<GroundTruth, TruthError> {
         config.validate()?;
         let (geometry, floors) = build_floors(scene, config)?;
-        let walls: Vec<SummedArea> = floors
-            .iter()
-            .map(|l| SummedArea::new(geometry.width, geometry.height, |i| l.walls()[i]))
-            .collect();
+        let sight: Vec<WallSight> = floors.iter().map(WallSight::new).collect();
         let goals = scene
             .objects()
-            .map(|(f, o)| goal_region(f, o, &floors[f], &walls[f], config.goal_radius))
+            .map(|(f, o)| goal_region(f, o, &floors[f], &sight[f], config.goal_radius))
             .collect();
         let graph = Arc::new(NavGraph::build(scene, &floors));
         Ok(GroundTruth {

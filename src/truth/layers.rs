@@ -1,10 +1,11 @@
 //! Per-floor BEV layers: what is where on each floor's grid.
 
-use crate::scene::{OpeningKind, RoomType, Scene};
+use crate::scene::{RoomType, Scene};
 
 use super::config::{TruthConfig, TruthError};
 use super::graph::{MAX_LABEL, MAX_STAIRS};
 use super::raster::{paint_polygon, segment_rect};
+use super::walls::{WallPiece, door_cuts, wall_pieces};
 use crate::grid::GridGeometry;
 
 /// Width of the fence drawn along stair sides and stairwell edges, in cells.
@@ -25,6 +26,7 @@ pub struct FloorLayers {
     elevation: f32,
     navigable: Vec<bool>,
     walls: Vec<bool>,
+    wall_pieces: Vec<WallPiece>,
     doors: Vec<bool>,
     objects: Vec<u32>,
     rooms: Vec<u16>,
@@ -54,6 +56,11 @@ impl FloorLayers {
     /// Cells covered by walls at floor level (door openings cut out).
     pub fn walls(&self) -> &[bool] {
         &self.walls
+    }
+
+    /// The walls' exact solid pieces (what the `walls` layer rasterises).
+    pub(crate) fn wall_pieces(&self) -> &[WallPiece] {
+        &self.wall_pieces
     }
 
     /// Cells inside a door opening.
@@ -289,8 +296,12 @@ fn build_floor(scene: &Scene, fi: usize, g: GridGeometry, config: &TruthConfig, 
     }
     let mut free: Vec<bool> = rooms.iter().map(|&r| r > 0).collect();
 
-    // walls (doors cut out), and door openings as free floor
+    // walls (doors cut out, joined ends capped), and door openings as free floor
+    let pieces = wall_pieces(&floor.walls);
     let mut walls = vec![false; n];
+    for piece in &pieces {
+        paint_polygon(&g, &piece.corners(0.0), &mut walls, true);
+    }
     let mut doors = vec![false; n];
     for wall in &floor.walls {
         let len = wall.length();
@@ -304,32 +315,7 @@ fn build_floor(scene: &Scene, fi: usize, g: GridGeometry, config: &TruthConfig, 
                 wall.a[1] + (wall.b[1] - wall.a[1]) * k,
             ]
         };
-        let mut cuts: Vec<(f32, f32)> = wall
-            .openings
-            .iter()
-            .filter(|o| o.kind == OpeningKind::Door)
-            .map(|o| (o.start.min(o.end).clamp(0.0, len), o.start.max(o.end).clamp(0.0, len)))
-            .filter(|(a, b)| b > a)
-            .collect();
-        cuts.sort_by(|p, q| p.0.total_cmp(&q.0));
-        // the wall is exactly its segment: sources that want closed corners
-        // extend their segments themselves (the procedural generator does)
-        let mut t = 0.0f32;
-        let mut solid = |t0: f32, t1: f32| {
-            if t1 - t0 > 1e-4
-                && let Some(r) = segment_rect(along(t0), along(t1), wall.thickness, 0.0, 0.0)
-            {
-                paint_polygon(&g, &r, &mut walls, true);
-            }
-        };
-        for &(c0, c1) in &cuts {
-            if c0 > t {
-                solid(t, c0);
-            }
-            t = t.max(c1);
-        }
-        solid(t, len);
-        for &(c0, c1) in &cuts {
+        for (c0, c1) in door_cuts(wall, len) {
             if let Some(r) = segment_rect(along(c0), along(c1), wall.thickness.max(cell), 0.0, 0.0) {
                 paint_polygon(&g, &r, &mut doors, true);
             }
@@ -412,6 +398,7 @@ fn build_floor(scene: &Scene, fi: usize, g: GridGeometry, config: &TruthConfig, 
         elevation: floor.elevation,
         navigable,
         walls,
+        wall_pieces: pieces,
         doors,
         objects,
         rooms,

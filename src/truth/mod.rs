@@ -18,6 +18,7 @@ mod graph;
 mod ground;
 mod layers;
 mod raster;
+mod walls;
 
 pub use crate::grid::GridGeometry;
 pub use check::{CheckReport, Problem, check_scene};

@@ -189,3 +189,59 @@ pub fn rotated(mut s: Scene, angle: f32) -> Scene {
     }
     s
 }
+
+/// The plan centre that puts a `w` x `d` footprint turned by `yaw` with its
+/// largest x and largest y both at `corner`.
+pub fn tucked_into(corner: [f32; 2], w: f32, d: f32, yaw: f32) -> [f32; 2] {
+    let (s, c) = yaw.sin_cos();
+    let ex = (0.5 * w * c).abs() + (0.5 * d * s).abs();
+    let ey = (0.5 * w * s).abs() + (0.5 * d * c).abs();
+    [corner[0] - ex, corner[1] - ey]
+}
+
+/// How far the bed of [`l_corner`] stands from the centre lines of the two
+/// walls meeting at its corner: ProcTHOR puts furniture against a wall face
+/// that has no thickness, our 0.1 m walls take 5 cm off each room, so the
+/// footprint overlaps the wall band by 2.5 cm (less than a cell).
+pub const TUCK: f32 = 0.025;
+
+/// An L corner with a room wrapped round its outside, the pattern that made
+/// goal regions leak through wall corners (issue 13). A 5 x 5 m bedroom A
+/// (0..5, 0..5) with a 1.6 x 2.1 m bed `bed_yaw` radians turned, its footprint
+/// reaching [`TUCK`] from the centre lines of the walls meeting at (5, 5);
+/// an L-shaped living room C wraps round that corner (x 5..8 or y 5..8, up
+/// to 8); a hallway B (y -3..0) runs below both. Every wall is exactly its
+/// centre-line segment between room corners, split where rooms meet, as
+/// ProcTHOR writes them (no segment lengthened to close its corner).
+/// Doors: A-B at x 0.6..1.5 always; C-B at x 6.6..7.5 when `hall_door`
+/// (else C has no door at all); A-C in the wall x = 5 at y 3.0..3.9 when
+/// `corner_door` (within a metre of the bed, so the bed is seen through it).
+pub fn l_corner(bed_yaw: f32, hall_door: bool, corner_door: bool) -> Scene {
+    let corner_doors: &[(f32, f32)] = if corner_door { &[(1.1, 2.0)] } else { &[] };
+    let hall_doors: &[(f32, f32)] = if hall_door { &[(0.5, 1.4)] } else { &[] };
+    let walls = vec![
+        wall("a_c_north", [0.0, 5.0], [5.0, 5.0], &[]),
+        wall("a_c_east", [5.0, 5.0], [5.0, 0.0], corner_doors),
+        wall("a_b", [5.0, 0.0], [0.0, 0.0], &[(3.5, 4.4)]),
+        wall("c_b", [8.0, 0.0], [5.0, 0.0], hall_doors),
+        wall("a_west", [0.0, 0.0], [0.0, 5.0], &[]),
+        wall("c_west", [0.0, 5.0], [0.0, 8.0], &[]),
+        wall("c_north", [0.0, 8.0], [8.0, 8.0], &[]),
+        wall("c_east", [8.0, 8.0], [8.0, 0.0], &[]),
+        wall("b_east", [8.0, 0.0], [8.0, -3.0], &[]),
+        wall("b_south", [8.0, -3.0], [0.0, -3.0], &[]),
+        wall("b_west", [0.0, -3.0], [0.0, 0.0], &[]),
+    ];
+    let c = tucked_into([5.0 - TUCK, 5.0 - TUCK], 1.6, 2.1, bed_yaw);
+    let rooms = vec![
+        room("a", RoomType::Bedroom, 0.0, 0.0, 5.0, 5.0),
+        Room {
+            id: "c".into(),
+            room_type: RoomType::LivingRoom,
+            polygon: vec![[5.0, 0.0], [8.0, 0.0], [8.0, 8.0], [0.0, 8.0], [0.0, 5.0], [5.0, 5.0]],
+        },
+        room("b", RoomType::Hallway, 0.0, -3.0, 8.0, 0.0),
+    ];
+    let bed = object("bed", Category::Bed, [c[0], c[1], 0.3], [1.6, 2.1, 0.6], bed_yaw);
+    scene("l-corner", vec![floor(0.0, rooms, walls, vec![bed])], vec![])
+}
