@@ -1,20 +1,29 @@
-//! The 16-neighbour chamfer metric, the tiled node layout and the packed
+//! The 32-neighbour chamfer metric, the tiled node layout and the packed
 //! per-node search state shared by [`super::ChamferGraph`] and its Dial.
 //!
-//! Each cell joins its 16 neighbours (the 8 around it and the 8 knight
-//! moves) with integer costs 21 / 30 / 47 for straight / diagonal / knight
-//! steps: the 5x5 chamfer weights that keep the grid distance within 1.4 %
-//! of the Euclidean length in every direction (plain 8-connected steps are
-//! off by up to 8 %).
+//! Each cell joins its 32 neighbours in a 7 x 7 window: the 8 around it,
+//! the 8 knight moves and the 16 moves by (3, 1) and (3, 2). Consecutive
+//! moves are at most 18.4 degrees apart (the 16-neighbour metric's gaps
+//! are 26.6 degrees). With integer costs 24 / 34 / 54 / 76 / 87 (lengths
+//! 1, 1.414, 2.236, 3.162, 3.606 times 24, rounded) a straight line's grid
+//! length stays within 0.72 % of its Euclidean length in every direction,
+//! 0.14 % at the median over directions (16 moves: 1.4 % and about 1 %; 8
+//! moves: 8 %). The costs stay small so the Dial's ring of buckets and its
+//! number of levels per metre stay those of the 16-move metric.
 
-/// Chamfer costs of a straight, diagonal and knight step.
-pub(crate) const COST: [u32; 3] = [21, 30, 47];
-/// Length in cells of one cost unit: makes the chamfer metric's worst
-/// under- and over-estimates equal (about -1.38 % / +1.38 %).
-pub(crate) const CELLS_PER_UNIT: f32 = 0.046_962_652;
+/// Number of moves from a cell.
+pub(crate) const MOVE_COUNT: usize = 32;
+/// Chamfer costs of the five move kinds: straight, diagonal, knight, (3, 1), (3, 2).
+/// Each is less than the sum of the two moves it lies between, so every
+/// move is on the metric's convex unit ball (the pruning relies on it).
+pub(crate) const COST: [u32; 5] = [24, 34, 54, 76, 87];
+/// Length in cells of one cost unit: `1 / 24` scaled by 0.99277, the scale
+/// that makes the median error over all directions smallest (grid lengths
+/// then run from -0.72 % to +0.65 % of the straight line).
+pub(crate) const CELLS_PER_UNIT: f32 = 0.041_365_42;
 
-/// The 16 moves as `(dx, dy, cost class)`.
-pub(crate) const MOVES: [(i32, i32, usize); 16] = [
+/// The moves as `(dx, dy, cost kind)`.
+pub(crate) const MOVES: [(i32, i32, usize); MOVE_COUNT] = [
     (1, 0, 0),
     (-1, 0, 0),
     (0, 1, 0),
@@ -31,25 +40,41 @@ pub(crate) const MOVES: [(i32, i32, usize); 16] = [
     (1, -2, 2),
     (-1, 2, 2),
     (-1, -2, 2),
+    (3, 1, 3),
+    (3, -1, 3),
+    (-3, 1, 3),
+    (-3, -1, 3),
+    (1, 3, 3),
+    (1, -3, 3),
+    (-1, 3, 3),
+    (-1, -3, 3),
+    (3, 2, 4),
+    (3, -2, 4),
+    (-3, 2, 4),
+    (-3, -2, 4),
+    (2, 3, 4),
+    (2, -3, 4),
+    (-2, 3, 4),
+    (-2, -3, 4),
 ];
 
 /// One node's Dial state packed in a 32-bit word: the distance (cost units)
 /// in the high 26 bits; a `SPECIAL` bit for nodes that must try all moves
-/// (near a blocked cell, with a cost class, with links); in the low 5 bits
+/// (near a blocked cell, with a cost class, with links); in the low 6 bits
 /// the move that last improved it (`FROM_SOURCE` for a source, `FROM_LINK`
 /// over a link). A blocked node is 0 (no distance is smaller); an
 /// unreached one holds `UNREACHED_DIST`. The moves let the nearest source be
 /// found by walking back, so the hot loop touches one word per neighbour.
 pub(crate) type Packed = u32;
 
-pub(crate) const PARENT_BITS: u32 = 5;
+pub(crate) const PARENT_BITS: u32 = 6;
 pub(crate) const PARENT_MASK: u32 = (1 << PARENT_BITS) - 1;
 pub(crate) const SPECIAL: u32 = 1 << PARENT_BITS;
 pub(crate) const DIST_SHIFT: u32 = PARENT_BITS + 1;
 pub(crate) const LOW_MASK: u32 = (1 << DIST_SHIFT) - 1;
 pub(crate) const UNREACHED_DIST: u32 = u32::MAX >> DIST_SHIFT;
-pub(crate) const FROM_SOURCE: u32 = 16;
-pub(crate) const FROM_LINK: u32 = 17;
+pub(crate) const FROM_SOURCE: u32 = MOVE_COUNT as u32;
+pub(crate) const FROM_LINK: u32 = MOVE_COUNT as u32 + 1;
 
 /// `dist` with `parent`, keeping the `SPECIAL` bit of the node's old state.
 #[inline(always)]
@@ -81,10 +106,10 @@ pub(crate) fn is_reached(p: Packed) -> bool {
 /// pages far more often than in a row-major grid.
 pub(crate) const TILE: usize = 8;
 pub(crate) const TILE_NODES: usize = TILE * TILE;
-/// Blocked cells around every layer's grid: a move spans at most two cells,
+/// Blocked cells around every layer's grid: a move spans at most three cells,
 /// so from any cell of the grid it lands on a node of the same layer and the
 /// hot loop needs no bounds test, whatever the caller's mask holds.
-pub(crate) const PAD: usize = 2;
+pub(crate) const PAD: usize = 3;
 
 /// Where a layer's cell lives among the graph's nodes.
 #[derive(Debug, Clone, Copy)]
@@ -115,7 +140,7 @@ impl Tiling {
     }
 
     /// For each position in a tile, the node offset of each move.
-    pub fn move_table(&self) -> Vec<[isize; 16]> {
+    pub fn move_table(&self) -> Vec<[isize; MOVE_COUNT]> {
         (0..TILE_NODES)
             .map(|pos| {
                 let (lx, ly) = ((pos % TILE) as isize, (pos / TILE) as isize);

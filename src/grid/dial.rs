@@ -7,8 +7,8 @@
 //! graph's blocked border means no move needs a bounds test.
 
 use super::chamfer::{
-    FROM_LINK, FROM_SOURCE, PARENT_MASK, Packed, SPECIAL, TILE_NODES, UNREACHED_DIST, beats, is_reached, pack,
-    packed_dist,
+    FROM_LINK, FROM_SOURCE, MOVE_COUNT, PARENT_MASK, Packed, SPECIAL, TILE_NODES, UNREACHED_DIST, beats, is_reached,
+    pack, packed_dist,
 };
 use super::graph::{CLASS_BITS, ChamferGraph, HAS_LINKS};
 
@@ -81,7 +81,7 @@ impl Search {
                     })?;
                     n = m as usize;
                 }
-                k if (k as usize) < 16 => {
+                k if (k as usize) < MOVE_COUNT => {
                     let back = graph.reverse[k as usize];
                     n = n.wrapping_add_signed(graph.moves[n & (TILE_NODES - 1)][back]);
                 }
@@ -109,36 +109,54 @@ impl ChamferGraph {
     }
 
     /// [`ChamferGraph::search`], optionally without the open-space pruning
-    /// (the plain 16-move relaxation, kept as a reference for tests).
+    /// (the plain 32-move relaxation, kept as a reference for tests).
     pub fn search_with(&self, sources: &[(u32, u32)], stop_at: Option<u32>, prune: bool) -> Search {
+        let seeds: Vec<(u32, u32, u32)> = sources.iter().map(|&(s, l)| (s, l, 0)).collect();
+        self.search_seeded(&seeds, stop_at, prune)
+    }
+
+    /// Shortest distances from `seeds` (`(node, label, units)`): each seed
+    /// starts at its own distance instead of 0, so a search can begin at
+    /// the exact distance of cells just outside a region (a goal region's
+    /// edge lies between cell centres). A seed that another seed's path
+    /// reaches sooner is not used.
+    pub fn search_seeded(&self, seeds: &[(u32, u32, u32)], stop_at: Option<u32>, prune: bool) -> Search {
         let mut state: Vec<Packed> = self.initial.clone();
         let nb = self.buckets;
         let mask = nb - 1;
         let mut buckets: Vec<Vec<u32>> = (0..nb).map(|_| Vec::with_capacity(1024)).collect();
         let mut pending = 0usize;
-        let mut kept: Vec<(u32, u32)> = Vec::with_capacity(sources.len());
-        for &(s, l) in sources {
-            let i = s as usize;
-            if self.is_navigable(i) && !is_reached(state[i]) {
-                state[i] = pack(0, state[i], FROM_SOURCE);
-                kept.push((s, l));
-                buckets[0].push(s);
-                pending += 1;
+        let mut kept: Vec<(u32, u32)> = Vec::with_capacity(seeds.len());
+        let mut order: Vec<(u32, u32, u32)> = seeds.to_vec();
+        // by distance, then in input order (a stable sort): seeds enter the
+        // ring when the search reaches their level
+        order.sort_by_key(|&(_, _, u)| u);
+        let mut next = 0usize;
+        let done = |state: Vec<Packed>, mut kept: Vec<(u32, u32)>| {
+            kept.sort_unstable();
+            Search {
+                state,
+                sources: kept,
+                metres_per_unit: self.metres_per_unit,
             }
-        }
-        kept.sort_unstable();
-        let done = |state: Vec<Packed>, kept: Vec<(u32, u32)>| Search {
-            state,
-            sources: kept,
-            metres_per_unit: self.metres_per_unit,
         };
         let moves = &self.moves[..];
         let costs = self.plain_costs;
         let windows = self.windows;
         let len = state.len();
         let mut level: u32 = 0;
-        while pending > 0 && level < UNREACHED_DIST - 1024 {
+        while (pending > 0 || next < order.len()) && level < UNREACHED_DIST - 1024 {
             let b = level as usize & mask;
+            while let Some(&(s, l, u)) = order.get(next).filter(|seed| seed.2 <= level) {
+                next += 1;
+                let i = s as usize;
+                if self.is_navigable(i) && beats(u.max(level), state[i]) {
+                    state[i] = pack(level, state[i], FROM_SOURCE);
+                    kept.push((s, l));
+                    buckets[b].push(s);
+                    pending += 1;
+                }
+            }
             let mut items = std::mem::take(&mut buckets[b]);
             pending -= items.len();
             for &node in &items {
@@ -157,9 +175,9 @@ impl ChamferGraph {
                         let m = n.wrapping_add_signed(offsets[k]);
                         debug_assert!(m < len);
                         // SAFETY: `n` is a navigable node, so a cell of its
-                        // layer's grid; every layer is surrounded by PAD (2)
+                        // layer's grid; every layer is surrounded by PAD (3)
                         // blocked cells inside its own whole tiles and a move
-                        // spans at most 2 cells, so `m` is a node of the same
+                        // spans at most 3 cells, so `m` is a node of the same
                         // layer, inside `state`.
                         let old = unsafe { *state.get_unchecked(m) };
                         let nd = level + costs[k];
@@ -179,7 +197,7 @@ impl ChamferGraph {
                 } else {
                     &costs
                 };
-                for k in 0..16 {
+                for k in 0..MOVE_COUNT {
                     let m = n.wrapping_add_signed(offsets[k]);
                     let old = state[m];
                     let nd = level + cs[k];
@@ -213,7 +231,7 @@ impl ChamferGraph {
 
 /// Geodesic distance in metres from every cell of a single-floor free-cell
 /// mask to the nearest of `sources` (row-major cell indices; blocked ones
-/// are ignored), with the 16-neighbour chamfer metric; `f32::INFINITY` on
+/// are ignored), with the 32-neighbour chamfer metric; `f32::INFINITY` on
 /// blocked cells and cells no source reaches. The one-call form for a map
 /// built on the fly (an agent's occupancy grid).
 pub fn geodesic_distances(geometry: &super::GridGeometry, navigable: &[bool], sources: &[usize]) -> Vec<f32> {
@@ -382,8 +400,8 @@ mod tests {
         };
         let mut free = vec![true; g.len()];
         // a wall three cells thick (cols 19-21) from row 0 to row 30: the
-        // way round is past row 30 (a knight move spans two cells, so a
-        // one-cell wall could be jumped; eroded maps never have one)
+        // way round is past row 30 (a move spans up to three cells, so a
+        // thinner wall could be jumped; eroded maps never have one)
         for r in 0..=30 {
             for c in 19..=21 {
                 free[g.index(c, r)] = false;
@@ -392,13 +410,16 @@ mod tests {
         let d = geodesic_distances(&g, &free, &[g.index(10, 10)]);
         assert_eq!(d[g.index(10, 10)], 0.0);
         assert!(d[g.index(20, 5)].is_infinite());
-        // straight line in open space: within the chamfer metric's 1.4 %
+        // straight line in open space: within the chamfer metric's 0.72 %
         let open = d[g.index(10, 30)];
-        assert!((open - 2.0).abs() < 0.03, "{open}");
-        // around the wall end: the two straight legs via the corners (19, 31)
-        // and (21, 31), 0.9 m apart then 1 m across and 2.1 m along
+        assert!((open - 2.0).abs() < 0.015, "{open}");
+        // around the wall end: the taut string from the centre of cell
+        // (10, 10) over the wall's corners (1.9, 3.1) and (2.2, 3.1) to the
+        // centre of (30, 10). A move passes over the cells between its ends
+        // unchecked, so at a bare square corner the grid path may cut the
+        // corner cells (by less than a cell); eroded maps have round corners
         let around = d[g.index(30, 10)];
-        let legs = 2.0 * (0.9f32.powi(2) + 2.1f32.powi(2)).sqrt() + 0.2;
-        assert!(around >= legs * 0.985 && around <= legs * 1.05, "{around} vs {legs}");
+        let legs = 2.0 * (0.85f32.powi(2) + 2.05f32.powi(2)).sqrt() + 0.3;
+        assert!(around >= legs * 0.975 && around <= legs * 1.02, "{around} vs {legs}");
     }
 }

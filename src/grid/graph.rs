@@ -2,7 +2,7 @@
 //! bucket-queue Dijkstra in [`super::dial`].
 //!
 //! Every layer shares one [`GridGeometry`]; a node is a cell of a layer.
-//! Cells join their 16 chamfer neighbours on the same layer (see
+//! Cells join their 32 chamfer neighbours on the same layer (see
 //! [`super::chamfer`]). On top of that a caller may give cells a *cost class*
 //! (their moves cost more, e.g. a stair whose steps also rise) and add
 //! *links*, extra edges between any two cells of any layers (e.g. a stair's
@@ -10,24 +10,31 @@
 //! this way; an agent builds a single-layer graph from its own map with
 //! [`ChamferGraph::from_mask`].
 //!
-//! A knight move spans two cells, so it can pass a blocked cell that only
-//! touches its line: obstacles must be at least two cells thick. A mask
-//! eroded by a body radius (see [`super::erode`]) always is.
+//! A move spans up to three cells and only its end cell is tested, so it
+//! can pass blocked cells its line crosses: obstacles must be at least three
+//! cells thick (or a move jumps them), and at a bare square corner a path
+//! may cut the corner's cells (less than a cell; about 2 % of a path bending
+//! round it). A mask eroded by a body radius (see [`super::erode`]) is
+//! thick enough and rounds its corners, where the cut is far smaller.
 
 use std::collections::HashMap;
 
 use super::GridGeometry;
 use super::chamfer::{
-    CELLS_PER_UNIT, COST, DIST_SHIFT, MOVES, PAD, PARENT_MASK, Packed, SPECIAL, TILE_NODES, Tiling, UNREACHED_DIST,
+    CELLS_PER_UNIT, COST, DIST_SHIFT, MOVE_COUNT, MOVES, PAD, PARENT_MASK, Packed, SPECIAL, TILE_NODES, Tiling,
+    UNREACHED_DIST,
 };
 use super::summed::SummedArea;
 
 /// Flag bit: the node has links.
 pub(crate) const HAS_LINKS: u8 = 0x80;
 /// Flag bit: a blocked cell, the grid's edge or a cell of a cost class lies
-/// within two cells, so shortest paths may bend here and the node relaxes
-/// all 16 moves (see `ChamferGraph::windows`).
+/// within [`REACH`] cells, so shortest paths may bend here and the node
+/// relaxes all moves (see `ChamferGraph::windows`).
 pub(crate) const NEAR_BLOCKED: u8 = 0x40;
+/// Cells a move spans at most: a node whose neighbourhood this far holds
+/// nothing but plain open floor relaxes only three moves.
+pub(crate) const REACH: usize = 3;
 /// Low flag bits: cost class (0 plain, k: the k-th added class).
 pub(crate) const CLASS_BITS: u8 = 0x3f;
 /// Most cost classes a graph may have besides the plain one.
@@ -43,7 +50,7 @@ pub struct GraphBuilder {
     layers: usize,
     navigable: Vec<bool>,
     flags: Vec<u8>,
-    class_costs: Vec<[u32; 16]>,
+    class_costs: Vec<[u32; MOVE_COUNT]>,
     /// Links by row-major global cell (`layer * cells + index`).
     links: HashMap<u32, Vec<(u32, u32)>>,
     max_cost: u32,
@@ -136,8 +143,8 @@ impl GraphBuilder {
         } = self;
         let (w, h) = (geometry.width, geometry.height);
         let n = geometry.len();
-        // nodes whose 5 x 5 neighbourhood is not uniform open floor: a blocked
-        // cell, the grid's edge or a cell of a cost class lies within two cells
+        // nodes whose 7 x 7 neighbourhood is not uniform open floor: a blocked
+        // cell, the grid's edge or a cell of a cost class lies within REACH cells
         for layer in 0..layers {
             let base = layer * n;
             let blocked = SummedArea::new(w, h, |i| !navigable[base + i]);
@@ -148,9 +155,9 @@ impl GraphBuilder {
                     if !navigable[i] {
                         continue;
                     }
-                    let edge = c < 2 || r < 2 || c + 2 >= w || r + 2 >= h;
-                    let (c0, r0) = (c.saturating_sub(2), r.saturating_sub(2));
-                    let (c1, r1) = ((c + 2).min(w - 1), (r + 2).min(h - 1));
+                    let edge = c < REACH || r < REACH || c + REACH >= w || r + REACH >= h;
+                    let (c0, r0) = (c.saturating_sub(REACH), r.saturating_sub(REACH));
+                    let (c1, r1) = ((c + REACH).min(w - 1), (r + REACH).min(h - 1));
                     if edge || blocked.count(c0, r0, c1, r1) > 0 || costly.count(c0, r0, c1, r1) > 0 {
                         flags[i] |= NEAR_BLOCKED;
                     }
@@ -180,12 +187,16 @@ impl GraphBuilder {
                 .position(|&(ex, ey, _)| ex == -dx && ey == -dy)
                 .unwrap_or(0)
         });
-        let mut by_angle: Vec<usize> = (0..16).collect();
+        let mut by_angle: Vec<usize> = (0..MOVE_COUNT).collect();
         let angle = |k: usize| (MOVES[k].1 as f32).atan2(MOVES[k].0 as f32);
         by_angle.sort_by(|&a, &b| angle(a).total_cmp(&angle(b)));
-        let mut windows = [[0usize; 3]; 16];
+        let mut windows = [[0usize; 3]; MOVE_COUNT];
         for (pos, &k) in by_angle.iter().enumerate() {
-            windows[k] = [by_angle[(pos + 15) % 16], k, by_angle[(pos + 1) % 16]];
+            windows[k] = [
+                by_angle[(pos + MOVE_COUNT - 1) % MOVE_COUNT],
+                k,
+                by_angle[(pos + 1) % MOVE_COUNT],
+            ];
         }
         let initial = t_nav
             .iter()
@@ -196,7 +207,7 @@ impl GraphBuilder {
                 (true, _) => (UNREACHED_DIST << DIST_SHIFT) | SPECIAL | PARENT_MASK,
             })
             .collect();
-        const { assert!(PAD >= 2) };
+        const { assert!(PAD >= REACH) };
         ChamferGraph {
             geometry,
             layers,
@@ -269,21 +280,21 @@ pub struct ChamferGraph {
     pub(crate) flags: Vec<u8>,
     pub(crate) tiling: Tiling,
     /// Node offset of each move, by the node's position in its tile.
-    pub(crate) moves: Vec<[isize; 16]>,
+    pub(crate) moves: Vec<[isize; MOVE_COUNT]>,
     /// The move going back along each move.
-    pub(crate) reverse: [usize; 16],
-    pub(crate) plain_costs: [u32; 16],
+    pub(crate) reverse: [usize; MOVE_COUNT],
+    pub(crate) plain_costs: [u32; MOVE_COUNT],
     /// For a node reached by move `k`, the moves worth trying in open
-    /// space: `k` and its two angular neighbours among the 16. In free space
+    /// space: `k` and its two angular neighbours among the 32. In free space
     /// every chamfer-shortest path uses only the two moves bounding its
     /// direction (they form a unimodular basis and the weights are convex),
     /// so it never turns by more than one step of the angular order: a
     /// sharper turn `k` then `j` at node `n` is matched by a path from `n`'s
-    /// predecessor inside `n`'s 5 x 5 neighbourhood. Where that neighbourhood
+    /// predecessor inside `n`'s 7 x 7 neighbourhood. Where that neighbourhood
     /// is not uniform open floor (`NEAR_BLOCKED`: a blocked cell, the edge or
-    /// costlier cells) paths may bend, and all 16 moves are tried.
-    pub(crate) windows: [[usize; 3]; 16],
-    pub(crate) class_costs: Vec<[u32; 16]>,
+    /// costlier cells) paths may bend, and all 32 moves are tried.
+    pub(crate) windows: [[usize; 3]; MOVE_COUNT],
+    pub(crate) class_costs: Vec<[u32; MOVE_COUNT]>,
     pub(crate) links: HashMap<u32, Vec<(u32, u32)>>,
     pub(crate) buckets: usize,
     pub(crate) metres_per_unit: f32,
@@ -333,7 +344,7 @@ impl ChamferGraph {
     }
 
     /// Cost (units) of every move from `node` by move number.
-    pub(crate) fn costs_of(&self, node: usize) -> &[u32; 16] {
+    pub(crate) fn costs_of(&self, node: usize) -> &[u32; MOVE_COUNT] {
         match (self.flags[node] & CLASS_BITS) as usize {
             0 => &self.plain_costs,
             c => &self.class_costs[c - 1],
@@ -357,7 +368,7 @@ impl ChamferGraph {
         }
         let offsets = &self.moves[node & (TILE_NODES - 1)];
         let costs = self.costs_of(node);
-        for k in 0..16 {
+        for k in 0..MOVE_COUNT {
             let m = node.wrapping_add_signed(offsets[k]);
             if self.navigable[m] {
                 edge(m, costs[k]);

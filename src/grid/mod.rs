@@ -7,7 +7,7 @@
 //! - [`GridGeometry`]: where cells are in the world.
 //! - [`erode`] / [`squared_distance_to`]: shrink free space by a body radius.
 //! - [`SummedArea`]: count set cells in any box in O(1).
-//! - [`ChamferGraph`] / [`GraphBuilder`]: a 16-neighbour walking graph over
+//! - [`ChamferGraph`] / [`GraphBuilder`]: a 32-neighbour walking graph over
 //!   one or more layers (with costlier cells and extra links), searched by
 //!   a bucket-queue Dijkstra ([`ChamferGraph::search`]);
 //!   [`geodesic_distances`] is the one-call form for a single mask.

@@ -95,6 +95,29 @@ impl DistanceField {
         self.cell(floor, self.geometry.index_of(p)?)
     }
 
+    /// Metres at plan point `p` on `floor`, interpolated bilinearly between
+    /// the centres of the four cells round it; `None` unless all four are
+    /// reached. A cell's value holds at its centre only (up to 3.5 cm off
+    /// elsewhere in the cell); the distance is close to linear over two
+    /// cells away from goals and ridges, so this is exact to a fraction of a
+    /// millimetre there.
+    pub fn interpolated(&self, floor: usize, p: [f32; 2]) -> Option<f32> {
+        let g = &self.geometry;
+        let fx = (p[0] - g.origin[0]) / g.cell - 0.5;
+        let fy = (p[1] - g.origin[1]) / g.cell - 0.5;
+        let (c0, r0) = (fx.floor(), fy.floor());
+        if !(c0 >= 0.0 && r0 >= 0.0) || c0 as usize + 1 >= g.width || r0 as usize + 1 >= g.height {
+            return None;
+        }
+        let (tx, ty) = (fx - c0, fy - r0);
+        let (c, r) = (c0 as usize, r0 as usize);
+        let v = |dc: usize, dr: usize| self.cell(floor, g.index(c + dc, r + dr));
+        let (a, b, d, e) = (v(0, 0)?, v(1, 0)?, v(0, 1)?, v(1, 1)?);
+        let low = a + (b - a) * tx;
+        let high = d + (e - d) * tx;
+        Some(low + (high - low) * ty)
+    }
+
     /// Object index (position in `Scene::objects()`) of the goal nearest to
     /// cell `index` of `floor`.
     pub fn nearest_object(&self, floor: usize, index: usize) -> Option<usize> {

@@ -22,12 +22,14 @@ pub struct FloorField {
 }
 
 impl FloorField {
-    pub(crate) fn new(category: Category, floor: usize, graph: Arc<ChamferGraph>, goal_cells: &[u32]) -> FloorField {
-        let sources: Vec<(u32, u32)> = goal_cells
+    /// The field from `seeds`, `(cell, cost units)`: goal cells at 0 and
+    /// the cells just outside the goal regions at their distance to the edge.
+    pub(crate) fn new(category: Category, floor: usize, graph: Arc<ChamferGraph>, seeds: &[(u32, u32)]) -> FloorField {
+        let seeds: Vec<(u32, u32, u32)> = seeds
             .iter()
-            .map(|&c| (graph.node(0, c as usize) as u32, 1))
+            .map(|&(c, units)| (graph.node(0, c as usize) as u32, 1, units))
             .collect();
-        let run = graph.search(&sources, None);
+        let run = graph.search_seeded(&seeds, None, true);
         FloorField {
             category,
             floor,

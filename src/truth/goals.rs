@@ -120,40 +120,69 @@ fn sees(pieces: &[&WallPiece], p: [f32; 2], q: [f32; 2], centre: [f32; 2]) -> bo
 
 /// The goal region of `object` standing on `layers`' floor: navigable cells
 /// within `goal_radius` of its footprint whose straight line to the nearest
-/// footprint point crosses no wall (see [`sees`]).
+/// footprint point crosses no wall (see [`sees`]). Also returns its
+/// approach: the navigable cells next to the region (8-neighbours) that lie
+/// beyond `goal_radius` but see the object, each with the metres from its
+/// centre to the region's edge, `|centre, footprint| - goal_radius`. The
+/// edge runs between cell centres; a distance field seeded with these
+/// measures to the edge itself instead of to the nearest goal cell centre
+/// (up to a cell more).
 pub(crate) fn goal_region(
     floor: usize,
     object: &Object,
     layers: &FloorLayers,
     sight: &WallSight,
     goal_radius: f32,
-) -> GoalRegion {
+) -> (GoalRegion, Vec<(u32, f32)>) {
     let g = layers.geometry();
     let fp = Footprint::of(object);
-    let (min, max) = reach_box(object, goal_radius);
+    let (min, max) = reach_box(object, goal_radius + 2.0 * g.cell);
+    let pieces = pieces_near(layers, min, max, g.cell);
+    let nav = layers.navigable();
+    // metres from a navigable cell to the footprint when it sees it
+    let seen = |c: usize, r: usize| -> Option<f32> {
+        if !nav[g.index(c, r)] {
+            return None;
+        }
+        let p = g.center(c, r);
+        let (q, d) = fp.closest(p);
+        (sight.open_box(g, (c, r), q) || sees(&pieces, p, q, fp.c)).then_some(d)
+    };
     let mut cells = Vec::new();
     if let Some((c0, r0, c1, r1)) = g.cell_box(min, max) {
-        let pieces = pieces_near(layers, min, max, g.cell);
-        let nav = layers.navigable();
         for r in r0..=r1 {
             for c in c0..=c1 {
-                let i = g.index(c, r);
-                if !nav[i] {
-                    continue;
-                }
-                let p = g.center(c, r);
-                let (q, d) = fp.closest(p);
-                if d <= goal_radius && (sight.open_box(g, (c, r), q) || sees(&pieces, p, q, fp.c)) {
-                    cells.push(i as u32);
+                if seen(c, r).is_some_and(|d| d <= goal_radius) {
+                    cells.push(g.index(c, r) as u32);
                 }
             }
         }
     }
-    GoalRegion {
+    let mut approach = Vec::new();
+    for &i in &cells {
+        let (c, r) = (i as usize % g.width, i as usize / g.width);
+        for (dc, dr) in [(-1, -1), (0, -1), (1, -1), (-1, 0), (1, 0), (-1, 1), (0, 1), (1, 1)] {
+            let (nc, nr) = (c.wrapping_add_signed(dc), r.wrapping_add_signed(dr));
+            if nc >= g.width || nr >= g.height {
+                continue;
+            }
+            let j = g.index(nc, nr) as u32;
+            if cells.binary_search(&j).is_ok() {
+                continue;
+            }
+            if let Some(d) = seen(nc, nr).filter(|&d| d > goal_radius) {
+                approach.push((j, d - goal_radius));
+            }
+        }
+    }
+    approach.sort_by_key(|&(j, _)| j);
+    approach.dedup_by_key(|&mut (j, _)| j);
+    let region = GoalRegion {
         floor,
         category: object.category,
         cells,
-    }
+    };
+    (region, approach)
 }
 
 /// Plan box of every point within `goal_radius` of the object's footprint.

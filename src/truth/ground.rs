@@ -27,6 +27,9 @@ pub struct GroundTruth {
     geometry: GridGeometry,
     floors: Vec<FloorLayers>,
     goals: Vec<GoalRegion>,
+    /// Per object, the cells just outside its goal region with the metres
+    /// from each to the region's edge (see `goals::goal_region`).
+    approaches: Vec<Vec<(u32, f32)>>,
     graph: Arc<NavGraph>,
     fields: Mutex<HashMap<Category, FieldSlot>>,
     /// The scene's stairs (one-floor graphs give their steps climbing costs).
@@ -53,10 +56,10 @@ impl GroundTruth {
         config.validate()?;
         let (geometry, floors) = build_floors(scene, config)?;
         let sight: Vec<WallSight> = floors.iter().map(WallSight::new).collect();
-        let goals = scene
+        let (goals, approaches) = scene
             .objects()
             .map(|(f, o)| goal_region(f, o, &floors[f], &sight[f], config.goal_radius))
-            .collect();
+            .unzip();
         let graph = Arc::new(NavGraph::build(scene, &floors));
         Ok(GroundTruth {
             scene_id: scene.id.clone(),
@@ -64,6 +67,7 @@ impl GroundTruth {
             geometry,
             floors,
             goals,
+            approaches,
             graph,
             fields: Mutex::new(HashMap::new()),
             stairs: scene.stairs.clone(),
@@ -148,20 +152,17 @@ impl GroundTruth {
     /// The distance field of `category` computed afresh, bypassing the cache
     /// (benchmarks; everyone else calls [`GroundTruth::distance_field`]).
     pub fn compute_distance_field(&self, category: Category) -> DistanceField {
-        let mut sources = Vec::new();
+        let mut seeds = Vec::new();
         let mut goal_floors = vec![false; self.floors.len()];
         for (k, g) in self.goals.iter().enumerate() {
             if g.category != category || g.cells.is_empty() {
                 continue;
             }
             goal_floors[g.floor] = true;
-            sources.extend(
-                g.cells
-                    .iter()
-                    .map(|&c| (self.graph.node(g.floor, c as usize) as u32, k as u32 + 1)),
-            );
+            let node = |c: u32| self.graph.node(g.floor, c as usize) as u32;
+            seeds.extend(self.seeds_of(k).map(|(c, units)| (node(c), k as u32 + 1, units)));
         }
-        let run = self.graph.search(&sources, None);
+        let run = self.graph.search_seeded(&seeds, None, true);
         let object_floors = self.goals.iter().map(|g| g.floor).collect();
         DistanceField::from_search(Some(category), &self.graph, run, object_floors, goal_floors)
     }
@@ -180,25 +181,41 @@ impl GroundTruth {
                 let graph = self.floor_graphs[floor]
                     .get_or_init(|| Arc::new(NavGraph::floor_only(&self.stairs, layers, floor)))
                     .clone();
-                let cells: Vec<u32> = self
-                    .goals
-                    .iter()
-                    .filter(|g| g.category == category && g.floor == floor)
-                    .flat_map(|g| g.cells.iter().copied())
+                let seeds: Vec<(u32, u32)> = (0..self.goals.len())
+                    .filter(|&k| self.goals[k].category == category && self.goals[k].floor == floor)
+                    .flat_map(|k| self.seeds_of(k))
                     .collect();
-                Arc::new(FloorField::new(category, floor, graph, &cells))
+                Arc::new(FloorField::new(category, floor, graph, &seeds))
             })
             .clone(),
         )
     }
 
+    /// Where a search from object `k`'s goal region starts: its goal cells
+    /// at 0 and its approach cells at their distance to the region's edge,
+    /// as `(cell, cost units)`.
+    fn seeds_of(&self, k: usize) -> impl Iterator<Item = (u32, u32)> + '_ {
+        let per_unit = self.graph.metres_per_unit();
+        let goals = self.goals[k].cells.iter().map(|&c| (c, 0));
+        let approach = self.approaches[k]
+            .iter()
+            .map(move |&(c, metres)| (c, (metres / per_unit).round() as u32));
+        goals.chain(approach)
+    }
+
     /// Geodesic distance (metres) from `(floor, [x, y])` to the nearest
-    /// instance of `category`; `None` when none can be reached. A point just
-    /// off the navigable area snaps to the nearest navigable cell within
-    /// `snap_radius`.
+    /// instance of `category`; `None` when none can be reached. On the
+    /// navigable area the field is interpolated between the four cell
+    /// centres round the point (where all four are reached); a point just
+    /// off it snaps to the nearest navigable cell within `snap_radius`.
     pub fn distance_to(&self, category: Category, floor: usize, p: [f32; 2]) -> Option<f32> {
         let field = self.distance_field(category);
         let (index, extra) = self.snap(floor, p)?;
+        if extra == 0.0
+            && let Some(d) = field.interpolated(floor, p)
+        {
+            return Some(d);
+        }
         field.cell(floor, index).map(|d| d + extra)
     }
 
@@ -331,7 +348,7 @@ mod tests {
     }
 
     /// The open-space pruning of the Dial changes no distance: compare it
-    /// with the plain 16-move relaxation on procedural houses (one, two and
+    /// with the plain 32-move relaxation on procedural houses (one, two and
     /// three floors), from every category's goals.
     #[test]
     fn pruned_dial_equals_the_plain_one() {
