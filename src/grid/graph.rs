@@ -229,13 +229,18 @@ impl GraphBuilder {
 
 /// Check, for the graph being built, what the search's unchecked indexing
 /// relies on (`PAD`'s const assert only says the pad is wide enough): every
-/// move from a cell within two cells of the grid's edge lands on a node of
+/// move from a cell within [`REACH`] cells of the grid's edge lands on a node of
 /// the same layer, on the node of the cell it reaches when that cell is on
 /// the grid, else on a blocked pad node. Interior cells' moves stay on the
 /// grid, so the edge band is all that needs checking (a few thousand
 /// nodes, next to the millions the layout above touches).
-fn check_border(tiling: &Tiling, moves: &[[isize; 16]], navigable: &[bool], (w, h, layers): (usize, usize, usize)) {
-    let band = |c: usize, r: usize| c < 2 || r < 2 || c + 2 >= w || r + 2 >= h;
+fn check_border(
+    tiling: &Tiling,
+    moves: &[[isize; MOVE_COUNT]],
+    navigable: &[bool],
+    (w, h, layers): (usize, usize, usize),
+) {
+    let band = |c: usize, r: usize| c < REACH || r < REACH || c + REACH >= w || r + REACH >= h;
     for layer in 0..layers {
         let nodes = layer * tiling.layer_nodes..(layer + 1) * tiling.layer_nodes;
         for r in 0..h {
