@@ -26,6 +26,7 @@ use crate::agent::prompts::Prompts;
 use crate::agent::{AgentConfig, Decision, Reply};
 use crate::cli::scene_input::single_scene;
 use crate::policy::PolicyKind;
+use crate::policy::vlm::{VlmClient, VlmConfig};
 use crate::rollout::{EpisodeRecord, EpisodeSummary, NoObserver, Observer, RunTiming, run_episode};
 use crate::scene::Scene;
 use crate::sim::episode::{Episode, read_episodes, write_jsonl_atomically};
@@ -35,13 +36,14 @@ use crate::truth::{GroundTruth, TruthConfig};
 
 #[derive(Debug, Subcommand)]
 pub enum AgentCommand {
-    /// Run episodes with a built-in policy (oracle, epsilon, random) and
-    /// write per-episode records and a summary.
+    /// Run episodes with a policy (oracle, epsilon, random, or a served VLM)
+    /// and write per-episode records and a summary.
     ///
     /// The agent sees only RGB, depth, pose and the simulated detector's
-    /// output; the policy (oracle and epsilon) answers from ground truth.
-    /// Episodes run in parallel (rayon); the output does not depend on the
-    /// thread count.
+    /// output; the policy (oracle and epsilon) answers from ground truth, or
+    /// (vlm) a model behind an OpenAI-compatible endpoint answers from the
+    /// images and prompt alone. Episodes run in parallel; the output does
+    /// not depend on the thread count (for vlm: with a deterministic server).
     Run(RunArgs),
 }
 
@@ -64,9 +66,21 @@ pub struct RunArgs {
     /// Simulator settings as TOML (camera, motion, detector, success_distance).
     #[arg(long)]
     pub env: Option<PathBuf>,
-    /// Worker threads (default: all cores).
+    /// Worker threads (default: all cores; with --policy vlm, the requests
+    /// in flight, since episodes then mostly wait for the model).
     #[arg(long)]
     pub threads: Option<usize>,
+    /// vlm: base URL of the OpenAI-compatible server (e.g. http://localhost:8000).
+    #[arg(long)]
+    pub endpoint: Option<String>,
+    /// vlm: the served model name.
+    #[arg(long)]
+    pub model: Option<String>,
+    /// vlm: a TOML file with a `[vlm]` table (temperature, max_tokens,
+    /// timeout_s, retries, backoff_ms, max_in_flight, api_key_env,
+    /// jpeg_quality; docs/eval.md); --endpoint and --model override it.
+    #[arg(long)]
+    pub vlm_config: Option<PathBuf>,
     /// Output directory (created if missing).
     #[arg(long)]
     pub out: PathBuf,
@@ -110,9 +124,13 @@ fn run_agent(args: &RunArgs) -> Result<()> {
         Some(p) => EnvConfig::from_toml_file(p)?,
         None => EnvConfig::default(),
     };
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(args.threads.unwrap_or(0))
-        .build()?;
+    let vlm = vlm_client(args)?;
+    let threads = match (&vlm, args.threads) {
+        (_, Some(n)) => n,
+        (Some(client), None) => client.config().max_in_flight,
+        (None, None) => 0,
+    };
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build()?;
     std::fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
     let scenes = pool.install(|| load_scenes(&episodes, &args.episodes))?;
 
@@ -126,7 +144,7 @@ fn run_agent(args: &RunArgs) -> Result<()> {
             .map(|(i, episode)| {
                 let loaded = &scenes[episode_scene(episode)?];
                 let episode_started = std::time::Instant::now();
-                let record = run_one(args, &config, &prompts, &env_config, loaded, episode, i)?;
+                let record = run_one(args, &config, &prompts, &env_config, loaded, episode, i, vlm.as_ref())?;
                 let seconds = episode_started.elapsed().as_secs_f64();
                 let ok = successes.fetch_add(usize::from(record.metrics.success), Ordering::Relaxed)
                     + usize::from(record.metrics.success);
@@ -159,6 +177,21 @@ fn run_agent(args: &RunArgs) -> Result<()> {
     std::fs::write(&tmp, serde_json::to_string_pretty(&summary)? + "\n")
         .with_context(|| format!("writing {}", tmp.display()))?;
     std::fs::rename(&tmp, &path).with_context(|| format!("writing {}", path.display()))?;
+    if let Some(client) = &vlm {
+        let s = client.stats();
+        let per = |x: u64, n: u64| if n > 0 { x as f64 / n as f64 } else { 0.0 };
+        let answered = s.calls - s.failed;
+        eprintln!(
+            "vlm: {} calls, {} unreadable ({} without an answer after retries), {} retries; mean answer {:.0} chars, {:.0} tokens, {:.0} ms",
+            s.calls,
+            s.unreadable,
+            s.failed,
+            s.retries,
+            per(s.answer_chars, answered),
+            per(s.completion_tokens, s.answers_with_usage),
+            per(s.latency_ms, answered),
+        );
+    }
     let o = &summary.overall;
     eprintln!(
         "{} episodes, policy {}: success {:.3}, SPL {:.3}, SoftSPL {:.3}, {:.1} policy calls per episode -> {}",
@@ -219,6 +252,28 @@ fn load_scenes(episodes: &[Episode], file: &Path) -> Result<HashMap<String, Load
     Ok(loaded.into_iter().collect())
 }
 
+/// The run's shared VLM client, for `--policy vlm`; `None` otherwise.
+fn vlm_client(args: &RunArgs) -> Result<Option<Arc<VlmClient>>> {
+    if args.policy != PolicyKind::Vlm {
+        if args.endpoint.is_some() || args.model.is_some() || args.vlm_config.is_some() {
+            bail!("--endpoint, --model and --vlm-config are for --policy vlm");
+        }
+        return Ok(None);
+    }
+    let mut config = match &args.vlm_config {
+        Some(p) => VlmConfig::from_toml_file(p)?,
+        None => VlmConfig::default(),
+    };
+    if let Some(e) = &args.endpoint {
+        config.endpoint = e.clone();
+    }
+    if let Some(m) = &args.model {
+        config.model = m.clone();
+    }
+    Ok(Some(Arc::new(VlmClient::new(config)?)))
+}
+
+#[allow(clippy::too_many_arguments)]
 fn run_one(
     args: &RunArgs,
     config: &AgentConfig,
@@ -227,6 +282,7 @@ fn run_one(
     loaded: &LoadedScene,
     episode: &Episode,
     index: usize,
+    vlm: Option<&Arc<VlmClient>>,
 ) -> Result<EpisodeRecord> {
     let mut episode = episode.clone();
     episode.seed ^= args.seed.wrapping_mul(0x9e37_79b9_7f4a_7c15);
@@ -238,7 +294,7 @@ fn run_one(
     )
     .with_context(|| format!("episode {}", episode.episode_id))?;
     let judge = env.judge();
-    let mut policy = args.policy.build(Box::new(judge), episode.seed);
+    let mut policy = args.policy.build(Box::new(judge), episode.seed, vlm)?;
     if args.pictures > 0 && index < args.picture_episodes {
         let dir = args.out.join("pictures").join(&episode.episode_id);
         std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;

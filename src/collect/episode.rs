@@ -107,7 +107,7 @@ impl LoadedJob {
         let mut env = Env::new(self.scene.clone(), self.truth.clone(), self.mesh.clone(), &settings.env)
             .with_context(|| format!("episode {}", episode.episode_id))?;
         let judge = env.judge();
-        let mut policy = settings.policy.build(Box::new(judge.clone()), episode.seed);
+        let mut policy = settings.policy.build(Box::new(judge.clone()), episode.seed, None)?;
         let mut labeller = Labeller {
             judge,
             settings,

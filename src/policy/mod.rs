@@ -8,6 +8,9 @@ pub mod oracle;
 pub mod random;
 pub mod rules;
 mod verifier;
+pub mod vlm;
+
+use std::sync::Arc;
 
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -28,6 +31,8 @@ pub enum PolicyKind {
     Epsilon,
     /// Uniform picks and coin flips.
     Random,
+    /// A served VLM (OpenAI-compatible endpoint; needs `--endpoint` and `--model`).
+    Vlm,
 }
 
 impl PolicyKind {
@@ -36,16 +41,27 @@ impl PolicyKind {
             PolicyKind::Oracle => "oracle",
             PolicyKind::Epsilon => "epsilon",
             PolicyKind::Random => "random",
+            PolicyKind::Vlm => "vlm",
         }
     }
 
-    /// The policy for one episode, seeded by the episode's seed.
-    pub fn build<'v>(self, verifier: Box<dyn Verifier + 'v>, seed: u64) -> Box<dyn Policy + 'v> {
-        match self {
+    /// The policy for one episode, seeded by the episode's seed. The `vlm`
+    /// policy needs the run's shared client (`vlm`); the others ignore it.
+    pub fn build<'v>(
+        self,
+        verifier: Box<dyn Verifier + 'v>,
+        seed: u64,
+        vlm: Option<&Arc<vlm::VlmClient>>,
+    ) -> anyhow::Result<Box<dyn Policy + 'v>> {
+        Ok(match self {
             PolicyKind::Oracle => Box::new(OraclePolicy::new(verifier, seed)),
             PolicyKind::Epsilon => Box::new(EpsilonPolicy::new(verifier, seed)),
             PolicyKind::Random => Box::new(RandomPolicy::new(seed)),
-        }
+            PolicyKind::Vlm => match vlm {
+                Some(client) => Box::new(vlm::VlmPolicy::new(client.clone())),
+                None => anyhow::bail!("the vlm policy needs a served model: give --endpoint and --model"),
+            },
+        })
     }
 }
 

@@ -62,6 +62,39 @@ pub fn score(response: &str, answer: &Answer, cfg: &RewardConfig) -> Score {
     }
 }
 
+/// The one value a response answers, read exactly as scoring reads it, so
+/// that checkpoint validation and training agree on what a model said.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ReadAnswer {
+    /// A non-negative integer (a marker number, or 1 / 0 for yes / no).
+    Number(u64),
+    /// True / yes.
+    Yes,
+    /// False / no.
+    No,
+    /// Unconfirmed / unsure.
+    Unconfirmed,
+    /// Outdoor / outside.
+    Outdoor,
+}
+
+/// What `response` answers, or `None` when the answer cannot be read (no
+/// single value, a negative number, prose). Never fails on any text.
+pub fn read_answer(response: &str, cfg: &RewardConfig) -> Option<ReadAnswer> {
+    let structure = response::read_structure(response, &cfg.think_tag, &cfg.answer_tag);
+    match reading::read_value(structure.answer_text)? {
+        reading::Value::Number {
+            negative: false,
+            magnitude,
+        } => Some(ReadAnswer::Number(magnitude)),
+        reading::Value::Number { negative: true, .. } => None,
+        reading::Value::Yes => Some(ReadAnswer::Yes),
+        reading::Value::No => Some(ReadAnswer::No),
+        reading::Value::Unconfirmed => Some(ReadAnswer::Unconfirmed),
+        reading::Value::Outdoor => Some(ReadAnswer::Outdoor),
+    }
+}
+
 /// Parse `answer_json` (the dataset's `answer` string) and score `response`
 /// against it; the error is about the target, never about the response.
 pub fn score_json(response: &str, answer_json: &str, cfg: &RewardConfig) -> Result<Score, AnswerError> {

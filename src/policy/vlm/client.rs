@@ -1,0 +1,280 @@
+//! One HTTP client for all episodes: a bounded number of requests in flight,
+//! a timeout per request, retries with backoff on what a busy or restarting
+//! server answers (5xx, 429, timeouts, refused connections), and counters for
+//! the report. Episodes run on plain threads and block on `complete`; the
+//! client's own small tokio runtime does the I/O.
+
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::time::{Duration, Instant};
+
+use serde::Serialize;
+use serde_json::Value;
+
+use super::config::VlmConfig;
+
+/// Longest wait between two attempts.
+const MAX_BACKOFF: Duration = Duration::from_secs(8);
+
+/// A model's answer to one request.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Completion {
+    /// The assistant message's text.
+    pub text: String,
+    /// Tokens generated, from the response's `usage` when the server sends it.
+    pub completion_tokens: Option<u64>,
+}
+
+/// Why a request got no answer; every variant names the URL.
+#[derive(Debug, thiserror::Error)]
+pub enum VlmError {
+    #[error("{url}: HTTP {status} after {attempts} attempt(s): {body}")]
+    Status {
+        url: String,
+        status: u16,
+        attempts: u32,
+        body: String,
+    },
+    #[error("{url}: {cause} after {attempts} attempt(s)")]
+    Transport { url: String, cause: String, attempts: u32 },
+    #[error("{url}: the answer is not a chat completion: {detail}")]
+    Protocol { url: String, detail: String },
+}
+
+/// What the client did, for the run's report.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+pub struct VlmStats {
+    /// Decisions sent.
+    pub calls: u64,
+    /// Decisions that got no answer after every retry (counted unreadable).
+    pub failed: u64,
+    /// Attempts beyond the first.
+    pub retries: u64,
+    /// Answers whose text could not be read (failed ones included).
+    pub unreadable: u64,
+    /// Sum of `usage.completion_tokens` over the answers that had it, and how many did.
+    pub completion_tokens: u64,
+    pub answers_with_usage: u64,
+    /// Sum of answer lengths in characters.
+    pub answer_chars: u64,
+    /// Sum of the time from sending to the answer, milliseconds (answered calls).
+    pub latency_ms: u64,
+}
+
+#[derive(Default)]
+struct Counters {
+    calls: AtomicU64,
+    failed: AtomicU64,
+    retries: AtomicU64,
+    unreadable: AtomicU64,
+    completion_tokens: AtomicU64,
+    answers_with_usage: AtomicU64,
+    answer_chars: AtomicU64,
+    latency_ms: AtomicU64,
+}
+
+/// The client shared by every episode of a run.
+pub struct VlmClient {
+    config: VlmConfig,
+    url: String,
+    api_key: Option<String>,
+    http: reqwest::Client,
+    runtime: tokio::runtime::Runtime,
+    slots: tokio::sync::Semaphore,
+    counters: Counters,
+}
+
+/// How one attempt ended.
+enum Attempt {
+    Done(Completion),
+    /// Worth another try (the message says why).
+    Retry(VlmError),
+    Fail(VlmError),
+}
+
+impl VlmClient {
+    /// A client for `config` (checked first). The API key is read from the
+    /// environment variable the config names, once.
+    pub fn new(config: VlmConfig) -> anyhow::Result<VlmClient> {
+        config.validate()?;
+        let api_key = std::env::var(&config.api_key_env).ok().filter(|k| !k.is_empty());
+        let http = reqwest::Client::builder()
+            .timeout(Duration::from_secs_f64(config.timeout_s))
+            .build()?;
+        let runtime = tokio::runtime::Builder::new_multi_thread()
+            .worker_threads(1)
+            .thread_name("pigeon-vlm")
+            .enable_all()
+            .build()?;
+        Ok(VlmClient {
+            url: config.url(),
+            slots: tokio::sync::Semaphore::new(config.max_in_flight),
+            config,
+            api_key,
+            http,
+            runtime,
+            counters: Counters::default(),
+        })
+    }
+
+    pub fn config(&self) -> &VlmConfig {
+        &self.config
+    }
+
+    /// Send `body` and wait for the answer, retrying as the config says.
+    /// Called from episode threads (never from inside an async task).
+    pub fn complete(&self, body: &Value) -> Result<Completion, VlmError> {
+        self.counters.calls.fetch_add(1, Ordering::Relaxed);
+        let bytes = serde_json::to_vec(body).expect("a JSON value serializes");
+        let result = self.runtime.block_on(self.complete_async(bytes));
+        if result.is_err() {
+            self.counters.failed.fetch_add(1, Ordering::Relaxed);
+        }
+        result
+    }
+
+    /// Count an answer whose text could not be read.
+    pub fn count_unreadable(&self) {
+        self.counters.unreadable.fetch_add(1, Ordering::Relaxed);
+    }
+
+    /// The counters so far.
+    pub fn stats(&self) -> VlmStats {
+        let c = &self.counters;
+        let get = |a: &AtomicU64| a.load(Ordering::Relaxed);
+        VlmStats {
+            calls: get(&c.calls),
+            failed: get(&c.failed),
+            retries: get(&c.retries),
+            unreadable: get(&c.unreadable),
+            completion_tokens: get(&c.completion_tokens),
+            answers_with_usage: get(&c.answers_with_usage),
+            answer_chars: get(&c.answer_chars),
+            latency_ms: get(&c.latency_ms),
+        }
+    }
+
+    async fn complete_async(&self, body: Vec<u8>) -> Result<Completion, VlmError> {
+        let _slot = self.slots.acquire().await.expect("the semaphore is never closed");
+        let mut wait = Duration::from_millis(self.config.backoff_ms);
+        let mut attempts = 0;
+        loop {
+            attempts += 1;
+            let started = Instant::now();
+            match self.attempt(&body, attempts).await {
+                Attempt::Done(c) => {
+                    self.record_answer(&c, started.elapsed());
+                    return Ok(c);
+                }
+                Attempt::Fail(e) => return Err(e),
+                Attempt::Retry(e) if attempts > self.config.retries => return Err(e),
+                Attempt::Retry(e) => {
+                    tracing::debug!(error = %e, ?wait, "retrying the VLM request");
+                    self.counters.retries.fetch_add(1, Ordering::Relaxed);
+                    tokio::time::sleep(wait).await;
+                    wait = (wait * 2).min(MAX_BACKOFF);
+                }
+            }
+        }
+    }
+
+    async fn attempt(&self, body: &[u8], attempts: u32) -> Attempt {
+        let mut request = self
+            .http
+            .post(&self.url)
+            .header(reqwest::header::CONTENT_TYPE, "application/json")
+            .body(body.to_vec());
+        if let Some(key) = &self.api_key {
+            request = request.bearer_auth(key);
+        }
+        let url = || self.url.clone();
+        let response = match request.send().await {
+            Ok(r) => r,
+            Err(e) => {
+                return Attempt::Retry(VlmError::Transport {
+                    url: url(),
+                    cause: error_chain(&e),
+                    attempts,
+                });
+            }
+        };
+        let status = response.status();
+        let text = match response.text().await {
+            Ok(t) => t,
+            Err(e) => {
+                return Attempt::Retry(VlmError::Transport {
+                    url: url(),
+                    cause: error_chain(&e),
+                    attempts,
+                });
+            }
+        };
+        if !status.is_success() {
+            let e = VlmError::Status {
+                url: url(),
+                status: status.as_u16(),
+                attempts,
+                body: text.chars().take(300).collect(),
+            };
+            let busy = status.is_server_error() || status == reqwest::StatusCode::TOO_MANY_REQUESTS;
+            return if busy { Attempt::Retry(e) } else { Attempt::Fail(e) };
+        }
+        match parse_completion(&text) {
+            Ok(c) => Attempt::Done(c),
+            Err(detail) => Attempt::Fail(VlmError::Protocol { url: url(), detail }),
+        }
+    }
+
+    fn record_answer(&self, c: &Completion, latency: Duration) {
+        let c_ = &self.counters;
+        c_.answer_chars
+            .fetch_add(c.text.chars().count() as u64, Ordering::Relaxed);
+        c_.latency_ms.fetch_add(latency.as_millis() as u64, Ordering::Relaxed);
+        if let Some(t) = c.completion_tokens {
+            c_.completion_tokens.fetch_add(t, Ordering::Relaxed);
+            c_.answers_with_usage.fetch_add(1, Ordering::Relaxed);
+        }
+    }
+}
+
+/// The text of the first choice of a chat completion (a string, or a list
+/// of text parts as some servers send), and its token usage.
+pub fn parse_completion(body: &str) -> Result<Completion, String> {
+    let v: Value = serde_json::from_str(body).map_err(|e| format!("not JSON ({e})"))?;
+    let message = v
+        .get("choices")
+        .and_then(|c| c.get(0))
+        .and_then(|c| c.get("message"))
+        .ok_or("no `choices[0].message`")?;
+    let text = match message.get("content") {
+        Some(Value::String(s)) => s.clone(),
+        Some(Value::Array(parts)) => parts
+            .iter()
+            .filter_map(|p| p.get("text").and_then(Value::as_str))
+            .collect::<Vec<_>>()
+            .join(""),
+        // a refusal or an empty message is an answer that reads as nothing
+        Some(Value::Null) | None => String::new(),
+        Some(_) => return Err("`choices[0].message.content` is neither a string nor a list".into()),
+    };
+    let completion_tokens = v
+        .get("usage")
+        .and_then(|u| u.get("completion_tokens"))
+        .and_then(Value::as_u64);
+    Ok(Completion {
+        text,
+        completion_tokens,
+    })
+}
+
+/// An error and its causes on one line (reqwest hides the useful part, such
+/// as "connection refused", in its sources).
+fn error_chain(e: &dyn std::error::Error) -> String {
+    let mut out = e.to_string();
+    let mut source = e.source();
+    while let Some(s) = source {
+        out.push_str(": ");
+        out.push_str(&s.to_string());
+        source = s.source();
+    }
+    out
+}

@@ -1,0 +1,118 @@
+//! How to reach the served model: the `[vlm]` table of a TOML config, with
+//! command-line flags over it.
+
+use std::path::Path;
+
+use anyhow::{Context, Result, bail};
+use serde::{Deserialize, Serialize};
+
+/// Settings of the `vlm` policy. The defaults suit a local vLLM or SGLang
+/// server: greedy decoding (so a deterministic server gives the same
+/// episode twice), generous timeouts for a 7B model answering four images,
+/// and a few retries for a server that is restarting or shedding load.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct VlmConfig {
+    /// Base URL of the OpenAI-compatible server (`http://localhost:8000`);
+    /// requests go to `{endpoint}/v1/chat/completions` (a trailing `/v1` is
+    /// accepted too).
+    pub endpoint: String,
+    /// The served model name (vLLM's `--served-model-name`).
+    pub model: String,
+    /// Sampling temperature; 0 is greedy.
+    pub temperature: f32,
+    /// Most tokens the model may generate per decision.
+    pub max_tokens: u32,
+    /// Seconds one request may take before it is abandoned (and retried).
+    pub timeout_s: f64,
+    /// Retries after a 5xx, a 429, a timeout or a connection error; then the
+    /// decision counts as unreadable.
+    pub retries: u32,
+    /// Wait before the first retry, milliseconds; doubled each time, at most 8 s.
+    pub backoff_ms: u64,
+    /// Requests in flight at once across all episodes.
+    pub max_in_flight: usize,
+    /// Environment variable holding the API key, sent as a bearer token when set.
+    pub api_key_env: String,
+    /// JPEG quality of the images sent.
+    pub jpeg_quality: u8,
+}
+
+impl Default for VlmConfig {
+    fn default() -> Self {
+        VlmConfig {
+            endpoint: String::new(),
+            model: String::new(),
+            temperature: 0.0,
+            max_tokens: 1024,
+            timeout_s: 120.0,
+            retries: 4,
+            backoff_ms: 500,
+            max_in_flight: 8,
+            api_key_env: "OPENAI_API_KEY".to_string(),
+            jpeg_quality: 90,
+        }
+    }
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct File {
+    #[serde(default)]
+    vlm: VlmConfig,
+}
+
+impl VlmConfig {
+    /// The `[vlm]` table of `path` (other tables are an error, so a typo
+    /// does not pass silently).
+    pub fn from_toml_file(path: &Path) -> Result<VlmConfig> {
+        let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+        let file: File = toml::from_str(&text).with_context(|| format!("{}: not a vlm config", path.display()))?;
+        Ok(file.vlm)
+    }
+
+    /// The chat-completions URL.
+    pub fn url(&self) -> String {
+        let base = self.endpoint.trim_end_matches('/');
+        let base = base.strip_suffix("/v1").unwrap_or(base);
+        format!("{base}/v1/chat/completions")
+    }
+
+    /// Refuse settings that cannot work, naming the key.
+    pub fn validate(&self) -> Result<()> {
+        if self.endpoint.starts_with("https://") {
+            bail!(
+                "vlm `endpoint`: '{}': this build speaks plain http only (no TLS); reach the server over http on the cluster network or through a local proxy",
+                self.endpoint
+            );
+        }
+        if !self.endpoint.starts_with("http://") {
+            bail!(
+                "vlm `endpoint`: '{}' is not an http:// URL (give --endpoint)",
+                self.endpoint
+            );
+        }
+        if self.model.trim().is_empty() {
+            bail!("vlm `model`: empty (give --model, the served model name)");
+        }
+        if !(self.temperature.is_finite() && self.temperature >= 0.0) {
+            bail!("vlm `temperature`: {} is not a finite number >= 0", self.temperature);
+        }
+        if self.max_tokens == 0 {
+            bail!("vlm `max_tokens`: must be at least 1");
+        }
+        if !(self.timeout_s.is_finite() && self.timeout_s > 0.0) {
+            bail!(
+                "vlm `timeout_s`: {} is not a positive number of seconds",
+                self.timeout_s
+            );
+        }
+        if self.max_in_flight == 0 {
+            bail!("vlm `max_in_flight`: must be at least 1");
+        }
+        if !(1..=100).contains(&self.jpeg_quality) {
+            bail!("vlm `jpeg_quality`: {} is not in 1..=100", self.jpeg_quality);
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,114 @@
+//! `vlm`: a served vision-language model answers the agent's decisions
+//! through an OpenAI-compatible chat-completions endpoint (vLLM, SGLang),
+//! for checkpoint validation (SPEC §11). The agent and its prompts are the
+//! ones that made the training data; only who answers changes. The answer
+//! is read by the reward engine's own reader ([`crate::reward::read_answer`]),
+//! so a response counts here exactly as it scored in training.
+//!
+//! A reply that cannot be read, or a request that failed after its retries,
+//! is counted and answered as SPEC §11 says: marker 0 for selections,
+//! Unconfirmed for confirmations, no for the yes/no decisions.
+
+mod client;
+mod config;
+mod request;
+
+use std::sync::Arc;
+
+pub use client::{Completion, VlmClient, VlmError, VlmStats, parse_completion};
+pub use config::VlmConfig;
+pub use request::chat_body;
+
+use crate::agent::{Choice, Confirm, Decision, Policy, Reply, Task};
+use crate::reward::{ReadAnswer, RewardConfig, read_answer};
+
+/// The policy of one episode; all episodes share one [`VlmClient`].
+pub struct VlmPolicy {
+    client: Arc<VlmClient>,
+    reading: RewardConfig,
+}
+
+impl VlmPolicy {
+    pub fn new(client: Arc<VlmClient>) -> VlmPolicy {
+        VlmPolicy {
+            client,
+            reading: RewardConfig::default(),
+        }
+    }
+}
+
+impl Policy for VlmPolicy {
+    fn decide(&mut self, decision: &Decision) -> Reply {
+        let answered = chat_body(self.client.config(), decision)
+            .map_err(|e| e.to_string())
+            .and_then(|body| self.client.complete(&body).map_err(|e| e.to_string()));
+        match answered {
+            Ok(completion) => {
+                let read = read_answer(&completion.text, &self.reading);
+                let choice = choice_of(decision, read);
+                if choice.is_none() {
+                    self.client.count_unreadable();
+                }
+                Reply {
+                    unreadable: choice.is_none(),
+                    text: Some(completion.text),
+                    ..Reply::of(choice.unwrap_or_else(|| fallback(decision.task)))
+                }
+            }
+            Err(e) => {
+                tracing::warn!(
+                    step = decision.step,
+                    task = decision.task.as_str(),
+                    "no answer from the VLM: {e}"
+                );
+                self.client.count_unreadable();
+                Reply {
+                    unreadable: true,
+                    ..Reply::of(fallback(decision.task))
+                }
+            }
+        }
+    }
+}
+
+/// The choice `read` makes for `decision`, or `None` when it is no answer to
+/// that question: a marker that was not offered, a word for a selection, a
+/// number for a confirmation.
+pub fn choice_of(decision: &Decision, read: Option<ReadAnswer>) -> Option<Choice> {
+    let read = read?;
+    match decision.task {
+        Task::FrontierSelect | Task::StairSelect => match read {
+            ReadAnswer::Number(0) => Some(Choice::Select(0)),
+            ReadAnswer::Number(n) => decision
+                .candidates
+                .iter()
+                .find(|c| u64::from(c.marker) == n)
+                .map(|c| Choice::Select(c.marker)),
+            _ => None,
+        },
+        Task::ObjectConfirm => match read {
+            ReadAnswer::Yes => Some(Choice::Confirm(Confirm::True)),
+            ReadAnswer::No => Some(Choice::Confirm(Confirm::False)),
+            ReadAnswer::Unconfirmed => Some(Choice::Confirm(Confirm::Unconfirmed)),
+            ReadAnswer::Outdoor => Some(Choice::Confirm(Confirm::Outdoor)),
+            ReadAnswer::Number(_) => None,
+        },
+        Task::FloorSwitch | Task::StagnationBan => match read {
+            ReadAnswer::Yes | ReadAnswer::Number(1) => Some(Choice::YesNo(true)),
+            ReadAnswer::No | ReadAnswer::Number(0) => Some(Choice::YesNo(false)),
+            _ => None,
+        },
+    }
+}
+
+/// SPEC §11's answer for a decision that got no readable reply.
+pub fn fallback(task: Task) -> Choice {
+    match task {
+        Task::FrontierSelect | Task::StairSelect => Choice::Select(0),
+        Task::ObjectConfirm => Choice::Confirm(Confirm::Unconfirmed),
+        Task::FloorSwitch | Task::StagnationBan => Choice::YesNo(false),
+    }
+}
+
+#[cfg(test)]
+mod tests;

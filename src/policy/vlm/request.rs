@@ -1,0 +1,47 @@
+//! The chat-completions request of one decision: the prompt cut at its
+//! `<image>` tags, each image as a base64 JPEG data URL in its tag's place,
+//! so the model reads "View 1: [image]" exactly where the prompt says.
+
+use base64::Engine;
+use image::RgbImage;
+use serde_json::{Value, json};
+
+use super::config::VlmConfig;
+use crate::agent::Decision;
+use crate::agent::prompts::IMAGE_TAG;
+
+/// The request body for `decision`.
+pub fn chat_body(config: &VlmConfig, decision: &Decision) -> anyhow::Result<Value> {
+    let mut content = Vec::new();
+    let mut images = decision.images.iter();
+    let mut pieces = decision.prompt.split(IMAGE_TAG).peekable();
+    while let Some(text) = pieces.next() {
+        if !text.is_empty() {
+            content.push(json!({"type": "text", "text": text}));
+        }
+        if pieces.peek().is_some()
+            && let Some(img) = images.next()
+        {
+            content.push(image_part(img, config.jpeg_quality)?);
+        }
+    }
+    // the agent writes one tag per image; should a custom template not, the
+    // model still gets every image, after the text
+    for img in images {
+        content.push(image_part(img, config.jpeg_quality)?);
+    }
+    Ok(json!({
+        "model": config.model,
+        "messages": [{"role": "user", "content": content}],
+        "temperature": config.temperature,
+        "max_tokens": config.max_tokens,
+        "stream": false,
+    }))
+}
+
+fn image_part(img: &RgbImage, quality: u8) -> anyhow::Result<Value> {
+    let mut jpeg = Vec::with_capacity(64 * 1024);
+    image::codecs::jpeg::JpegEncoder::new_with_quality(&mut jpeg, quality).encode_image(img)?;
+    let data = base64::engine::general_purpose::STANDARD.encode(&jpeg);
+    Ok(json!({"type": "image_url", "image_url": {"url": format!("data:image/jpeg;base64,{data}")}}))
+}

@@ -1,0 +1,191 @@
+//! The request a decision becomes, and what an answer means for it.
+
+use base64::Engine;
+use image::RgbImage;
+
+use super::*;
+use crate::agent::{Candidate, ImageSource, PoiKind};
+use crate::scene::Category;
+
+fn decision(task: Task, markers: &[u32], images: usize) -> Decision {
+    let tags: Vec<String> = (1..=images).map(|k| format!("View {k}: <image>")).collect();
+    Decision {
+        task,
+        goal: Category::Bed,
+        step: 7,
+        images: (0..images)
+            .map(|k| RgbImage::from_pixel(8, 6, image::Rgb([40 * k as u8, 0, 0])))
+            .collect(),
+        sources: vec![ImageSource::Map; images],
+        prompt: format!("Find a bed. {} Which one?", tags.join(" ")),
+        candidates: markers
+            .iter()
+            .map(|&m| Candidate {
+                marker: m,
+                kind: PoiKind::Frontier,
+                point: [m as f32, 0.0],
+                floor_z: 0.0,
+                stair_direction: 0,
+            })
+            .collect(),
+        object_center: None,
+        floor_z: 0.0,
+        agent_point: [0.0, 0.0],
+    }
+}
+
+fn config() -> VlmConfig {
+    VlmConfig {
+        endpoint: "http://127.0.0.1:9/v1/".into(),
+        model: "qwen".into(),
+        ..VlmConfig::default()
+    }
+}
+
+#[test]
+fn images_go_where_the_prompt_has_its_tags_in_order() {
+    let d = decision(Task::FrontierSelect, &[1, 2], 3);
+    let body = chat_body(&config(), &d).unwrap();
+    assert_eq!(body["model"], "qwen");
+    assert_eq!(body["max_tokens"], 1024);
+    let content = body["messages"][0]["content"].as_array().unwrap();
+    let kinds: Vec<&str> = content.iter().map(|p| p["type"].as_str().unwrap()).collect();
+    assert_eq!(
+        kinds,
+        ["text", "image_url", "text", "image_url", "text", "image_url", "text"]
+    );
+    assert_eq!(content[0]["text"], "Find a bed. View 1: ");
+    assert_eq!(content[6]["text"], " Which one?");
+    // each image is the decision's own, in order: decode and compare a pixel
+    for (k, part) in content.iter().filter(|p| p["type"] == "image_url").enumerate() {
+        let url = part["image_url"]["url"].as_str().unwrap();
+        let b64 = url.strip_prefix("data:image/jpeg;base64,").expect("a JPEG data URL");
+        let bytes = base64::engine::general_purpose::STANDARD.decode(b64).unwrap();
+        let img = image::load_from_memory(&bytes).unwrap().to_rgb8();
+        assert_eq!(img.dimensions(), (8, 6));
+        let red = img.get_pixel(4, 3)[0] as i32;
+        assert!((red - 40 * k as i32).abs() <= 8, "image {k}: red {red}");
+    }
+    assert!(
+        !content
+            .iter()
+            .any(|p| p["text"].as_str().is_some_and(|t| t.contains("<image>")))
+    );
+}
+
+#[test]
+fn the_url_takes_a_base_with_or_without_v1() {
+    assert_eq!(config().url(), "http://127.0.0.1:9/v1/chat/completions");
+    let plain = VlmConfig {
+        endpoint: "http://h:8000".into(),
+        ..config()
+    };
+    assert_eq!(plain.url(), "http://h:8000/v1/chat/completions");
+}
+
+#[test]
+fn answers_mean_what_the_reward_engine_reads() {
+    let cfg = RewardConfig::default();
+    let read = |t: &str| read_answer(t, &cfg);
+    let sel = decision(Task::FrontierSelect, &[1, 2, 3], 1);
+    assert_eq!(
+        choice_of(&sel, read("<think>x</think><answer>2</answer>")),
+        Some(Choice::Select(2))
+    );
+    assert_eq!(
+        choice_of(&sel, read("<answer>Marker 3.</answer>")),
+        Some(Choice::Select(3))
+    );
+    assert_eq!(choice_of(&sel, read("<answer>0</answer>")), Some(Choice::Select(0)));
+    // a marker that was not offered, two numbers, a word: no answer
+    assert_eq!(choice_of(&sel, read("<answer>4</answer>")), None);
+    assert_eq!(choice_of(&sel, read("<answer>1 or 2</answer>")), None);
+    assert_eq!(choice_of(&sel, read("<answer>yes</answer>")), None);
+    let confirm = decision(Task::ObjectConfirm, &[1], 1);
+    assert_eq!(
+        choice_of(&confirm, read("<answer>True</answer>")),
+        Some(Choice::Confirm(Confirm::True))
+    );
+    assert_eq!(
+        choice_of(&confirm, read("<answer>outdoor</answer>")),
+        Some(Choice::Confirm(Confirm::Outdoor))
+    );
+    assert_eq!(choice_of(&confirm, read("<answer>1</answer>")), None);
+    let ban = decision(Task::StagnationBan, &[1, 2], 2);
+    assert_eq!(choice_of(&ban, read("<answer>1</answer>")), Some(Choice::YesNo(true)));
+    assert_eq!(choice_of(&ban, read("<answer>no</answer>")), Some(Choice::YesNo(false)));
+    assert_eq!(choice_of(&ban, read("<answer>-1</answer>")), None);
+}
+
+#[test]
+fn a_decision_without_an_answer_gets_specs_fallback() {
+    assert_eq!(fallback(Task::FrontierSelect), Choice::Select(0));
+    assert_eq!(fallback(Task::StairSelect), Choice::Select(0));
+    assert_eq!(fallback(Task::ObjectConfirm), Choice::Confirm(Confirm::Unconfirmed));
+    assert_eq!(fallback(Task::FloorSwitch), Choice::YesNo(false));
+    assert_eq!(fallback(Task::StagnationBan), Choice::YesNo(false));
+}
+
+#[test]
+fn completions_are_read_from_strings_parts_or_nothing() {
+    let c = parse_completion(
+        r#"{"choices":[{"message":{"role":"assistant","content":"<answer>1</answer>"}}],"usage":{"completion_tokens":5}}"#,
+    )
+    .unwrap();
+    assert_eq!(c.text, "<answer>1</answer>");
+    assert_eq!(c.completion_tokens, Some(5));
+    let parts = parse_completion(
+        r#"{"choices":[{"message":{"content":[{"type":"text","text":"a"},{"type":"text","text":"b"}]}}]}"#,
+    )
+    .unwrap();
+    assert_eq!((parts.text.as_str(), parts.completion_tokens), ("ab", None));
+    let empty = parse_completion(r#"{"choices":[{"message":{"content":null}}]}"#).unwrap();
+    assert_eq!(empty.text, "");
+    assert!(parse_completion("<html>").is_err());
+    assert!(parse_completion(r#"{"choices":[]}"#).is_err());
+}
+
+#[test]
+fn a_server_that_is_not_there_is_a_counted_unreadable_fallback_not_an_error() {
+    let client = Arc::new(
+        VlmClient::new(VlmConfig {
+            retries: 1,
+            backoff_ms: 1,
+            timeout_s: 2.0,
+            ..config()
+        })
+        .unwrap(),
+    );
+    let mut policy = VlmPolicy::new(client.clone());
+    let reply = policy.decide(&decision(Task::FrontierSelect, &[1, 2], 1));
+    assert_eq!(reply.choice, Choice::Select(0));
+    assert!(reply.unreadable);
+    let s = client.stats();
+    assert_eq!((s.calls, s.failed, s.retries, s.unreadable), (1, 1, 1, 1));
+}
+
+#[test]
+fn bad_settings_are_refused_by_name() {
+    let err = |c: VlmConfig| VlmClient::new(c).err().map(|e| e.to_string()).unwrap_or_default();
+    assert!(
+        err(VlmConfig {
+            model: String::new(),
+            ..config()
+        })
+        .contains("`model`")
+    );
+    assert!(
+        err(VlmConfig {
+            endpoint: "localhost:8000".into(),
+            ..config()
+        })
+        .contains("`endpoint`")
+    );
+    assert!(
+        err(VlmConfig {
+            max_in_flight: 0,
+            ..config()
+        })
+        .contains("`max_in_flight`")
+    );
+}
