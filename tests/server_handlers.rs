@@ -225,6 +225,31 @@ async fn server_bad_requests_are_4xx_naming_item_and_field() {
             StatusCode::BAD_REQUEST,
             ("invalid_field", Some(1), Some("query")),
         ),
+        // serde's struct-as-array form is not a request: objects only, on every route.
+        (
+            "/v1/reward",
+            json!(["<answer>1</answer>", gt]),
+            StatusCode::BAD_REQUEST,
+            ("invalid_field", None, None),
+        ),
+        (
+            "/v1/rewards",
+            json!({"items": [ok, ["r", gt]]}),
+            StatusCode::BAD_REQUEST,
+            ("invalid_field", Some(1), Some("items")),
+        ),
+        (
+            "/v1/rewards",
+            json!([[["r", gt]], null]),
+            StatusCode::BAD_REQUEST,
+            ("invalid_field", None, None),
+        ),
+        (
+            "/get_reward",
+            json!([["a"], [], [gt]]),
+            StatusCode::BAD_REQUEST,
+            ("invalid_field", None, None),
+        ),
     ];
     for (path, body, status, want) in cases {
         let (got_status, got) = post(&app, path, &body).await;
@@ -232,6 +257,10 @@ async fn server_bad_requests_are_4xx_naming_item_and_field() {
         assert_eq!(error_of(&got), want, "{path} {body}: {got}");
         assert!(!got["message"].as_str().unwrap().is_empty());
     }
+    // The item that is not an object is named, and the message says what is expected.
+    let (_, got) = post(&app, "/v1/rewards", &json!({"items": [["r", "gt"]]})).await;
+    assert_eq!(error_of(&got), ("invalid_field", Some(0), Some("items")), "{got}");
+    assert!(got["message"].as_str().unwrap().contains("object"), "{got}");
     let (status, got) = call(&app, "/v1/rewards", Some("application/json"), "{\"items\": [").await;
     assert_eq!(
         (status, error_of(&got)),

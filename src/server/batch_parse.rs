@@ -1,10 +1,13 @@
-//! Parsing `POST /v1/rewards` bodies. The scanner of `batch_scan` reads
-//! the common shape first, leaving escaped strings undecoded (see
-//! `json_string`); when it gives up, serde_json parses the body here, with
-//! responses that contain escapes decoded into one shared arena instead of
-//! one heap string each (a malloc and a free saved per item). Any body both
-//! refuse is parsed again by the derived `BatchRequest` to produce the error
-//! naming the item and field.
+//! Parsing `POST /v1/rewards` and `POST /v1/reward` bodies: one grammar.
+//! The scanner of `batch_scan` reads the common shape of a batch first,
+//! leaving escaped strings undecoded (see `json_string`); when it gives up,
+//! serde_json parses the body here with hand-written seeds, responses that
+//! contain escapes decoded into one shared arena instead of one heap string
+//! each (a malloc and a free saved per item). A body they refuse is read
+//! again by the same seeds under `serde_path_to_error` for the error naming
+//! the item and field, so the serde path and the error parser cannot
+//! disagree; the single route reads its body with the batch's item seed.
+//! Objects only: serde's struct-as-array form is refused everywhere.
 
 use std::fmt;
 use std::ops::Range;
@@ -12,6 +15,8 @@ use std::ops::Range;
 use serde::de::{self, DeserializeSeed, Deserializer, IgnoredAny, MapAccess, SeqAccess, Visitor};
 
 use super::batch_scan::scan_batch;
+use super::body::parse_seed;
+use super::error::ApiError;
 use super::json_string::{Escaped, JsonStr};
 use super::raw_answer::RawAnswer;
 
@@ -83,58 +88,65 @@ impl<'a> ParsedBatch<'a> {
     }
 }
 
-/// Parse a batch body, or `None` when it is not a well-formed batch (the
-/// caller then reports the error with the derived parser).
-pub fn parse_batch(bytes: &[u8]) -> Option<ParsedBatch<'_>> {
+/// Parse a batch body: the scanner first, then the serde path, which
+/// decides, and names the item and field of its error.
+pub fn parse_batch(bytes: &[u8]) -> Result<ParsedBatch<'_>, ApiError> {
     // The scanner borrows everything from the body; only serde needs the arena.
     let mut batch = ParsedBatch::default();
     if scan_batch(bytes, &mut batch).is_some() {
-        return Some(batch);
+        return Ok(batch);
     }
     // The scanner was not sure: serde decides, from scratch.
-    batch.items.clear();
-    batch.config = None;
-    batch.arena = take_arena(bytes.len());
-    parse_with_serde(bytes, batch)
+    parse_with_serde(bytes)
 }
 
-/// The serde path alone, into an empty `batch`.
-fn parse_with_serde<'a>(bytes: &'a [u8], mut batch: ParsedBatch<'a>) -> Option<ParsedBatch<'a>> {
-    let mut de = serde_json::Deserializer::from_slice(bytes);
-    BatchSeed { out: &mut batch }.deserialize(&mut de).ok()?;
-    de.end().ok()?;
-    Some(batch)
+/// A `POST /v1/reward` body: one item, read by the same item grammar as a
+/// batch's, plus an optional `config`; returned as a batch of one.
+pub fn parse_single(bytes: &[u8]) -> Result<ParsedBatch<'_>, ApiError> {
+    parse_seed(bytes, || SingleSeed { reserve: bytes.len() }, &[])
 }
 
-struct BatchSeed<'o, 'a> {
-    out: &'o mut ParsedBatch<'a>,
+/// The serde path alone. It is also the error parser: the same seeds run
+/// again under `serde_path_to_error`, so what it accepts and what has no
+/// error are one grammar with one depth budget.
+fn parse_with_serde(bytes: &[u8]) -> Result<ParsedBatch<'_>, ApiError> {
+    parse_seed(bytes, || BatchSeed { reserve: bytes.len() }, &["items"])
 }
 
-impl<'de: 'a, 'a> DeserializeSeed<'de> for BatchSeed<'_, 'a> {
-    type Value = ();
-    fn deserialize<D: Deserializer<'de>>(self, d: D) -> Result<(), D::Error> {
+/// A whole batch, into a batch whose arena has room for `reserve` bytes.
+#[derive(Clone, Copy)]
+struct BatchSeed {
+    reserve: usize,
+}
+
+impl<'de> DeserializeSeed<'de> for BatchSeed {
+    type Value = ParsedBatch<'de>;
+    fn deserialize<D: Deserializer<'de>>(self, d: D) -> Result<ParsedBatch<'de>, D::Error> {
         d.deserialize_map(self)
     }
 }
 
-impl<'de: 'a, 'a> Visitor<'de> for BatchSeed<'_, 'a> {
-    type Value = ();
+impl<'de> Visitor<'de> for BatchSeed {
+    type Value = ParsedBatch<'de>;
     fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
-        f.write_str("a batch object")
+        f.write_str("a batch object {items, config?}")
     }
-    fn visit_map<M: MapAccess<'de>>(self, mut map: M) -> Result<(), M::Error> {
+    fn visit_map<M: MapAccess<'de>>(self, mut map: M) -> Result<ParsedBatch<'de>, M::Error> {
+        let mut out = ParsedBatch::default();
+        out.arena = take_arena(self.reserve);
         let (mut items, mut config) = (false, false);
         while let Some(key) = map.next_key::<std::borrow::Cow<'de, str>>()? {
             match key.as_ref() {
                 "items" if !items => {
                     items = true;
-                    map.next_value_seed(ItemsSeed { out: &mut *self.out })?;
+                    map.next_value_seed(ItemsSeed { out: &mut out })?;
                 }
                 "config" if !config => {
                     config = true;
-                    self.out.config = map.next_value()?;
+                    out.config = map.next_value()?;
                 }
-                "items" | "config" => return Err(de::Error::custom("duplicate field")),
+                "items" => return Err(de::Error::duplicate_field("items")),
+                "config" => return Err(de::Error::duplicate_field("config")),
                 _ => {
                     map.next_value::<IgnoredAny>()?;
                 }
@@ -143,7 +155,28 @@ impl<'de: 'a, 'a> Visitor<'de> for BatchSeed<'_, 'a> {
         if !items {
             return Err(de::Error::missing_field("items"));
         }
-        Ok(())
+        Ok(out)
+    }
+}
+
+/// A single request: one item and its config.
+#[derive(Clone, Copy)]
+struct SingleSeed {
+    reserve: usize,
+}
+
+impl<'de> DeserializeSeed<'de> for SingleSeed {
+    type Value = ParsedBatch<'de>;
+    fn deserialize<D: Deserializer<'de>>(self, d: D) -> Result<ParsedBatch<'de>, D::Error> {
+        let mut out = ParsedBatch::default();
+        out.arena = take_arena(self.reserve);
+        let item = ItemSeed {
+            arena: &mut out.arena,
+            config: Some(&mut out.config),
+        }
+        .deserialize(d)?;
+        out.items.push(item);
+        Ok(out)
     }
 }
 
@@ -169,6 +202,7 @@ impl<'de: 'a, 'a> Visitor<'de> for ItemsSeed<'_, 'a> {
         }
         while let Some(item) = seq.next_element_seed(ItemSeed {
             arena: &mut self.out.arena,
+            config: None,
         })? {
             self.out.items.push(item);
         }
@@ -176,8 +210,11 @@ impl<'de: 'a, 'a> Visitor<'de> for ItemsSeed<'_, 'a> {
     }
 }
 
+/// One item object. With `config` (a single request), its `config` key is
+/// read there; in a batch it is one more ignored key.
 struct ItemSeed<'o> {
     arena: &'o mut String,
+    config: Option<&'o mut Option<serde_json::Value>>,
 }
 
 impl<'de> DeserializeSeed<'de> for ItemSeed<'_> {
@@ -190,20 +227,32 @@ impl<'de> DeserializeSeed<'de> for ItemSeed<'_> {
 impl<'de> Visitor<'de> for ItemSeed<'_> {
     type Value = ParsedItem<'de>;
     fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
-        f.write_str("an item object")
+        match self.config {
+            Some(_) => f.write_str("a request object {response, ground_truth, config?}"),
+            None => f.write_str("an item object {response, ground_truth}"),
+        }
     }
-    fn visit_map<M: MapAccess<'de>>(self, mut map: M) -> Result<ParsedItem<'de>, M::Error> {
+    fn visit_map<M: MapAccess<'de>>(mut self, mut map: M) -> Result<ParsedItem<'de>, M::Error> {
         let mut response = None;
         let mut ground_truth = None;
+        let mut config_seen = false;
         while let Some(key) = map.next_key::<std::borrow::Cow<'de, str>>()? {
-            match key.as_ref() {
-                "response" if response.is_none() => {
+            match (key.as_ref(), &mut self.config) {
+                ("response", _) if response.is_none() => {
                     response = Some(map.next_value_seed(TextSeed {
                         arena: &mut *self.arena,
                     })?);
                 }
-                "ground_truth" if ground_truth.is_none() => ground_truth = Some(map.next_value::<RawAnswer<'de>>()?),
-                "response" | "ground_truth" => return Err(de::Error::custom("duplicate field")),
+                ("ground_truth", _) if ground_truth.is_none() => {
+                    ground_truth = Some(map.next_value::<RawAnswer<'de>>()?);
+                }
+                ("config", Some(config)) if !config_seen => {
+                    config_seen = true;
+                    **config = map.next_value()?;
+                }
+                ("response", _) => return Err(de::Error::duplicate_field("response")),
+                ("ground_truth", _) => return Err(de::Error::duplicate_field("ground_truth")),
+                ("config", Some(_)) => return Err(de::Error::duplicate_field("config")),
                 _ => {
                     map.next_value::<IgnoredAny>()?;
                 }
@@ -271,7 +320,7 @@ mod tests {
             br#"{"items": []} x"#,
             br#"[]"#,
         ] {
-            assert!(parse_batch(body).is_none(), "{}", String::from_utf8_lossy(body));
+            assert!(parse_batch(body).is_err(), "{}", String::from_utf8_lossy(body));
         }
     }
 
@@ -333,12 +382,12 @@ mod tests {
             let mut b = ParsedBatch::default();
             scan_batch(body, &mut b).map(|()| (flat(&b), b.config.clone()))
         };
-        let serde = parse_with_serde(body, ParsedBatch::default()).map(|b| (flat(&b), b.config.clone()));
+        let serde = parse_with_serde(body).ok().map(|b| (flat(&b), b.config.clone()));
         let accepted = scanned.is_some();
         if let Some(scanned) = scanned {
             assert_eq!(Some(scanned), serde, "{text}");
         }
-        let both = parse_batch(body).map(|b| (flat(&b), b.config.clone()));
+        let both = parse_batch(body).ok().map(|b| (flat(&b), b.config.clone()));
         assert_eq!(both, serde, "{text}");
         // Cut in two at every place that looks like an item's start (large
         // bodies are): whatever the halves accept is what serde accepts.
@@ -351,6 +400,90 @@ mod tests {
             }
         }
         accepted
+    }
+
+    /// What the error parser (the seeds under `serde_path_to_error`, run
+    /// on their own) says of a body: `None` when it finds no error.
+    fn error_parser(body: &[u8]) -> Option<ApiError> {
+        let seed = BatchSeed { reserve: body.len() };
+        crate::server::body::tracked(body, seed, &["items"]).err()
+    }
+
+    /// `k` nested arrays, and `k` nested objects.
+    fn arrays(k: usize) -> String {
+        format!("{}{}", "[".repeat(k), "]".repeat(k))
+    }
+    fn objects(k: usize) -> String {
+        format!("{}{{}}{}", "{\"a\":".repeat(k - 1), "}".repeat(k - 1))
+    }
+
+    #[test]
+    fn every_path_gives_the_same_answer_near_the_depth_limit() {
+        const ITEM: &str = r#"{"response": "r\n", "ground_truth": "g"}"#;
+        // (where, whether the value there counts against the limit, the body
+        // with its deepest point at depth `d`, the top-level object being depth 1).
+        type Body = fn(usize) -> String;
+        let places: [(&str, bool, Body); 8] = [
+            ("config", true, |d| {
+                format!(r#"{{"items": [{ITEM}], "config": {}}}"#, arrays(d - 1))
+            }),
+            ("config first", true, |d| {
+                format!(r#"{{"config": {}, "items": [{ITEM}]}}"#, arrays(d - 1))
+            }),
+            ("config key", true, |d| {
+                format!(
+                    r#"{{"items": [{ITEM}], "config": {{"format_weight": {}}}}}"#,
+                    arrays(d - 2)
+                )
+            }),
+            ("object ground truth", true, |d| {
+                format!(
+                    r#"{{"items": [{ITEM}, {{"response": "r", "ground_truth": {}}}]}}"#,
+                    objects(d - 3)
+                )
+            }),
+            ("object ground truth first", true, |d| {
+                format!(
+                    r#"{{"items": [{{"ground_truth": {}, "response": "r"}}]}}"#,
+                    objects(d - 3)
+                )
+            }),
+            // Skipped values are skipped without recursion, at any depth, by every path.
+            ("array ground truth", false, |d| {
+                format!(
+                    r#"{{"items": [{{"response": "r", "ground_truth": {}}}]}}"#,
+                    arrays(d - 3)
+                )
+            }),
+            ("other item key", false, |d| {
+                format!(
+                    r#"{{"items": [{{"response": "r", "x": {}, "ground_truth": "g"}}]}}"#,
+                    arrays(d - 3)
+                )
+            }),
+            ("other top-level key", false, |d| {
+                format!(r#"{{"x": {}, "items": [{ITEM}]}}"#, objects(d - 1))
+            }),
+        ];
+        for (place, counts, body) in places {
+            for d in 120..=130 {
+                let body = body(d).into_bytes();
+                let what = format!("{place} at depth {d}");
+                let serde = parse_with_serde(&body).ok().map(|b| flat(&b));
+                let mut scanned = ParsedBatch::default();
+                if scan_batch(&body, &mut scanned).is_some() {
+                    assert_eq!(Some(flat(&scanned)), serde, "scanner, {what}");
+                }
+                assert_eq!(parse_batch(&body).ok().map(|b| flat(&b)), serde, "parse_batch, {what}");
+                let error = error_parser(&body);
+                assert_eq!(error.is_none(), serde.is_some(), "error parser, {what}: {error:?}");
+                // The limit is serde_json's: 127 levels in all.
+                assert_eq!(serde.is_some(), !counts || d <= 127, "serde path, {what}");
+                if let Some(error) = error {
+                    assert_eq!(error.code, crate::server::ErrorCode::InvalidJson, "{what}: {error:?}");
+                }
+            }
+        }
     }
 
     /// Random JSON string contents, heavy in what the scanner must get
@@ -486,7 +619,7 @@ mod tests {
                 .unwrap();
             let mut halves = ParsedBatch::default();
             assert!(scan_halves(text, at, &mut halves).is_some());
-            let serde = parse_with_serde(&body, ParsedBatch::default()).unwrap();
+            let serde = parse_with_serde(&body).unwrap();
             assert_eq!(flat(&halves), flat(&serde));
             assert_eq!(halves.config, serde.config);
             assert_eq!(flat(&parse_batch(&body).unwrap()), flat(&serde));

@@ -1,12 +1,16 @@
 //! A hand-written scanner for the common shape of a `POST /v1/rewards` body,
 //! tried before the serde path in `batch_parse`. It finds string ends and
 //! escapes with SIMD bitmasks and checks escapes without decoding them
-//! (`json_string`), where serde_json steps through every string byte by byte
-//! and copies it. Whatever it is not sure of (an escaped key, a lone
-//! surrogate, a control character, a duplicate key, anything malformed)
-//! makes it give up with `None`, and the serde path parses the body again
-//! and decides; so a body it accepts is one the serde path accepts, with
-//! the same items.
+//! (`json_string`), so that a response's escapes are decoded later, on the
+//! scoring worker, and a 2,560-item body's 3.6 MB are not copied on the one
+//! thread that reads it; large bodies are scanned in two halves at once.
+//! (serde_json's own string scan also skips plain bytes a word at a time;
+//! what it cannot do is leave a string undecoded and still checked.)
+//! Whatever it is not sure of (an escaped key, a lone surrogate, a control
+//! character, a duplicate key, a value nested deeper than
+//! [`MAX_VALUE_NESTING`], anything malformed) makes it give up with `None`,
+//! and the serde path parses the body again and decides; so a body it
+//! accepts is one the serde path accepts, with the same items.
 
 use std::borrow::Cow;
 
@@ -19,6 +23,40 @@ use super::raw_answer::RawAnswer;
 
 /// Bodies at least this large are scanned in two halves at once.
 const SPLIT_MIN_BYTES: usize = 1 << 20;
+
+/// The deepest a value the scanner hands to serde_json may nest. That
+/// deserializer starts with a fresh depth budget (128 levels), while in the
+/// serde path the same value sits one to three levels deep in the body and
+/// has less left: without a bound the scanner would accept a body the serde
+/// path refuses. Deeper values go to the serde path, which decides with the
+/// one budget; real requests nest three or four levels.
+const MAX_VALUE_NESTING: usize = 16;
+
+/// How many levels of arrays and objects the JSON value `b` (valid) nests.
+fn nesting(b: &[u8]) -> usize {
+    let (mut depth, mut deepest, mut in_string, mut escaped) = (0usize, 0, false, false);
+    for &c in b {
+        if in_string {
+            match c {
+                _ if escaped => escaped = false,
+                b'\\' => escaped = true,
+                b'"' => in_string = false,
+                _ => {}
+            }
+            continue;
+        }
+        match c {
+            b'"' => in_string = true,
+            b'[' | b'{' => {
+                depth += 1;
+                deepest = deepest.max(depth);
+            }
+            b']' | b'}' => depth = depth.saturating_sub(1),
+            _ => {}
+        }
+    }
+    deepest
+}
 
 /// Fill `out` (empty) from `b`, or `None` to let serde decide.
 pub fn scan_batch<'a>(b: &'a [u8], out: &mut ParsedBatch<'a>) -> Option<()> {
@@ -203,11 +241,16 @@ impl<'a> Scanner<'a> {
         Some(key)
     }
 
-    /// Any other value, by serde_json from here to the value's end.
+    /// Any other value, by serde_json from here to the value's end; `None`
+    /// (serde decides) if it nests more than [`MAX_VALUE_NESTING`] levels.
     fn value<T: Deserialize<'a>>(&mut self) -> Option<T> {
         let mut stream = serde_json::Deserializer::from_slice(&self.b[self.pos..]).into_iter::<T>();
         let value = stream.next()?.ok()?;
-        self.pos += stream.byte_offset();
+        let end = self.pos + stream.byte_offset();
+        if nesting(&self.b[self.pos..end]) > MAX_VALUE_NESTING {
+            return None;
+        }
+        self.pos = end;
         Some(value)
     }
 

@@ -10,8 +10,10 @@ use axum::RequestExt;
 use axum::extract::{FromRequest, Request};
 use axum::http::{StatusCode, header};
 use http_body_util::BodyExt;
+use std::marker::PhantomData;
+
 use serde::Deserialize;
-use serde::de::DeserializeOwned;
+use serde::de::{self, DeserializeOwned, DeserializeSeed, Deserializer, MapAccess, Visitor};
 
 use super::error::{ApiError, ErrorCode};
 
@@ -147,15 +149,55 @@ fn is_json_content_type(value: Option<&axum::http::HeaderValue>) -> bool {
     mime == "application/json" || (mime.starts_with("application/") && mime.ends_with("+json"))
 }
 
-/// Parse `bytes` as `T`; on failure, an error naming the item and the field.
+/// Parse `bytes` as `T`, a JSON object; on failure, an error naming the
+/// item and the field.
 ///
 /// `list_fields` are the top-level arrays whose index is an "item" (e.g.
 /// `items`, `query`, `labels`): an error inside `items[3].response` reports
 /// item 3, field `response`; an error in `labels[2]` reports item 2, field `labels`.
+///
+/// The body must be an object: serde's derived structs also take the
+/// struct-as-array form (`["text", {...}]`), which no client means to send
+/// and which the batch scanner does not read, so every route refuses it.
 pub fn parse<'a, T: Deserialize<'a>>(bytes: &'a [u8], list_fields: &[&str]) -> Result<T, ApiError> {
-    match serde_json::from_slice::<T>(bytes) {
+    parse_seed(bytes, || ObjectSeed(PhantomData), list_fields)
+}
+
+/// Parse `bytes` with the seed `make` gives, checking that nothing but
+/// whitespace follows the value; on failure, run a fresh seed again with
+/// the path tracked, for the error naming the item and field. The tracked
+/// run reads the same grammar with the same serde_json depth budget, so it
+/// fails exactly where the first run failed.
+pub fn parse_seed<'a, S: DeserializeSeed<'a>>(
+    bytes: &'a [u8],
+    make: impl Fn() -> S,
+    list_fields: &[&str],
+) -> Result<S::Value, ApiError> {
+    let mut de = serde_json::Deserializer::from_slice(bytes);
+    match make().deserialize(&mut de).and_then(|value| de.end().map(|()| value)) {
         Ok(value) => Ok(value),
-        Err(_) => Err(locate_error::<T>(bytes, list_fields)),
+        Err(_) => Err(locate_error(bytes, make(), list_fields)),
+    }
+}
+
+/// Deserializes `T` from a JSON object only (`deserialize_map`), never from
+/// serde_json's struct-as-array form.
+struct ObjectSeed<T>(PhantomData<T>);
+
+impl<'de, T: Deserialize<'de>> DeserializeSeed<'de> for ObjectSeed<T> {
+    type Value = T;
+    fn deserialize<D: Deserializer<'de>>(self, d: D) -> Result<T, D::Error> {
+        d.deserialize_map(self)
+    }
+}
+
+impl<'de, T: Deserialize<'de>> Visitor<'de> for ObjectSeed<T> {
+    type Value = T;
+    fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+        f.write_str("a JSON object")
+    }
+    fn visit_map<M: MapAccess<'de>>(self, map: M) -> Result<T, M::Error> {
+        T::deserialize(de::value::MapAccessDeserializer::new(map))
     }
 }
 
@@ -175,18 +217,31 @@ pub fn parse_value<T: DeserializeOwned>(value: serde_json::Value, prefix: &str) 
     })
 }
 
-fn locate_error<'a, T: Deserialize<'a>>(bytes: &'a [u8], list_fields: &[&str]) -> ApiError {
+fn locate_error<'a, S: DeserializeSeed<'a>>(bytes: &'a [u8], seed: S, list_fields: &[&str]) -> ApiError {
+    match tracked(bytes, seed, list_fields) {
+        Err(api) => api,
+        // Unreachable: the untracked parse failed on the same bytes.
+        Ok(()) => ApiError::bad_request(ErrorCode::InvalidJson, "invalid JSON"),
+    }
+}
+
+/// Parse `bytes` with `seed` under `serde_path_to_error`: nothing, or the
+/// error naming the item and field.
+pub(crate) fn tracked<'a, S: DeserializeSeed<'a>>(
+    bytes: &'a [u8],
+    seed: S,
+    list_fields: &[&str],
+) -> Result<(), ApiError> {
     let mut de = serde_json::Deserializer::from_slice(bytes);
-    let err = match serde_path_to_error::deserialize::<_, T>(&mut de) {
+    let mut track = serde_path_to_error::Track::new();
+    let parsed = seed.deserialize(serde_path_to_error::Deserializer::new(&mut de, &mut track));
+    let err = match parsed {
         Ok(_) => {
-            // The fast path failed but the tracked parse passed: only possible
-            // for trailing characters, which `from_slice` rejects after the value.
-            return match de.end() {
-                Err(e) => ApiError::bad_request(ErrorCode::InvalidJson, format!("invalid JSON: {e}")),
-                Ok(()) => ApiError::bad_request(ErrorCode::InvalidJson, "invalid JSON"),
-            };
+            return de
+                .end()
+                .map_err(|e| ApiError::bad_request(ErrorCode::InvalidJson, format!("invalid JSON: {e}")));
         }
-        Err(err) => err,
+        Err(err) => serde_path_to_error::Error::new(track.path(), err),
     };
     let segments: Vec<String> = err
         .path()
@@ -207,7 +262,7 @@ fn locate_error<'a, T: Deserialize<'a>>(bytes: &'a [u8], list_fields: &[&str]) -
     };
     let mut api = ApiError::bad_request(code, message.clone());
     if code == ErrorCode::InvalidJson {
-        return api;
+        return Err(api);
     }
     // Split the path into (item index, field inside the item).
     let mut rest: &[String] = &segments;
@@ -219,11 +274,7 @@ fn locate_error<'a, T: Deserialize<'a>>(bytes: &'a [u8], list_fields: &[&str]) -
             .and_then(|s| s.parse().ok())
     {
         api = api.at_item(i);
-        rest = if tail.is_empty() && list != "items" {
-            std::slice::from_ref(list)
-        } else {
-            tail
-        };
+        rest = tail;
     }
     let mut field = join_path(rest);
     if let Some(missing) = missing_field_name(&message) {
@@ -233,10 +284,18 @@ fn locate_error<'a, T: Deserialize<'a>>(bytes: &'a [u8], list_fields: &[&str]) -
             format!("{field}.{missing}")
         };
     }
+    // The item itself is wrong (`labels[2]` a number, `items[0]` an
+    // array): the field is the list that holds it.
+    if field.is_empty()
+        && api.item.is_some()
+        && let Some(list) = segments.first()
+    {
+        field.clone_from(list);
+    }
     if !field.is_empty() {
         api = api.at_field(field);
     }
-    api
+    Err(api)
 }
 
 fn join_path(segments: &[String]) -> String {
