@@ -113,7 +113,7 @@ impl Judge {
     pub fn distance_to(&self, category: Category, point: [f32; 2], floor_z: f32) -> Option<f32> {
         let (floor, index, extra) = self.cell(point, floor_z)?;
         let field = self.shared.truth.distance_field(category);
-        field.cell(floor, index).map(|d| d + extra)
+        field.at_snapped(floor, point, index, extra)
     }
 
     /// Can a goal cell of the goal category be reached from `point` without

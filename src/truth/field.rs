@@ -95,6 +95,20 @@ impl DistanceField {
         self.cell(floor, self.geometry.index_of(p)?)
     }
 
+    /// The distance at plan point `p` given its snap to cell `index`
+    /// (`extra` metres away): interpolated where `p` is on the navigable
+    /// area, else the snapped cell's value plus the snap. The one reading
+    /// every caller uses, so the labeller, the oracle, the metrics and
+    /// `pigeon scene distance` agree to the bit.
+    pub fn at_snapped(&self, floor: usize, p: [f32; 2], index: usize, extra: f32) -> Option<f32> {
+        if extra == 0.0
+            && let Some(d) = self.interpolated(floor, p)
+        {
+            return Some(d);
+        }
+        self.cell(floor, index).map(|d| d + extra)
+    }
+
     /// Metres at plan point `p` on `floor`, interpolated bilinearly between
     /// the centres of the four cells round it; `None` unless all four are
     /// reached. A cell's value holds at its centre only (up to 3.5 cm off

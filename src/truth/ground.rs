@@ -211,12 +211,7 @@ impl GroundTruth {
     pub fn distance_to(&self, category: Category, floor: usize, p: [f32; 2]) -> Option<f32> {
         let field = self.distance_field(category);
         let (index, extra) = self.snap(floor, p)?;
-        if extra == 0.0
-            && let Some(d) = field.interpolated(floor, p)
-        {
-            return Some(d);
-        }
-        field.cell(floor, index).map(|d| d + extra)
+        field.at_snapped(floor, p, index, extra)
     }
 
     /// Floor of the instance of `category` nearest (geodesically) to the point.
