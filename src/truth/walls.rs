@@ -6,6 +6,7 @@
 //! bumps into, at their real size rather than at the cells a footprint
 //! happens to cover.
 
+use crate::scene::geometry::point_segment_distance;
 use crate::scene::{OpeningKind, Wall};
 
 /// Two wall ends closer than this (metres) to the other wall's centre line
@@ -101,24 +102,12 @@ impl WallPiece {
     }
 }
 
-/// Distance from `p` to the segment `a`-`b`.
-fn to_segment(p: [f32; 2], a: [f32; 2], b: [f32; 2]) -> f32 {
-    let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
-    let len2 = dx * dx + dy * dy;
-    let t = if len2 > 0.0 {
-        (((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / len2).clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
-    ((p[0] - a[0] - t * dx).powi(2) + (p[1] - a[1] - t * dy).powi(2)).sqrt()
-}
-
 /// Does wall `i`'s end point `p` meet another wall?
 fn joined(walls: &[Wall], i: usize, p: [f32; 2]) -> bool {
     walls
         .iter()
         .enumerate()
-        .any(|(j, w)| j != i && w.length() > 1e-6 && to_segment(p, w.a, w.b) <= JOIN_TOLERANCE)
+        .any(|(j, w)| j != i && w.length() > 1e-6 && point_segment_distance(p, w.a, w.b) <= JOIN_TOLERANCE)
 }
 
 /// The solid pieces of a floor's walls. A wall is its centre-line segment
