@@ -225,13 +225,16 @@ impl VlmClient {
     }
 
     fn record_answer(&self, c: &Completion, latency: Duration) {
-        let c_ = &self.counters;
-        c_.answer_chars
+        let counters = &self.counters;
+        counters
+            .answer_chars
             .fetch_add(c.text.chars().count() as u64, Ordering::Relaxed);
-        c_.latency_ms.fetch_add(latency.as_millis() as u64, Ordering::Relaxed);
+        counters
+            .latency_ms
+            .fetch_add(latency.as_millis() as u64, Ordering::Relaxed);
         if let Some(t) = c.completion_tokens {
-            c_.completion_tokens.fetch_add(t, Ordering::Relaxed);
-            c_.answers_with_usage.fetch_add(1, Ordering::Relaxed);
+            counters.completion_tokens.fetch_add(t, Ordering::Relaxed);
+            counters.answers_with_usage.fetch_add(1, Ordering::Relaxed);
         }
     }
 }
