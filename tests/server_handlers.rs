@@ -329,36 +329,25 @@ async fn server_body_over_the_limit_is_413_in_the_error_shape() {
 
 #[tokio::test]
 async fn server_admission_queues_then_refuses_with_retry_after() {
-    use axum::routing::get;
     let admission = server::Admission::new(1, 1, 7);
-    let app: Router = Router::new()
-        .route(
-            "/slow",
-            get(|| async {
-                tokio::time::sleep(Duration::from_millis(300)).await;
-                "done"
-            }),
-        )
-        .route_layer(axum::middleware::from_fn_with_state(
-            admission,
-            server::admission::admit,
-        ));
-    let send = |app: Router| async move {
-        app.oneshot(Request::get("/slow").body(Body::empty()).unwrap())
-            .await
-            .unwrap()
-    };
-    let first = tokio::spawn(send(app.clone()));
+    let first = admission.enter().await.unwrap();
+    let queued = tokio::spawn({
+        let admission = admission.clone();
+        async move { admission.enter().await.map(|_slot| ()) }
+    });
     tokio::time::sleep(Duration::from_millis(50)).await;
-    let queued = tokio::spawn(send(app.clone()));
-    tokio::time::sleep(Duration::from_millis(50)).await;
-    let refused = send(app.clone()).await;
+    assert_eq!(admission.queued(), 1);
+    assert!(admission.is_full());
+    let refused = admission.enter().await.unwrap_err();
+    let refused = axum::response::IntoResponse::into_response(refused);
     assert_eq!(refused.status(), StatusCode::SERVICE_UNAVAILABLE);
     assert_eq!(refused.headers()[header::RETRY_AFTER], "7");
     let body: Value = serde_json::from_slice(&to_bytes(refused.into_body(), 4096).await.unwrap()).unwrap();
     assert_eq!(body["code"], "overloaded");
-    assert_eq!(first.await.unwrap().status(), StatusCode::OK);
-    assert_eq!(queued.await.unwrap().status(), StatusCode::OK);
+    drop(first);
+    queued.await.unwrap().unwrap();
+    assert_eq!(admission.queued(), 0);
+    assert!(!admission.is_full());
 }
 
 #[tokio::test]

@@ -6,19 +6,20 @@
 //! with hundreds to thousands in flight at once; refusing them would turn a
 //! short burst into retries and failed steps. The queue bound keeps memory
 //! bounded when a trainer misbehaves.
+//!
+//! A request asks for its slot only once its body is in (`body.rs`): a
+//! client that stops sending half-way holds its connection until the body
+//! deadline, never a slot, so stalled uploaders cannot stall the trainers.
 
 use std::sync::Arc;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
-use axum::extract::{Request, State};
 use axum::http::StatusCode;
-use axum::middleware::Next;
-use axum::response::{IntoResponse, Response};
-use tokio::sync::Semaphore;
+use tokio::sync::{OwnedSemaphorePermit, Semaphore};
 
 use super::error::{ApiError, ErrorCode};
 
-/// Shared admission state, cloned into the middleware.
+/// Shared admission state, used by the scoring routes' body extractor.
 #[derive(Debug, Clone)]
 pub struct Admission {
     permits: Arc<Semaphore>,
@@ -39,6 +40,11 @@ impl Admission {
             max_queued,
             retry_after_secs,
         }
+    }
+
+    /// `Retry-After` seconds of a 503.
+    pub fn retry_after_secs(&self) -> u64 {
+        self.retry_after_secs
     }
 
     /// Requests currently waiting for a slot.
@@ -63,43 +69,47 @@ impl Drop for WaitingGuard<'_> {
     }
 }
 
-/// Keeps the in-flight gauge right even if the handler's future is dropped.
-struct InFlightGuard;
+/// A request's slot: held while it is parsed and scored, given back (and
+/// the in-flight gauge lowered) when dropped, even if the handler's future is.
+#[derive(Debug)]
+pub struct Slot {
+    _permit: OwnedSemaphorePermit,
+}
 
-impl Drop for InFlightGuard {
+impl Drop for Slot {
     fn drop(&mut self) {
         metrics::gauge!(IN_FLIGHT).decrement(1.0);
     }
 }
 
-/// The middleware: run `next` once a slot is free, or answer 503.
-pub async fn admit(State(adm): State<Admission>, req: Request, next: Next) -> Response {
-    let permit = match adm.permits.clone().try_acquire_owned() {
-        Ok(permit) => permit,
-        Err(_) => {
-            if adm.waiting.fetch_add(1, Ordering::Relaxed) >= adm.max_queued {
-                adm.waiting.fetch_sub(1, Ordering::Relaxed);
-                return ApiError::overloaded(adm.retry_after_secs).into_response();
-            }
-            metrics::gauge!(QUEUED).increment(1.0);
-            let _waiting = WaitingGuard(&adm.waiting);
-            match adm.permits.clone().acquire_owned().await {
-                Ok(permit) => permit,
-                Err(_) => {
-                    return ApiError::new(
+impl Admission {
+    /// Whether the queue is full now: a request may be refused before its
+    /// body is read (it would be refused after).
+    pub fn is_full(&self) -> bool {
+        self.permits.available_permits() == 0 && self.waiting.load(Ordering::Relaxed) >= self.max_queued
+    }
+
+    /// A slot, at once or after waiting in the queue; 503 when the queue is full.
+    pub async fn enter(&self) -> Result<Slot, ApiError> {
+        let permit = match self.permits.clone().try_acquire_owned() {
+            Ok(permit) => permit,
+            Err(_) => {
+                if self.waiting.fetch_add(1, Ordering::Relaxed) >= self.max_queued {
+                    self.waiting.fetch_sub(1, Ordering::Relaxed);
+                    return Err(ApiError::overloaded(self.retry_after_secs));
+                }
+                metrics::gauge!(QUEUED).increment(1.0);
+                let _waiting = WaitingGuard(&self.waiting);
+                self.permits.clone().acquire_owned().await.map_err(|_| {
+                    ApiError::new(
                         StatusCode::SERVICE_UNAVAILABLE,
                         ErrorCode::Overloaded,
                         "server is shutting down",
                     )
-                    .into_response();
-                }
+                })?
             }
-        }
-    };
-    metrics::gauge!(IN_FLIGHT).increment(1.0);
-    let in_flight = InFlightGuard;
-    let response = next.run(req).await;
-    drop(in_flight);
-    drop(permit);
-    response
+        };
+        metrics::gauge!(IN_FLIGHT).increment(1.0);
+        Ok(Slot { _permit: permit })
+    }
 }

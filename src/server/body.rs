@@ -6,25 +6,32 @@
 //! `serde_json` parse; only a failing body is parsed a second time with
 //! `serde_path_to_error` to find the item index and field of the error.
 
+use std::marker::PhantomData;
+use std::sync::Arc;
+
 use axum::RequestExt;
 use axum::extract::{FromRequest, Request};
 use axum::http::{StatusCode, header};
 use http_body_util::BodyExt;
-use std::marker::PhantomData;
 
 use serde::Deserialize;
 use serde::de::{self, DeserializeOwned, DeserializeSeed, Deserializer, MapAccess, Visitor};
 
+use super::admission::Slot;
+use super::deadlines::{BODIES_INCOMPLETE, Deadlines, count_timeout};
 use super::error::{ApiError, ErrorCode};
+use super::state::AppState;
 
-/// The raw bytes of a request whose Content-Type is JSON, within the body limit.
+/// The raw bytes of a request whose Content-Type is JSON, within the body
+/// limit and the body deadline, and the admission slot the request took
+/// once its body was in (hold it until the answer is ready).
 #[derive(Debug)]
-pub struct JsonBytes(pub PooledBody);
+pub struct JsonBytes(pub PooledBody, pub Slot);
 
-impl<S: Send + Sync> FromRequest<S> for JsonBytes {
+impl FromRequest<Arc<AppState>> for JsonBytes {
     type Rejection = ApiError;
 
-    async fn from_request(req: Request, _state: &S) -> Result<Self, ApiError> {
+    async fn from_request(req: Request, app: &Arc<AppState>) -> Result<Self, ApiError> {
         if !is_json_content_type(req.headers().get(header::CONTENT_TYPE)) {
             return Err(ApiError::new(
                 StatusCode::UNSUPPORTED_MEDIA_TYPE,
@@ -32,26 +39,73 @@ impl<S: Send + Sync> FromRequest<S> for JsonBytes {
                 "expected Content-Type: application/json",
             ));
         }
+        // Refused now rather than after the upload, when it would be refused too.
+        if app.admission.is_full() {
+            return Err(ApiError::overloaded(app.admission.retry_after_secs()));
+        }
         let declared = req
             .headers()
             .get(header::CONTENT_LENGTH)
             .and_then(|v| v.to_str().ok())
-            .and_then(|v| v.parse::<usize>().ok())
-            .unwrap_or(0);
+            .and_then(|v| v.parse::<usize>().ok());
         // The DefaultBodyLimit layer's limit, enforced by the body itself.
-        let mut body = req.into_limited_body();
-        let mut buffer = PooledBody::with_capacity(declared);
-        while let Some(frame) = body.frame().await {
-            let frame = frame.map_err(|e| body_error(&e))?;
-            if let Ok(data) = frame.into_data() {
-                buffer.bytes.extend_from_slice(&data);
-            }
-        }
-        Ok(JsonBytes(buffer))
+        let body = req.into_limited_body();
+        let buffer = read_before_deadline(body, declared, &app.deadlines).await?;
+        let slot = app.admission.enter().await?;
+        Ok(JsonBytes(buffer, slot))
     }
 }
 
-/// A failed body read: 413 when the body limit was hit, else 400.
+/// Read `body` into a pooled buffer, within its deadline: the whole body
+/// within `Deadlines::body_allowance` of its declared length (of what has
+/// arrived, without one), and no gap between two pieces longer than the
+/// floor. Past either, 408 and the connection is closed.
+async fn read_before_deadline(
+    mut body: axum::body::Body,
+    declared: Option<usize>,
+    deadlines: &Deadlines,
+) -> Result<PooledBody, ApiError> {
+    let started = tokio::time::Instant::now();
+    let mut buffer = PooledBody::with_capacity(declared.unwrap_or(0));
+    let mut deadline = started + deadlines.body_allowance(declared.unwrap_or(0));
+    loop {
+        let gap = tokio::time::Instant::now() + deadlines.body;
+        let next = match tokio::time::timeout_at(deadline.min(gap), body.frame()).await {
+            Ok(next) => next,
+            Err(_) => {
+                count_timeout("body");
+                let mut error = ApiError::new(
+                    StatusCode::REQUEST_TIMEOUT,
+                    ErrorCode::RequestTimeout,
+                    format!(
+                        "the request body did not arrive in time ({} of {} bytes after {:.1} s; the server allows {:.0} s plus 1 s per {} bytes, and {:.0} s without data)",
+                        buffer.bytes.len(),
+                        declared.map_or_else(|| "?".to_string(), |n| n.to_string()),
+                        started.elapsed().as_secs_f64(),
+                        deadlines.body.as_secs_f64(),
+                        deadlines.min_upload_bytes_per_sec,
+                        deadlines.body.as_secs_f64(),
+                    ),
+                );
+                error.close = true;
+                return Err(error);
+            }
+        };
+        let Some(frame) = next else {
+            return Ok(buffer);
+        };
+        let frame = frame.map_err(|e| body_error(&e))?;
+        if let Ok(data) = frame.into_data() {
+            buffer.bytes.extend_from_slice(&data);
+            if declared.is_none() {
+                deadline = started + deadlines.body_allowance(buffer.bytes.len());
+            }
+        }
+    }
+}
+
+/// A failed body read: 413 when the body limit was hit, else 400 (the
+/// client went away mid-body; counted, though nobody reads the answer).
 fn body_error(error: &axum::Error) -> ApiError {
     let mut source: Option<&(dyn std::error::Error + 'static)> = Some(error);
     while let Some(e) = source {
@@ -64,6 +118,7 @@ fn body_error(error: &axum::Error) -> ApiError {
         }
         source = e.source();
     }
+    metrics::counter!(BODIES_INCOMPLETE).increment(1);
     ApiError::bad_request(
         ErrorCode::InvalidJson,
         format!("could not read the request body: {error}"),

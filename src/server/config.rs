@@ -57,6 +57,30 @@ pub struct Limits {
     /// async workers, with the items spread over all cores (rayon); smaller
     /// ones are scored inline, which is faster for them.
     pub parallel_min_bytes: usize,
+    /// Seconds a client may take to send a request's line and headers: from
+    /// accepting the connection (its first request) or from the request's
+    /// first byte (later ones). Past it the connection is closed.
+    pub header_timeout_secs: f64,
+    /// Seconds a keep-alive connection may sit between requests, and a
+    /// client may take to read an answer. Longer than the 15 s after which
+    /// aiohttp drops its own idle connections, so the server does not close
+    /// one just as the client reuses it.
+    pub idle_timeout_secs: f64,
+    /// Every request body gets this many seconds on top of its length over
+    /// `min_upload_bytes_per_sec`, and no gap between two of its pieces may
+    /// be longer; past either, 408 and the connection is closed.
+    pub body_timeout_secs: f64,
+    /// The slowest upload the body deadline allows for (bytes per second):
+    /// a body of N bytes may take `body_timeout_secs + N / min_upload_bytes_per_sec`.
+    pub min_upload_bytes_per_sec: u64,
+    /// Connections open at once; beyond it a new connection is answered 503
+    /// and closed.
+    pub max_connections: usize,
+    /// Connections open at once from one client address (a trainer's node).
+    pub max_connections_per_client: usize,
+    /// Name of an environment variable holding a bearer token: when set,
+    /// every route but `/healthz` needs `Authorization: Bearer <token>`.
+    pub token_env: Option<String>,
 }
 
 impl Default for Limits {
@@ -69,6 +93,42 @@ impl Default for Limits {
             retry_after_secs: 1,
             shutdown_grace_secs: 30,
             parallel_min_bytes: 64 * 1024,
+            header_timeout_secs: 10.0,
+            idle_timeout_secs: 60.0,
+            body_timeout_secs: 10.0,
+            min_upload_bytes_per_sec: 64 * 1024,
+            max_connections: 4096,
+            max_connections_per_client: 2048,
+            token_env: None,
+        }
+    }
+}
+
+/// The longest timeout accepted (a day): beyond it a typo is likelier than intent.
+const MAX_TIMEOUT_SECS: f64 = 86_400.0;
+
+impl Limits {
+    /// The bearer token every route but `/healthz` requires: the value of
+    /// the environment variable `token_env` names, or none without one.
+    /// An unset or empty variable is an error naming it, never "no token".
+    pub fn token(&self) -> anyhow::Result<Option<super::auth::Token>> {
+        let Some(var) = &self.token_env else {
+            return Ok(None);
+        };
+        match std::env::var(var) {
+            Ok(value) if !value.trim().is_empty() => Ok(Some(super::auth::Token::new(value.trim()))),
+            Ok(_) => anyhow::bail!("the token variable {var} (token_env / --token-env) is empty"),
+            Err(_) => anyhow::bail!("the token variable {var} (token_env / --token-env) is not set"),
+        }
+    }
+
+    /// The per-connection deadlines of these limits.
+    pub fn deadlines(&self) -> super::deadlines::Deadlines {
+        super::deadlines::Deadlines {
+            header: std::time::Duration::from_secs_f64(self.header_timeout_secs),
+            idle: std::time::Duration::from_secs_f64(self.idle_timeout_secs),
+            body: std::time::Duration::from_secs_f64(self.body_timeout_secs),
+            min_upload_bytes_per_sec: self.min_upload_bytes_per_sec,
         }
     }
 }
@@ -114,6 +174,24 @@ impl ServerConfig {
         if limits.max_in_flight == 0 {
             anyhow::bail!("[server] max_in_flight must be positive");
         }
+        for (key, secs) in [
+            ("header_timeout_secs", limits.header_timeout_secs),
+            ("idle_timeout_secs", limits.idle_timeout_secs),
+            ("body_timeout_secs", limits.body_timeout_secs),
+        ] {
+            if !(secs.is_finite() && secs > 0.0 && secs <= MAX_TIMEOUT_SECS) {
+                anyhow::bail!("[server] {key} must be a number of seconds in (0, {MAX_TIMEOUT_SECS}], not {secs}");
+            }
+        }
+        if limits.min_upload_bytes_per_sec == 0 {
+            anyhow::bail!("[server] min_upload_bytes_per_sec must be positive");
+        }
+        if limits.max_connections == 0 || limits.max_connections_per_client == 0 {
+            anyhow::bail!("[server] max_connections and max_connections_per_client must be positive");
+        }
+        if limits.token_env.as_deref().is_some_and(str::is_empty) {
+            anyhow::bail!("[server] token_env must name an environment variable");
+        }
         if self.openrlhf.assistant_headers.iter().all(|h| h.is_empty()) {
             anyhow::bail!("[openrlhf] assistant_headers needs at least one non-empty header");
         }
@@ -151,6 +229,35 @@ mod tests {
     fn bad_reward_value_names_the_key() {
         let err = ServerConfig::from_toml("[reward]\nformat_weight = 2.0\n").unwrap_err();
         assert!(format!("{err:#}").contains("format_weight"), "{err:#}");
+    }
+
+    #[test]
+    fn bad_timeouts_and_limits_name_the_key() {
+        for (text, key) in [
+            ("[server]\nheader_timeout_secs = 0\n", "header_timeout_secs"),
+            ("[server]\nidle_timeout_secs = -1.0\n", "idle_timeout_secs"),
+            ("[server]\nbody_timeout_secs = 1e9\n", "body_timeout_secs"),
+            ("[server]\nmin_upload_bytes_per_sec = 0\n", "min_upload_bytes_per_sec"),
+            ("[server]\nmax_connections = 0\n", "max_connections"),
+            ("[server]\ntoken_env = \"\"\n", "token_env"),
+        ] {
+            let err = ServerConfig::from_toml(text).unwrap_err();
+            assert!(format!("{err:#}").contains(key), "{text}: {err:#}");
+        }
+        let c = ServerConfig::from_toml("[server]\nheader_timeout_secs = 0.5\nidle_timeout_secs = 2\n").unwrap();
+        assert_eq!(c.server.deadlines().header, std::time::Duration::from_millis(500));
+        assert_eq!(c.server.deadlines().idle, std::time::Duration::from_secs(2));
+    }
+
+    #[test]
+    fn a_token_variable_that_is_not_set_is_an_error_naming_it() {
+        let limits = Limits {
+            token_env: Some("PIGEON_TEST_TOKEN_THAT_IS_NEVER_SET".into()),
+            ..Limits::default()
+        };
+        let err = limits.token().unwrap_err();
+        assert!(err.to_string().contains("PIGEON_TEST_TOKEN_THAT_IS_NEVER_SET"), "{err}");
+        assert!(Limits::default().token().unwrap().is_none());
     }
 
     #[test]

@@ -28,6 +28,10 @@ pub enum ErrorCode {
     UnsupportedMediaType,
     /// The body exceeds the configured limit.
     PayloadTooLarge,
+    /// The body did not arrive within its deadline (408; the connection is closed).
+    RequestTimeout,
+    /// A token is configured and the request has not got it (401).
+    Unauthorized,
     /// The server's queue is full; retry after the `Retry-After` seconds.
     Overloaded,
     /// No such route.
@@ -45,6 +49,9 @@ pub struct ApiError {
     pub status: StatusCode,
     #[serde(skip)]
     pub retry_after_secs: Option<u64>,
+    /// Close the connection after this answer (`Connection: close`).
+    #[serde(skip)]
+    pub close: bool,
     pub code: ErrorCode,
     pub message: String,
     /// Index of the offending item in the request's list, if any.
@@ -59,6 +66,7 @@ impl ApiError {
         Self {
             status,
             retry_after_secs: None,
+            close: false,
             code,
             message: message.into(),
             item: None,
@@ -118,6 +126,9 @@ impl IntoResponse for ApiError {
         headers.insert(header::CONTENT_TYPE, HeaderValue::from_static("application/json"));
         if let Some(secs) = self.retry_after_secs {
             headers.insert(header::RETRY_AFTER, HeaderValue::from(secs));
+        }
+        if self.close {
+            headers.insert(header::CONNECTION, HeaderValue::from_static("close"));
         }
         resp
     }

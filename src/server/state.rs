@@ -1,5 +1,5 @@
 //! What every handler shares: the reward config, the chat template, the
-//! per-task totals and the metrics handle.
+//! per-task totals, the metrics handle, the admission slots and the body deadline.
 
 use std::borrow::Cow;
 
@@ -8,9 +8,11 @@ use std::sync::Arc;
 use metrics_exporter_prometheus::PrometheusHandle;
 use tokio::sync::Semaphore;
 
+use super::admission::Admission;
 use super::body::parse_value;
 use super::chat_template::ChatTemplate;
 use super::config::ServerConfig;
+use super::deadlines::Deadlines;
 use super::error::{ApiError, ErrorCode};
 use super::telemetry::TaskTotals;
 use crate::reward::RewardConfig;
@@ -43,6 +45,10 @@ pub struct AppState {
     pub large_body_gate: Arc<Semaphore>,
     pub totals: TaskTotals,
     pub prometheus: PrometheusHandle,
+    /// Slots of the scoring routes, taken once a body is in.
+    pub admission: Admission,
+    /// The body deadline (and the connection deadlines, kept elsewhere).
+    pub deadlines: Deadlines,
 }
 
 impl AppState {
@@ -56,6 +62,12 @@ impl AppState {
             large_body_gate: Arc::new(Semaphore::new(LARGE_BODIES_AT_ONCE)),
             totals: TaskTotals::default(),
             prometheus,
+            admission: Admission::new(
+                config.server.max_in_flight,
+                config.server.max_queued,
+                config.server.retry_after_secs,
+            ),
+            deadlines: config.server.deadlines(),
         })
     }
 

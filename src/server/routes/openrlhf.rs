@@ -53,7 +53,10 @@ pub struct ExtraLogs {
 }
 
 /// Score OpenRLHF queries.
-pub async fn get_reward(State(app): State<Arc<AppState>>, JsonBytes(body): JsonBytes) -> Result<Response, ApiError> {
+pub async fn get_reward(
+    State(app): State<Arc<AppState>>,
+    JsonBytes(body, _slot): JsonBytes,
+) -> Result<Response, ApiError> {
     run_sized(app, body, |app, bytes, mut turn| {
         let request: GetRewardRequest = parse(bytes, &["query", "prompts", "labels"])?;
         let n = request.query.len();

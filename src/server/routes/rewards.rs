@@ -22,7 +22,10 @@ pub struct BatchResponse {
 }
 
 /// Score a batch.
-pub async fn rewards(State(app): State<Arc<AppState>>, JsonBytes(body): JsonBytes) -> Result<Response, ApiError> {
+pub async fn rewards(
+    State(app): State<Arc<AppState>>,
+    JsonBytes(body, _slot): JsonBytes,
+) -> Result<Response, ApiError> {
     run_sized(app, body, |app, bytes, mut turn| {
         let batch = parse_batch(bytes)?;
         let config = app.request_config(batch.config.as_ref())?;
@@ -49,7 +52,7 @@ pub async fn rewards(State(app): State<Arc<AppState>>, JsonBytes(body): JsonByte
 }
 
 /// Score one item.
-pub async fn reward(State(app): State<Arc<AppState>>, JsonBytes(body): JsonBytes) -> Result<Response, ApiError> {
+pub async fn reward(State(app): State<Arc<AppState>>, JsonBytes(body, _slot): JsonBytes) -> Result<Response, ApiError> {
     run_sized(app, body, |app, bytes, _turn| {
         let request = parse_single(bytes)?;
         let config = app.request_config(request.config.as_ref())?;
