@@ -8,7 +8,7 @@
 mod sim_env {
     use std::sync::Arc;
 
-    use pigeon::agent::{Command, Label};
+    use pigeon::agent::{Colour, Command, Label};
     use pigeon::scene::Scene;
     use pigeon::scene::procedural::{ProceduralConfig, generate};
     use pigeon::sim::episode::Episode;
@@ -84,17 +84,24 @@ mod sim_env {
         let h = house(2);
         let mut env = env(&h);
         let camera = Camera::default();
-        let mut raw = Renderer::new(&camera);
+        let sensor = camera.sensor();
+        assert_eq!((sensor.width, sensor.height), (320, 240));
+        let mut raw = Renderer::new(&sensor);
+        let mut full = Renderer::new(&camera);
         let ep = &h.episodes[0];
-        let n = (camera.width * camera.height) as usize;
+        let n = (sensor.width * sensor.height) as usize;
         let mut zeros = 0usize;
         let mut readings = 0usize;
         let obs = env.reset(ep).unwrap();
-        assert_eq!(obs.rgb.len(), n * 3);
         assert_eq!(obs.depth.len(), n);
         let k = obs.intrinsics;
-        assert_eq!((k.width, k.height, k.depth_min, k.depth_max), (640, 480, 0.5, 5.0));
-        assert!((k.fx - camera.focal_px()).abs() < 1e-3 && k.fx == k.fy);
+        assert_eq!((k.width, k.height, k.depth_min, k.depth_max), (320, 240, 0.5, 5.0));
+        assert!((k.fx - sensor.focal_px()).abs() < 1e-3 && k.fx == k.fy);
+        // the colour image is full size, drawn on request, same field of view
+        let kc = obs.rgb.intrinsics();
+        assert!(matches!(obs.rgb, Colour::OnRequest(_)));
+        assert_eq!((kc.width, kc.height), (640, 480));
+        assert_eq!((kc.fx, kc.cx, kc.cy), (2.0 * k.fx, 2.0 * k.cx, 2.0 * k.cy));
         for (step, cmd) in std::iter::once(None)
             .chain(commands().into_iter().map(Some))
             .enumerate()
@@ -109,8 +116,8 @@ mod sim_env {
             assert_eq!((obs.pose.yaw, obs.pose.pitch), (pose.yaw, pose.pitch));
             assert_eq!(env.trajectory().len(), step + 1);
             assert_eq!(*env.trajectory().last().unwrap(), pose);
-            // depth: the raw render where in range, 0 elsewhere
-            let frame = raw.render(&h.mesh, &pose, Layers::ALL);
+            // depth: the raw render at the sensor size where in range, 0 elsewhere
+            let frame = raw.render(&h.mesh, &pose, Layers::SENSORS);
             for (i, (&d, &r)) in obs.depth.iter().zip(frame.depth).enumerate() {
                 if (0.5..=5.0).contains(&r) {
                     assert_eq!(d, r, "step {step} pixel {i}");
@@ -120,24 +127,55 @@ mod sim_env {
                     zeros += 1;
                 }
             }
-            assert_eq!(obs.rgb, frame.rgb, "step {step}");
-            // detections are of objects in view (or stairs), masks inside the image
+            // detections are of objects in view (or stairs), masks inside the sensor image
             for det in obs.detections {
                 assert!((0.0..=1.0).contains(&det.confidence));
-                assert!(det.mask.x0 + det.mask.width <= 640 && det.mask.y0 + det.mask.height <= 480);
+                assert!(det.mask.x0 + det.mask.width <= 320 && det.mask.y0 + det.mask.height <= 240);
                 if let Label::Object(_) = det.label
                     && det.confidence > 0.5
                 {
                     let on_objects = det
                         .mask
                         .pixels()
-                        .filter(|&(x, y)| frame.instance[(y * 640 + x) as usize] != 0)
+                        .filter(|&(x, y)| frame.instance[(y * 320 + x) as usize] != 0)
                         .count();
                     assert_eq!(on_objects as u32, det.mask.area());
                 }
             }
+            // the colour view drawn on request is the full-size render of the
+            // pose, to the byte (every few steps: it is the slow part)
+            if step % 10 == 0 {
+                let colour = full.render(&h.mesh, &pose, Layers::ALL);
+                assert_eq!(obs.rgb.pixels(&obs.pose), colour.rgb, "step {step}");
+            }
         }
         assert!(zeros > 0 && readings > 0, "{zeros} zeros, {readings} readings");
+    }
+
+    #[test]
+    fn sim_env_full_size_sensors_when_not_downscaled() {
+        let h = house(2);
+        let config = EnvConfig {
+            camera: Camera {
+                sensor_downscale: 1,
+                ..Camera::default()
+            },
+            ..EnvConfig::default()
+        };
+        let mut env = Env::new(h.scene.clone(), h.truth.clone(), h.mesh.clone(), &config).unwrap();
+        let obs = env.reset(&h.episodes[0]).unwrap();
+        assert_eq!((obs.intrinsics.width, obs.intrinsics.height), (640, 480));
+        assert_eq!(obs.depth.len(), 640 * 480);
+        assert_eq!(obs.rgb.intrinsics(), obs.intrinsics);
+        let bad = EnvConfig {
+            camera: Camera {
+                sensor_downscale: 3,
+                ..Camera::default()
+            },
+            ..EnvConfig::default()
+        };
+        let err = Env::new(h.scene.clone(), h.truth.clone(), h.mesh.clone(), &bad).unwrap_err();
+        assert!(err.to_string().contains("sensor_downscale"), "{err}");
     }
 
     #[test]

@@ -54,7 +54,10 @@ pub struct AgentConfig {
     /// houses have low tables and beds, so lower.
     pub min_obstacle_height: f32,
     pub max_obstacle_height: f32,
-    /// Depth pixels used per map update: every `depth_stride`-th column and row.
+    /// Depth pixels used per map update: every `depth_stride`-th column and
+    /// row. The default, 2, takes 160 x 120 samples from the simulator's
+    /// 320 x 240 depth image; a robot with 640 x 480 depth would use 4 for
+    /// the same density.
     pub depth_stride: u32,
     /// Frontier clusters smaller than this many cells are ignored (noise).
     pub min_frontier_cells: usize,
@@ -98,7 +101,7 @@ impl Default for AgentConfig {
             agent_radius: 0.18,
             min_obstacle_height: 0.15,
             max_obstacle_height: 0.88,
-            depth_stride: 4,
+            depth_stride: 2,
             min_frontier_cells: 8,
             max_views: 4,
             marker_edge_margin: 24.0,

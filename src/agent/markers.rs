@@ -310,7 +310,7 @@ pub fn choose_views_for_markers(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::agent::observation::Observation;
+    use crate::agent::observation::{Colour, Observation};
 
     fn k() -> Intrinsics {
         Intrinsics::from_hfov(640, 480, 79.0, 0.5, 5.0)
@@ -431,7 +431,10 @@ mod tests {
         let rgb = vec![90u8; 64 * 48 * 3];
         let depth = vec![0.0f32; 64 * 48];
         let obs = Observation {
-            rgb: &rgb,
+            rgb: Colour::Pixels {
+                rgb: &rgb,
+                intrinsics: k,
+            },
             depth: &depth,
             pose: p,
             intrinsics: k,

@@ -11,7 +11,7 @@ use std::sync::Arc;
 
 use image::RgbImage;
 
-use super::observation::{CameraPose, Intrinsics, Observation};
+use super::observation::{CameraPose, Colour, ColourSource, Intrinsics, Observation};
 use crate::grid::GridGeometry;
 
 /// Views (and objects) within this many metres of height of the asked floor
@@ -28,14 +28,23 @@ pub const MAX_RAYS: usize = 400;
 pub struct View {
     pub step: u32,
     pub pose: CameraPose,
+    /// Intrinsics of the view's colour image (what markers are drawn on).
     pub intrinsics: Intrinsics,
     /// The agent's floor level estimate when the view was captured.
     pub level_z: f32,
-    /// `width * height * 3` bytes, row-major, top row first; shared, so
-    /// handing a view to a decision copies nothing.
-    pub rgb: Arc<[u8]>,
+    pub pixels: ViewPixels,
     pub width: u32,
     pub height: u32,
+}
+
+/// A view's colour image as kept: the pixels, or the source that draws them.
+#[derive(Debug, Clone)]
+pub enum ViewPixels {
+    /// `width * height * 3` bytes, row-major, top row first; shared, so
+    /// handing a view to a decision copies nothing.
+    Stored(Arc<[u8]>),
+    /// Drawn from the view's pose when the image is asked for.
+    OnRequest(Arc<dyn ColourSource>),
 }
 
 impl View {
@@ -46,7 +55,11 @@ impl View {
 
     /// The image as an owned picture, ready to draw markers on.
     pub fn image(&self) -> RgbImage {
-        RgbImage::from_raw(self.width, self.height, self.rgb.to_vec())
+        let raw = match &self.pixels {
+            ViewPixels::Stored(rgb) => rgb.to_vec(),
+            ViewPixels::OnRequest(source) => source.render(&self.pose),
+        };
+        RgbImage::from_raw(self.width, self.height, raw)
             .expect("a view's buffer is width * height * 3 bytes (checked when recorded)")
     }
 
@@ -87,24 +100,33 @@ impl Memory {
     }
 
     /// Keep this step's image and pose; returns the view's index. Costs one
-    /// copy of the RGB buffer (0.92 MB at 640 x 480).
+    /// copy of the RGB buffer (0.92 MB at 640 x 480) when the observation
+    /// holds pixels, nothing when they are drawn on request.
     ///
     /// # Panics
-    /// If the RGB buffer is not `width * height * 3` bytes of the intrinsics
-    /// (a broken observation, which every later image use would trip on).
+    /// If the RGB buffer is not `width * height * 3` bytes of the colour
+    /// intrinsics (a broken observation, which every later image use would
+    /// trip on).
     pub fn record(&mut self, obs: &Observation, step: u32, level_z: f32) -> usize {
-        let (w, h) = (obs.intrinsics.width, obs.intrinsics.height);
-        assert_eq!(
-            obs.rgb.len(),
-            (w * h * 3) as usize,
-            "observation rgb is not width * height * 3 bytes"
-        );
+        let intrinsics = obs.rgb.intrinsics();
+        let (w, h) = (intrinsics.width, intrinsics.height);
+        let pixels = match obs.rgb {
+            Colour::Pixels { rgb, .. } => {
+                assert_eq!(
+                    rgb.len(),
+                    (w * h * 3) as usize,
+                    "observation rgb is not width * height * 3 bytes"
+                );
+                ViewPixels::Stored(Arc::from(rgb))
+            }
+            Colour::OnRequest(source) => ViewPixels::OnRequest(source.clone()),
+        };
         self.views.push(View {
             step,
             pose: obs.pose,
-            intrinsics: obs.intrinsics,
+            intrinsics,
             level_z,
-            rgb: Arc::from(obs.rgb),
+            pixels,
             width: w,
             height: h,
         });
@@ -571,7 +593,7 @@ mod tests {
             },
             intrinsics: Intrinsics::from_hfov(4, 3, 79.0, 0.5, 5.0),
             level_z: 0.0,
-            rgb: Arc::from(vec![0u8; 36]),
+            pixels: ViewPixels::Stored(Arc::from(vec![0u8; 36])),
             width: 4,
             height: 3,
         }
@@ -719,7 +741,10 @@ mod tests {
         let k = Intrinsics::from_hfov(4, 2, 79.0, 0.5, 5.0);
         let rgb: Vec<u8> = (0..24).collect();
         let obs = Observation {
-            rgb: &rgb,
+            rgb: Colour::Pixels {
+                rgb: &rgb,
+                intrinsics: k,
+            },
             depth: &[0.0; 8],
             pose: CameraPose {
                 position: [1.0, 2.0, 0.88],

@@ -28,7 +28,9 @@ pub use decision::{Candidate, Choice, Confirm, Decision, ImageSource, PoiKind, P
 pub use frontier::Frontier;
 pub use map::{CellBox, FloorMap, MapUpdate, Traversal};
 pub use navigator::{Agent, AgentEnd, AgentStats};
-pub use observation::{Body, CameraAxes, CameraPose, Command, Detection, Intrinsics, Label, Mask, Observation};
+pub use observation::{
+    Body, CameraAxes, CameraPose, Colour, ColourSource, Command, Detection, Intrinsics, Label, Mask, Observation,
+};
 pub use planner::{PlanStep, Planner};
 
 #[cfg(test)]

@@ -173,6 +173,13 @@ pub struct Agent {
     pub(super) recovery_turns: u32,
     /// Stair entries (floor, plan point, heading) where a climb got nowhere.
     pub(super) failed_entries: Vec<(usize, [f32; 2], f32)>,
+    /// Frontier points the planner found no way to (floor, plan point, step):
+    /// no frontier PoI is made near one for a while, so the agent does not
+    /// ask about the same unreachable frontier again at every step.
+    pub(super) unreachable_frontiers: Vec<(usize, [f32; 2], u32)>,
+    /// Step at which each stair (fused object id) last got no entry: its
+    /// entry is looked for again only every few steps.
+    pub(super) stair_entry_tried: std::collections::HashMap<u32, u32>,
 }
 
 impl Agent {
@@ -207,6 +214,8 @@ impl Agent {
             blocked_streak: 0,
             recovery_turns: 0,
             failed_entries: Vec::new(),
+            unreachable_frontiers: Vec::new(),
+            stair_entry_tried: std::collections::HashMap::new(),
         }
     }
 
@@ -422,6 +431,9 @@ impl Agent {
                     y = poi.point[1],
                     "PoI unreachable"
                 );
+                if poi.kind == PoiKind::Frontier {
+                    self.unreachable_frontiers.push((poi.floor, poi.point, self.step));
+                }
                 self.pois.remove(id);
                 self.mode = Mode::Choose;
                 None

@@ -623,7 +623,7 @@ pub fn viewpoint(
 #[cfg(test)]
 pub(crate) mod tests {
     use super::*;
-    use crate::agent::observation::Mask;
+    use crate::agent::observation::{Colour, Mask};
 
     /// Depth image and mask of an axis-aligned box seen from `pose`, by ray
     /// casting every pixel (slab test). The ray `forward + u*right + v*down`
@@ -699,7 +699,10 @@ pub(crate) mod tests {
             mask,
         }];
         let obs = Observation {
-            rgb: &rgb,
+            rgb: Colour::Pixels {
+                rgb: &rgb,
+                intrinsics: k,
+            },
             depth: &depth,
             pose: p,
             intrinsics: k,

@@ -2,9 +2,14 @@
 //!
 //! An [`Observation`] holds only what a robot has: an RGB image, a depth
 //! image, the camera's pose in its odometry frame, the camera intrinsics and a
-//! detector's output. Nothing here can name a scene, an instance id or a
+//! detector's output. The colour image may come at another resolution than
+//! the depth image (as from an RGB-D camera whose depth is aligned to its
+//! colour), and a simulator may hand it over as a promise ([`Colour::OnRequest`])
+//! that renders the pixels only if a decision ever shows that view. Nothing here can name a scene, an instance id or a
 //! distance field, so an agent built on these types cannot peek at ground
 //! truth. A [`Command`] is all the agent says back.
+
+use std::sync::Arc;
 
 use serde::{Deserialize, Serialize};
 
@@ -200,14 +205,62 @@ pub struct Detection {
 /// out its render buffers without copying them.
 #[derive(Debug, Clone, Copy)]
 pub struct Observation<'a> {
-    /// `width * height * 3` bytes, row-major, top row first.
-    pub rgb: &'a [u8],
-    /// Planar depth in metres, `width * height`, row-major; values outside the
-    /// intrinsics' range (or not finite) are no reading.
+    /// The colour image, taken from the same pose as the depth image.
+    pub rgb: Colour<'a>,
+    /// Planar depth in metres, `width * height` of [`Observation::intrinsics`],
+    /// row-major; values outside the intrinsics' range (or not finite) are no
+    /// reading.
     pub depth: &'a [f32],
     pub pose: CameraPose,
+    /// Intrinsics of the depth image; detection masks are in its pixels too.
     pub intrinsics: Intrinsics,
     pub detections: &'a [Detection],
+}
+
+/// A step's colour image: its pixels, or a way to get them later.
+///
+/// The agent keeps every step's view (SPEC §6's memory) but shows only a few
+/// of them to its policy. A robot has the pixels anyway; a simulator would
+/// spend most of its time drawing colour images nobody looks at, so it may
+/// hand out [`Colour::OnRequest`] instead and draw a view when it is asked
+/// for (the scene does not change, so the pixels are the ones it would have
+/// drawn at that step).
+#[derive(Debug, Clone, Copy)]
+pub enum Colour<'a> {
+    /// `intrinsics.width * intrinsics.height * 3` bytes, row-major, top row first.
+    Pixels { rgb: &'a [u8], intrinsics: Intrinsics },
+    /// Drawn on request from the observation's pose.
+    OnRequest(&'a Arc<dyn ColourSource>),
+}
+
+impl Colour<'_> {
+    /// Intrinsics of the colour image (same pose and depth range as the
+    /// depth image; its own resolution).
+    pub fn intrinsics(&self) -> Intrinsics {
+        match self {
+            Colour::Pixels { intrinsics, .. } => *intrinsics,
+            Colour::OnRequest(source) => source.intrinsics(),
+        }
+    }
+
+    /// The pixels seen from `pose` (the observation's pose), drawing them if
+    /// they were only promised.
+    pub fn pixels(&self, pose: &CameraPose) -> Vec<u8> {
+        match self {
+            Colour::Pixels { rgb, .. } => rgb.to_vec(),
+            Colour::OnRequest(source) => source.render(pose),
+        }
+    }
+}
+
+/// Draws colour images of a scene on request: what a simulator hands the
+/// agent in [`Colour::OnRequest`]. It can draw only what its camera would
+/// see from a pose the agent was at; it tells nothing else of the scene.
+pub trait ColourSource: Send + Sync + std::fmt::Debug {
+    /// Intrinsics of the images it draws.
+    fn intrinsics(&self) -> Intrinsics;
+    /// `width * height * 3` bytes, row-major, top row first: the view from `pose`.
+    fn render(&self, pose: &CameraPose) -> Vec<u8>;
 }
 
 /// What the agent tells the robot to do next: one discrete action, or stop.

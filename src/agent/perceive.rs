@@ -19,8 +19,13 @@ const FRONTIER_TOLERANCE: f32 = 0.3;
 const TREAD_POINTS_PER_VIEW: usize = 150;
 const MAX_TREAD_POINTS: usize = 3000;
 
-/// Stair PoIs are placed anew this often (steps), as more of the stair is seen.
+/// Stair PoIs are placed anew this often (steps), as more of the stair is
+/// seen; a stair without an entry is looked at again as often.
 const STAIR_REFRESH_STEPS: u32 = 8;
+
+/// A frontier the planner found no way to gets no PoI for this many steps
+/// (the map around it may open up meanwhile).
+const UNREACHABLE_RETRY_STEPS: u32 = 30;
 
 /// Suspect viewpoints stand this far from the object, metres.
 const VIEWPOINT_DISTANCE: f32 = 1.0;
@@ -135,12 +140,21 @@ impl Agent {
         self.pois.retain(|p| {
             p.kind != PoiKind::Frontier || p.floor != floor || map.is_frontier(p.point, FRONTIER_TOLERANCE)
         });
+        let step = self.step;
+        self.unreachable_frontiers
+            .retain(|&(_, _, at)| step < at + UNREACHABLE_RETRY_STEPS);
+        let unreachable = &self.unreachable_frontiers;
         let points: Vec<[f32; 2]> = map
             .frontiers()
             .iter()
             .filter(|f| f.cells as usize >= self.config.min_frontier_cells)
             .map(|f| f.point)
             .filter(|&p| !map.is_banned(p))
+            .filter(|&p| {
+                !unreachable
+                    .iter()
+                    .any(|&(f, q, _)| f == floor && dist(p, q) < FRONTIER_MERGE_RADIUS)
+            })
             .collect();
         for point in points {
             if self
@@ -238,6 +252,14 @@ impl Agent {
                     self.pois.remove(poi);
                 }
             }
+            if existing.is_none()
+                && self
+                    .stair_entry_tried
+                    .get(&id)
+                    .is_some_and(|&at| self.step < at + STAIR_REFRESH_STEPS)
+            {
+                continue;
+            }
             let Some(obj) = self.objects.get(id) else { continue };
             let map = &self.floors[floor].map;
             let center_z = obj.center()[2];
@@ -261,6 +283,7 @@ impl Agent {
                 continue;
             }
             let Some(entry) = entry else {
+                self.stair_entry_tried.insert(id, self.step);
                 continue;
             };
             let direction = if center_z > level + 0.25 { 1 } else { -1 };

@@ -62,7 +62,10 @@ fn agent_explores_through_the_door_of_a_two_room_world() {
         };
         world.render_depth(&k, &pose, &mut depth);
         let obs = Observation {
-            rgb: &rgb,
+            rgb: Colour::Pixels {
+                rgb: &rgb,
+                intrinsics: k,
+            },
             depth: &depth,
             pose,
             intrinsics: k,

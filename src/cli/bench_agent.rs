@@ -133,7 +133,12 @@ pub fn run(args: &AgentBenchArgs) -> anyhow::Result<()> {
 /// warm map (its time and buffer growth go in the detail).
 fn map_update(name: String, w: u32, h: u32, steps: usize, target: f64, png: Option<&Path>) -> anyhow::Result<Figure> {
     let world = BoxWorld::two_rooms();
-    let config = AgentConfig::default();
+    // the stride these figures were always measured at (the default is for
+    // the simulator's half-size depth image)
+    let config = AgentConfig {
+        depth_stride: 4,
+        ..AgentConfig::default()
+    };
     let body = Body::default();
     let k = Intrinsics::from_hfov(w, h, 79.0, 0.5, 5.0);
     let poses = tour(&TWO_ROOMS_TOUR, steps, &body);

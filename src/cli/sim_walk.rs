@@ -246,8 +246,9 @@ fn take_actions(
 fn save_frame(env: &Env, out: &Path) -> Result<String> {
     let name = format!("frame_{:04}.png", env.steps());
     let obs = env.observation();
-    let k = obs.intrinsics;
-    let img = image::RgbImage::from_raw(k.width, k.height, obs.rgb.to_vec()).context("the view has no RGB image")?;
+    let k = obs.rgb.intrinsics();
+    let img =
+        image::RgbImage::from_raw(k.width, k.height, obs.rgb.pixels(&obs.pose)).context("the view has no RGB image")?;
     picture::save_png(&img, &out.join(&name))?;
     Ok(name)
 }

@@ -131,6 +131,21 @@ pub struct DetectorConfigError {
 }
 
 impl DetectorConfig {
+    /// The same model for an image `n` times smaller on each side: the
+    /// pixel figures (counted in full-size pixels in the config) shrink with
+    /// the area, box sides with the side, so an object is detected, and as
+    /// surely, from the same distances as at full size.
+    pub fn at_downscale(&self, n: u32) -> DetectorConfig {
+        let n = n.max(1);
+        let area = |px: u32| (px / (n * n)).max(1);
+        DetectorConfig {
+            min_pixels: area(self.min_pixels),
+            full_area_pixels: area(self.full_area_pixels).max(area(self.min_pixels) + 1),
+            false_positive_size: self.false_positive_size.map(|s| (s / n).max(1)),
+            ..self.clone()
+        }
+    }
+
     /// Check the values make sense, naming the bad field.
     pub fn validate(&self) -> Result<(), DetectorConfigError> {
         let bad = |field: &'static str, reason: &str| {

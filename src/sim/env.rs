@@ -11,9 +11,12 @@
 //! thread) of that scene: the truth's distance fields are computed once per
 //! category, cached, and thread-safe.
 //!
-//! Per step the env renders RGB, depth, instance ids and stair ids once
-//! (reusing its buffers), turns depth into sensor depth (readings outside
-//! `[depth_min, depth_max]` become 0, no reading) and runs the detector.
+//! Per step the env renders depth, instance ids and stair ids once at the
+//! sensor size (`camera.sensor_downscale`, reusing its buffers), turns depth
+//! into sensor depth (readings outside `[depth_min, depth_max]` become 0, no
+//! reading) and runs the detector. The full-size colour image is handed out
+//! as [`Colour::OnRequest`]: drawn from the step's pose when a decision shows
+//! that view ([`crate::sim::colour`]).
 
 use std::path::Path;
 use std::sync::Arc;
@@ -21,9 +24,10 @@ use std::sync::Arc;
 use anyhow::Context;
 use serde::{Deserialize, Serialize};
 
-use crate::agent::{Body, CameraPose, Command, Detection, Intrinsics, Observation};
+use crate::agent::{Body, CameraPose, Colour, ColourSource, Command, Detection, Intrinsics, Observation};
 use crate::scene::{Category, Scene};
 use crate::sim::Pose;
+use crate::sim::colour::SceneColour;
 use crate::sim::detector::{Detector, DetectorConfig};
 use crate::sim::episode::{Episode, StartPose};
 use crate::sim::judge::Judge;
@@ -158,9 +162,13 @@ pub struct Env {
     mesh: Arc<SceneMesh>,
     config: EnvConfig,
     motion: MotionModel,
+    /// Draws the per-step sensors at the sensor size.
     renderer: Renderer,
+    /// Draws full-size colour views on request.
+    colour: Arc<dyn ColourSource>,
     detector: Detector,
     judge: Judge,
+    /// Of the depth image (the sensor size).
     intrinsics: Intrinsics,
     /// Sensor depth of the current view (out-of-range readings 0).
     depth: Vec<f32>,
@@ -208,16 +216,19 @@ impl Env {
             )));
         }
         let motion = MotionModel::new(&scene, config.motion).map_err(|e| mismatch(e.to_string()))?;
-        let detector = Detector::for_scene(&config.detector, &scene).map_err(|e| EnvError::Config {
+        let detector_config = config.detector.at_downscale(config.camera.sensor_downscale);
+        let detector = Detector::for_scene(&detector_config, &scene).map_err(|e| EnvError::Config {
             field: format!("detector.{}", e.field),
             reason: e.reason,
         })?;
         let c = &config.camera;
         let judge = Judge::new(&scene, truth.clone(), mesh.clone(), c);
+        let sensor = c.sensor();
         Ok(Env {
-            intrinsics: Intrinsics::from_hfov(c.width, c.height, c.hfov_deg, c.depth_min, c.depth_max),
-            renderer: Renderer::new(c),
-            depth: vec![0.0; (c.width * c.height) as usize],
+            intrinsics: Intrinsics::from_hfov(sensor.width, sensor.height, c.hfov_deg, c.depth_min, c.depth_max),
+            renderer: Renderer::new(&sensor),
+            colour: Arc::new(SceneColour::new(mesh.clone(), c)),
+            depth: vec![0.0; (sensor.width * sensor.height) as usize],
             detections: Vec::new(),
             scene,
             truth,
@@ -322,7 +333,7 @@ impl Env {
 
     /// Render the view from `pose`, make sensor depth and detect.
     fn sense(&mut self, pose: Pose) {
-        let frame = self.renderer.render(&self.mesh, &pose, Layers::SENSORS);
+        let frame = self.renderer.render(&self.mesh, &pose, Layers::PERCEPTION);
         let (lo, hi) = (self.config.camera.depth_min, self.config.camera.depth_max);
         for (out, &d) in self.depth.iter_mut().zip(frame.depth) {
             *out = if d >= lo && d <= hi { d } else { 0.0 };
@@ -331,12 +342,11 @@ impl Env {
     }
 
     /// The current observation (the last reset's or step's) again. Before
-    /// the first reset its images are empty.
+    /// the first reset its depth image is empty.
     pub fn observation(&self) -> Observation<'_> {
-        let frame = self.renderer.frame();
         let started = self.run.is_some();
         Observation {
-            rgb: frame.rgb,
+            rgb: Colour::OnRequest(&self.colour),
             depth: if started { &self.depth } else { &[] },
             pose: self.camera_pose(),
             intrinsics: self.intrinsics,
@@ -355,7 +365,8 @@ impl Env {
         }
     }
 
-    /// The camera's intrinsics and the depth sensor's range.
+    /// The depth image's intrinsics (the sensor size) and the depth sensor's
+    /// range; the colour image's are `observation().rgb.intrinsics()`.
     pub fn intrinsics(&self) -> Intrinsics {
         self.intrinsics
     }

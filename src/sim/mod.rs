@@ -5,6 +5,7 @@
 //! together behind the agent boundary; [`Judge`] answers ground-truth
 //! questions for those allowed to ask.
 
+pub mod colour;
 pub mod detector;
 pub mod env;
 pub mod episode;

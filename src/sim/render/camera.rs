@@ -34,6 +34,12 @@ pub struct Camera {
     pub depth_min: f32,
     /// Farthest depth the sensor reads, metres; farther surfaces read 0.
     pub depth_max: f32,
+    /// The depth image, instance ids and the simulated detector work at
+    /// `width / N` x `height / N`; the colour image (what decisions show) is
+    /// full size. Mapping and detection need far fewer pixels than a VLM's
+    /// views, and they are most of a step's cost (docs/benchmarks.md
+    /// `## collect`). 1 keeps every sensor at full size.
+    pub sensor_downscale: u32,
 }
 
 impl Default for Camera {
@@ -48,6 +54,7 @@ impl Default for Camera {
             far: 100.0,
             depth_min: 0.5,
             depth_max: 5.0,
+            sensor_downscale: 2,
         }
     }
 }
@@ -77,6 +84,13 @@ impl Camera {
                 self.depth_min, self.depth_max
             ));
         }
+        let n = self.sensor_downscale;
+        if !(1..=8).contains(&n) || self.width % n != 0 || self.height % n != 0 {
+            return Err(format!(
+                "camera sensor_downscale must be in 1..=8 and divide width and height, got {n} for {}x{}",
+                self.width, self.height
+            ));
+        }
         if !self.height_m.is_finite() || !self.pitch_deg.is_finite() {
             return Err("camera height_m and pitch_deg must be finite".into());
         }
@@ -95,14 +109,22 @@ impl Camera {
 
     /// The camera's position and axes in the world for a pose.
     pub fn frame(&self, pose: &Pose) -> CameraFrame {
-        let pitch = pose.pitch + self.pitch_deg.to_radians();
-        let (sy, cy) = pose.yaw.sin_cos();
-        let (sp, cp) = pitch.sin_cos();
-        CameraFrame {
-            eye: Vec3::new(pose.x, pose.y, pose.z + self.height_m),
-            right: Vec3::new(sy, -cy, 0.0),
-            down: Vec3::new(cy * sp, sy * sp, -cp),
-            forward: Vec3::new(cy * cp, sy * cp, sp),
+        CameraFrame::looking(
+            Vec3::new(pose.x, pose.y, pose.z + self.height_m),
+            pose.yaw,
+            pose.pitch + self.pitch_deg.to_radians(),
+        )
+    }
+
+    /// The camera the depth image and the detector use: the same field of
+    /// view and mount at `1 / sensor_downscale` of the size.
+    pub fn sensor(&self) -> Camera {
+        let n = self.sensor_downscale.max(1);
+        Camera {
+            width: self.width / n,
+            height: self.height / n,
+            sensor_downscale: 1,
+            ..self.clone()
         }
     }
 
@@ -144,6 +166,20 @@ pub struct CameraFrame {
 }
 
 impl CameraFrame {
+    /// The frame of a camera at `eye` with heading `yaw` (counter-clockwise
+    /// from +x) and `pitch` (positive looks up), both radians: the pose an
+    /// observation reports, so a view can be drawn again from it exactly.
+    pub fn looking(eye: Vec3, yaw: f32, pitch: f32) -> CameraFrame {
+        let (sy, cy) = yaw.sin_cos();
+        let (sp, cp) = pitch.sin_cos();
+        CameraFrame {
+            eye,
+            right: Vec3::new(sy, -cy, 0.0),
+            down: Vec3::new(cy * sp, sy * sp, -cp),
+            forward: Vec3::new(cy * cp, sy * cp, sp),
+        }
+    }
+
     /// World point to camera space (x right, y down, z forward).
     #[inline]
     pub fn to_camera(&self, p: Vec3) -> Vec3 {

@@ -37,6 +37,21 @@ impl Layers {
         instance: false,
         stairs: false,
     };
+    /// Colour only (a view drawn on request).
+    pub const RGB: Layers = Layers {
+        rgb: true,
+        depth: false,
+        instance: false,
+        stairs: false,
+    };
+    /// Depth, instance ids and stair ids: the env's per-step sensors and
+    /// detector input (the colour image is drawn on request).
+    pub const PERCEPTION: Layers = Layers {
+        rgb: false,
+        depth: true,
+        instance: true,
+        stairs: true,
+    };
     /// RGB and depth, what the agent itself sees.
     pub const RGB_DEPTH: Layers = Layers {
         rgb: true,

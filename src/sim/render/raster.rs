@@ -74,10 +74,17 @@ impl Renderer {
 
     /// Draw `mesh` from `pose`, producing the requested layers.
     pub fn render(&mut self, mesh: &SceneMesh, pose: &Pose, layers: Layers) -> FrameRef<'_> {
+        let fr = self.camera.frame(pose);
+        self.render_from(mesh, &fr, layers)
+    }
+
+    /// Draw `mesh` from a camera frame (as [`CameraFrame::looking`] makes
+    /// from an observation's pose), producing the requested layers.
+    pub fn render_from(&mut self, mesh: &SceneMesh, fr: &CameraFrame, layers: Layers) -> FrameRef<'_> {
         if layers.rgb || layers.instance || layers.stairs {
-            self.draw::<true>(mesh, pose);
+            self.draw::<true>(mesh, fr);
         } else {
-            self.draw::<false>(mesh, pose);
+            self.draw::<false>(mesh, fr);
         }
         self.finish(mesh, layers);
         self.last = Some(layers);
@@ -150,7 +157,7 @@ impl Renderer {
         }
     }
 
-    fn draw<const VIS: bool>(&mut self, mesh: &SceneMesh, pose: &Pose) {
+    fn draw<const VIS: bool>(&mut self, mesh: &SceneMesh, fr: &CameraFrame) {
         self.inv_z.fill(0.0);
         if VIS {
             self.visible.fill(mesh.triangles.len() as u32);
@@ -161,7 +168,6 @@ impl Renderer {
         if self.cam.len() < mesh.positions.len() {
             self.cam.resize(mesh.positions.len(), Vec3::ZERO);
         }
-        let fr = self.camera.frame(pose);
         let (near, far) = (self.camera.near, self.camera.far);
         let tx = self.w as f32 * 0.5 / self.focal * 1.01 + 1e-3;
         let ty = self.h as f32 * 0.5 / self.focal * 1.01 + 1e-3;
@@ -173,7 +179,7 @@ impl Renderer {
             -fr.down + fr.forward * ty,
         ];
         for chunk in &mesh.chunks {
-            if !box_in_view(&fr, &sides, chunk.lo, chunk.hi, near, far) {
+            if !box_in_view(fr, &sides, chunk.lo, chunk.hi, near, far) {
                 continue;
             }
             let (v0, v1) = (chunk.verts.start as usize, chunk.verts.end as usize);
@@ -182,7 +188,7 @@ impl Renderer {
             }
             let (t0, t1) = (chunk.tris.start as usize, chunk.tris.end as usize);
             for (t, tri) in mesh.triangles[t0..t1].iter().enumerate() {
-                self.triangle::<VIS>(&fr, tri, (t0 + t) as u32, tx, ty);
+                self.triangle::<VIS>(fr, tri, (t0 + t) as u32, tx, ty);
             }
         }
     }
