@@ -9,7 +9,6 @@
 
 use std::io::Cursor;
 
-use image::codecs::jpeg::JpegEncoder;
 use image::codecs::png::{CompressionType, FilterType, PngEncoder};
 use image::{ExtendedColorType, ImageEncoder, RgbImage};
 use serde::{Deserialize, Serialize};
@@ -68,13 +67,26 @@ pub struct EncodedImage {
 pub fn encode_image(img: &RgbImage, options: &ImageOptions) -> Result<Vec<u8>, image::ImageError> {
     let mut out = Cursor::new(Vec::with_capacity(64 * 1024));
     match options.encoding {
-        ImageEncoding::Jpeg => {
-            JpegEncoder::new_with_quality(&mut out, options.jpeg_quality.clamp(1, 100)).encode_image(img)?
-        }
+        // jpeg-encoder, not image's own encoder: 3-4x faster at the same
+        // size and quality (research/crates.md), and a row encodes ~2.6 views
+        ImageEncoding::Jpeg => jpeg_encoder::Encoder::new(&mut out, options.jpeg_quality.clamp(1, 100))
+            .encode(
+                img.as_raw(),
+                dim(img.width())?,
+                dim(img.height())?,
+                jpeg_encoder::ColorType::Rgb,
+            )
+            .map_err(|e| image::ImageError::IoError(std::io::Error::other(e)))?,
         ImageEncoding::Png => PngEncoder::new_with_quality(&mut out, CompressionType::Fast, FilterType::Adaptive)
             .write_image(img.as_raw(), img.width(), img.height(), ExtendedColorType::Rgb8)?,
     }
     Ok(out.into_inner())
+}
+
+/// A side as JPEG stores it (at most 65,535 pixels).
+fn dim(side: u32) -> Result<u16, image::ImageError> {
+    u16::try_from(side)
+        .map_err(|_| image::ImageError::IoError(std::io::Error::other(format!("{side} pixels is too wide for JPEG"))))
 }
 
 /// The `path` of image `k` of a sample.

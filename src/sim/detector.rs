@@ -38,6 +38,26 @@ use crate::agent::{Detection, Label, Mask};
 use crate::scene::{Category, HM3D_GOALS, Scene};
 use crate::sim::render::FrameRef;
 
+/// Call `f(x, y, id)` for every non-zero pixel of a row-major id image of
+/// width `w`, in row order. Most of a view is structure (id 0): blocks of 16
+/// zeros are skipped with one vectorised test.
+fn for_set_pixels<T: Copy + Into<u32>>(ids: &[T], w: usize, mut f: impl FnMut(u32, u32, u32)) {
+    const B: usize = 16;
+    for (y, row) in ids.chunks_exact(w).enumerate() {
+        for (b, block) in row.chunks(B).enumerate() {
+            if block.iter().fold(0u32, |acc, &id| acc | id.into()) == 0 {
+                continue;
+            }
+            for (k, &id) in block.iter().enumerate() {
+                let id: u32 = id.into();
+                if id != 0 {
+                    f((b * B + k) as u32, y as u32, id);
+                }
+            }
+        }
+    }
+}
+
 /// Mixed into the episode seed so the detector's stream differs from every
 /// other stream seeded from the same episode.
 const STREAM: u64 = 0x6465_7465_6374_6f72; // "detector"
@@ -324,28 +344,21 @@ impl Detector {
         self.stairs.clear();
         if let Some(ids) = instance {
             let objects = &mut self.objects;
-            for (y, row) in ids.chunks_exact(w as usize).enumerate() {
-                for (x, &id) in row.iter().enumerate() {
-                    if id != 0
-                        && let Some(r) = objects.get_mut(id as usize)
-                    {
-                        r.add(x as u32, y as u32);
-                    }
+            for_set_pixels(ids, w as usize, |x, y, id| {
+                if let Some(r) = objects.get_mut(id as usize) {
+                    r.add(x, y);
                 }
-            }
+            });
         }
         if let Some(ids) = stairs {
-            for (y, row) in ids.chunks_exact(w as usize).enumerate() {
-                for (x, &id) in row.iter().enumerate() {
-                    if id != 0 {
-                        let id = id as usize;
-                        if id >= self.stairs.len() {
-                            self.stairs.resize(id + 1, Region::EMPTY);
-                        }
-                        self.stairs[id].add(x as u32, y as u32);
-                    }
+            let regions = &mut self.stairs;
+            for_set_pixels(ids, w as usize, |x, y, id| {
+                let id = id as usize;
+                if id >= regions.len() {
+                    regions.resize(id + 1, Region::EMPTY);
                 }
-            }
+                regions[id].add(x, y);
+            });
         }
         if let Some(ids) = instance {
             for id in 1..self.objects.len() {
