@@ -12,8 +12,7 @@
 //!   decisions of the first episodes, the images as the policy saw them, the
 //!   prompt and reply, and the agent's map beside the true BEV map.
 
-use std::collections::HashMap;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
@@ -27,12 +26,13 @@ use crate::agent::{AgentConfig, Decision, Reply};
 use crate::cli::scene_input::single_scene;
 use crate::policy::PolicyKind;
 use crate::policy::vlm::{VlmClient, VlmConfig};
-use crate::rollout::{EpisodeRecord, EpisodeSummary, NoObserver, Observer, RunTiming, run_episode};
-use crate::scene::Scene;
+use crate::rollout::{
+    EpisodeRecord, EpisodeSummary, LoadedScene, NoObserver, Observer, RunTiming, episode_scene, load_scenes,
+    run_episode, seeded,
+};
 use crate::sim::episode::{Episode, read_episodes, write_jsonl_atomically};
-use crate::sim::render::{SceneMesh, picture};
+use crate::sim::render::picture;
 use crate::sim::{Env, EnvConfig};
-use crate::truth::{GroundTruth, TruthConfig};
 
 #[derive(Debug, Subcommand)]
 pub enum AgentCommand {
@@ -99,13 +99,6 @@ pub fn run(command: AgentCommand) -> Result<()> {
     }
 }
 
-/// A scene with what every episode in it shares.
-struct LoadedScene {
-    scene: Arc<Scene>,
-    truth: Arc<GroundTruth>,
-    mesh: Arc<SceneMesh>,
-}
-
 fn run_agent(args: &RunArgs) -> Result<()> {
     let started = std::time::Instant::now();
     let episodes = read_episodes(&args.episodes)?;
@@ -132,7 +125,7 @@ fn run_agent(args: &RunArgs) -> Result<()> {
     };
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build()?;
     std::fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
-    let scenes = pool.install(|| load_scenes(&episodes, &args.episodes))?;
+    let scenes = pool.install(|| load_scenes(&episodes, &args.episodes, &|p| single_scene(p)?.load()))?;
 
     let bar = progress(episodes.len() as u64);
     let successes = AtomicUsize::new(0);
@@ -206,52 +199,6 @@ fn run_agent(args: &RunArgs) -> Result<()> {
     Ok(())
 }
 
-fn episode_scene(episode: &Episode) -> Result<&str> {
-    episode.scene_path.as_deref().with_context(|| {
-        format!(
-            "episode {} has no scene_path: this command loads scenes by path",
-            episode.episode_id
-        )
-    })
-}
-
-/// Load every scene the episodes name, once each, with its ground truth and mesh.
-fn load_scenes(episodes: &[Episode], file: &Path) -> Result<HashMap<String, LoadedScene>> {
-    let mut paths: Vec<(&str, &Episode)> = Vec::new();
-    for e in episodes {
-        let p = episode_scene(e)?;
-        if !paths.iter().any(|(q, _)| *q == p) {
-            paths.push((p, e));
-        }
-    }
-    let loaded: Vec<(String, LoadedScene)> = paths
-        .par_iter()
-        .map(|&(path, first)| {
-            let what = || format!("{}: episode {} names scene '{path}'", file.display(), first.episode_id);
-            let scene = single_scene(path).and_then(|r| r.load()).with_context(what)?;
-            if scene.id != first.scene_id {
-                bail!(
-                    "{}: but that file holds scene {}, not {}",
-                    what(),
-                    scene.id,
-                    first.scene_id
-                );
-            }
-            let truth = GroundTruth::build(&scene, &TruthConfig::default()).with_context(what)?;
-            let mesh = SceneMesh::build(&scene);
-            Ok((
-                path.to_string(),
-                LoadedScene {
-                    scene: Arc::new(scene),
-                    truth: Arc::new(truth),
-                    mesh: Arc::new(mesh),
-                },
-            ))
-        })
-        .collect::<Result<_>>()?;
-    Ok(loaded.into_iter().collect())
-}
-
 /// The run's shared VLM client, for `--policy vlm`; `None` otherwise.
 fn vlm_client(args: &RunArgs) -> Result<Option<Arc<VlmClient>>> {
     if args.policy != PolicyKind::Vlm {
@@ -284,8 +231,7 @@ fn run_one(
     index: usize,
     vlm: Option<&Arc<VlmClient>>,
 ) -> Result<EpisodeRecord> {
-    let mut episode = episode.clone();
-    episode.seed ^= args.seed.wrapping_mul(0x9e37_79b9_7f4a_7c15);
+    let episode = seeded(episode, args.seed);
     let mut env = Env::new(
         loaded.scene.clone(),
         loaded.truth.clone(),

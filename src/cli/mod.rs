@@ -16,6 +16,8 @@ mod bench_timing;
 pub mod collect;
 pub mod dataset;
 pub mod episodes;
+pub mod eval;
+pub mod replay;
 pub mod scene;
 pub mod scene_bev;
 pub mod scene_distance;
@@ -74,6 +76,14 @@ pub enum Command {
     /// Simulator: render first-person frames of a scene.
     #[command(subcommand)]
     Sim(sim::SimCommand),
+    /// Validate a checkpoint: a served VLM (vLLM, SGLang) answers the agent's
+    /// decisions on held-out episodes; SR, SPL, SoftSPL with 95 % intervals
+    /// and the model's reply figures in report.json/.md/.png (`eval compare`:
+    /// runs side by side).
+    Eval(eval::EvalArgs),
+    /// Print an episode recording (`pigeon eval --record`): summary, channels
+    /// and decisions; `--frames DIR` writes its images out.
+    Replay(replay::ReplayArgs),
     /// Check a corpus (manifest, checksums, split folders, every row's
     /// answer, images and prompt); exit 1 naming the failing rows.
     Validate(validate::ValidateArgs),
@@ -110,6 +120,8 @@ fn run(command: Command) -> anyhow::Result<()> {
         Command::Episodes(c) => episodes::run(c),
         Command::Sim(command) => sim::run(command),
         Command::Agent(command) => agent::run(command),
+        Command::Eval(args) => eval::run(args),
+        Command::Replay(args) => replay::run(&args),
         Command::Validate(args) => validate::run(&args),
         Command::Dataset(command) => dataset::run(command),
     }

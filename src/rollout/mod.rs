@@ -8,20 +8,25 @@
 //! truth (through the `Env`), the agent it drives may not.
 
 mod record;
+mod scenes;
 
 use anyhow::{Context, Result};
 
-use crate::agent::{Agent, AgentConfig, Command, Decision, Policy, Reply, prompts::Prompts};
+use crate::agent::{Agent, AgentConfig, Command, Decision, Observation, Policy, Reply, prompts::Prompts};
 use crate::sim::Env;
 use crate::sim::episode::Episode;
 
 pub use record::{EpisodeRecord, EpisodeSummary, GroupSummary, RunTiming, SummaryFile};
+pub use scenes::{LoadedScene, episode_scene, load_scenes, seeded};
 
 /// What a run may watch as it happens: every decision with its reply, and
 /// the agent after each step (for pictures).
 pub trait Observer {
     /// A decision the policy just answered.
     fn decision(&mut self, _decision: &Decision, _reply: &Reply) {}
+    /// What the agent is about to act on at step `step` (0-based): called
+    /// before each `Agent::act`, so a recording sees every frame.
+    fn observation(&mut self, _step: u32, _observation: &Observation) {}
     /// The agent after the step `step` (0-based) that produced `command`.
     fn after_step(&mut self, _agent: &Agent, _step: u32, _command: Command, _decided: bool) {}
 }
@@ -65,6 +70,7 @@ pub fn run_episode(
         let obs = env
             .reset(episode)
             .with_context(|| format!("episode {}", episode.episode_id))?;
+        watched.observer.observation(0, &obs);
         agent.act(&obs, &mut watched)
     };
     let mut step = 0u32;
@@ -88,7 +94,9 @@ pub fn run_episode(
         if env.ended().is_some() {
             break;
         }
-        command = agent.act(&env.observation(), &mut watched);
+        let obs = env.observation();
+        watched.observer.observation(step, &obs);
+        command = agent.act(&obs, &mut watched);
     }
     Ok(EpisodeRecord::new(episode, env, &agent))
 }

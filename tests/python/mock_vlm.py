@@ -10,11 +10,26 @@ images are decoded; what it answers depends on `mode`:
 - "flaky": a 503 for every odd-numbered attempt (with one request in flight
   at a time: the first attempt of each decision), else "first";
 - "down": a 500 for everything;
-- "slow": sleeps `delay` seconds, then "first".
+- "slow": sleeps `delay` seconds, then "first";
+- "script": each new decision (a request body not seen before) gets the
+  next kind of `script`, cycling: "ok" (marker 1, True, no), "zero" (0 for a
+  selection, Unconfirmed for a confirmation, 0 for yes/no), "garbage",
+  "e500" / "e429" (that status, then "ok" when the same body comes again),
+  "slow" (sleeps `delay` seconds, past the client's timeout, then "ok" on
+  the retry), "drop" (closes the connection unanswered, then "ok"). Every
+  decision is tallied in `decisions` as (kind, task, answered text).
+  `script` may also be a dict of such lists by task ("*" for the others),
+  each cycled on its own;
+- "answers": the n-th request gets `answers[n]` (a list of (prompt, text));
+  its prompt must equal the request's text (the oracle-speaking test).
+`die_after` = N: after N answered decisions the server stops listening
+(connections are refused), as a crashed server does.
+GET /v1/models lists `model`, as vLLM and SGLang do.
 With `token` set, a request without `Authorization: Bearer <token>` gets 401.
 """
 
 import base64
+import hashlib
 import io
 import json
 import pathlib
@@ -30,11 +45,52 @@ SCHEMA = json.loads(
 )
 
 
+# the first sentence of each prompt template says which task it is
+TASK_OF_PROMPT = [
+    ("camera views below show places at the edge", "frontier_select"),
+    ("about to take the stairs", "stair_select"),
+    ("You check object sightings", "object_confirm"),
+    ("stop searching this floor", "floor_switch"),
+    ("heading for the same goal point", "stagnation_ban"),
+]
+
+SELECTIONS = ("frontier_select", "stair_select")
+
+
+def task_of(prompt):
+    for phrase, task in TASK_OF_PROMPT:
+        if phrase in prompt:
+            return task
+    raise ValueError(f"no task recognised in prompt {prompt[:120]!r}")
+
+
+def answer_text(kind, task):
+    if kind == "garbage":
+        return "I could go left or right, hard to say really."
+    if kind == "zero":
+        value = "Unconfirmed" if task == "object_confirm" else "0"
+    elif task in SELECTIONS:
+        value = "1"
+    elif task == "object_confirm":
+        value = "True"
+    else:
+        value = "no"
+    return f"<think>Looking at the views for {task}.</think><answer>{value}</answer>"
+
+
 class MockVlm:
-    def __init__(self, mode="first", token=None, delay=0.0):
+    def __init__(self, mode="first", token=None, delay=0.0, script=None, answers=None, die_after=None,
+                 model="qwen2.5-vl-7b-pigeon"):
         self.mode = mode
         self.token = token
         self.delay = delay
+        self.script = script or ["ok"]
+        self.answers = answers or []
+        self.die_after = die_after
+        self.model = model
+        self.decisions = []  # script mode: (kind, task, text answered) per decision
+        self.pending = {}  # script mode: body hash -> (kind, task) waiting for its retry
+        self.answered = 0
         self.requests = []  # (body, images as PIL sizes) of every accepted request
         self.attempts = 0
         self.errors = []  # protocol problems the mock saw (must stay empty)
@@ -49,6 +105,12 @@ class MockVlm:
 
             def do_POST(self):
                 mock._handle(self)
+
+            def do_GET(self):
+                if self.path == "/v1/models":
+                    mock._reply(self, 200, {"object": "list", "data": [{"id": mock.model, "object": "model"}]})
+                else:
+                    mock._reply(self, 404, {"error": {"message": f"no route {self.path}"}})
 
         self.server = ThreadingHTTPServer(("127.0.0.1", 0), Handler)
         self.url = f"http://127.0.0.1:{self.server.server_address[1]}"
@@ -110,18 +172,91 @@ class MockVlm:
                 return self._reply(handler, 503, {"error": {"message": "warming up"}})
         if self.mode == "slow":
             time.sleep(self.delay)
+        prompt = "".join(p.get("text", "") for p in body["messages"][0]["content"])
+        if self.mode == "script":
+            text = self._scripted(handler, raw, prompt)
+            if text is None:
+                return
+        elif self.mode == "answers":
+            with self._lock:
+                n = len(self.requests)
+            if n >= len(self.answers):
+                self.errors.append(f"request {n} beyond the {len(self.answers)} answers")
+                return self._reply(handler, 400, {"error": {"message": "no answer left"}})
+            expected, text = self.answers[n]
+            if expected != prompt:
+                self.errors.append(f"request {n}: prompt differs from the recorded one")
+        else:
+            text = (
+                "I could go left or right, hard to say really."
+                if self.mode == "garbage"
+                else "<think>Marker 1 leads on.</think><answer>1</answer>"
+            )
         with self._lock:
             self.requests.append((body, sizes))
-        text = (
-            "I could go left or right, hard to say really."
-            if self.mode == "garbage"
-            else "<think>Marker 1 leads on.</think><answer>1</answer>"
-        )
-        self._reply(handler, 200, {
+        self._answer_text(handler, body, text)
+
+    def _scripted(self, handler, raw, prompt):
+        """The text for a scripted request, or None when this attempt fails."""
+        key = hashlib.sha256(raw).hexdigest()
+        with self._lock:
+            retry = self.pending.pop(key, None)
+            if retry is None:
+                task = task_of(prompt)
+                if isinstance(self.script, dict):
+                    cycle = self.script.get(task, self.script["*"])
+                    n = sum(1 for d in self.decisions if (d[1] == task) == (task in self.script))
+                else:
+                    cycle, n = self.script, len(self.decisions)
+                kind = cycle[n % len(cycle)]
+                entry = [kind, task, None]
+                self.decisions.append(entry)
+                if kind in ("e500", "e429", "slow", "drop"):
+                    self.pending[key] = entry
+            else:
+                kind, entry = "retried", retry
+        if kind == "e500":
+            return self._reply(handler, 500, {"error": {"message": "CUDA out of memory"}})
+        if kind == "e429":
+            return self._reply(handler, 429, {"error": {"message": "too many requests"}})
+        if kind == "slow":
+            time.sleep(self.delay)
+            return None  # the client gave up long ago; its retry gets the answer
+        if kind == "drop":
+            handler.close_connection = True
+            return None
+        text = answer_text("ok" if kind == "retried" else kind, entry[1])
+        with self._lock:
+            entry[2] = text
+        return text
+
+    def _answer_text(self, handler, body, text):
+        with self._lock:
+            self.answered += 1
+            die = self.die_after is not None and self.answered >= self.die_after
+        try:
+            self._reply(handler, 200, self._completion(body, text))
+        except OSError:
+            pass  # the client timed out and left
+        if die:
+            self.die_after = None
+            threading.Thread(target=self._die, daemon=True).start()
+
+    def _die(self):
+        self.server.shutdown()
+        self.server.server_close()
+
+    def _completion(self, body, text):
+        return {
             "id": f"chatcmpl-{len(self.requests)}",
             "object": "chat.completion",
             "created": 0,
             "model": body["model"],
             "choices": [{"index": 0, "message": {"role": "assistant", "content": text}, "finish_reason": "stop"}],
-            "usage": {"prompt_tokens": 100, "completion_tokens": 9, "total_tokens": 109},
-        })
+            "usage": {"prompt_tokens": 100, "completion_tokens": tokens_of(text), "total_tokens": 100 + tokens_of(text)},
+        }
+
+
+def tokens_of(text):
+    """The token count the mock reports for an answer (about four characters a token)."""
+    return len(text) // 4 + 1

@@ -22,6 +22,10 @@ pub struct Completion {
     pub text: String,
     /// Tokens generated, from the response's `usage` when the server sends it.
     pub completion_tokens: Option<u64>,
+    /// Attempts it took (1 when the first one was answered).
+    pub attempts: u32,
+    /// From sending the answered attempt to its answer.
+    pub latency: Duration,
 }
 
 /// Why a request got no answer; every variant names the URL.
@@ -35,9 +39,32 @@ pub enum VlmError {
         body: String,
     },
     #[error("{url}: {cause} after {attempts} attempt(s)")]
-    Transport { url: String, cause: String, attempts: u32 },
+    Transport {
+        url: String,
+        cause: String,
+        attempts: u32,
+        /// No connection could be made (refused, no route): nothing listens there.
+        connect: bool,
+    },
     #[error("{url}: the answer is not a chat completion: {detail}")]
     Protocol { url: String, detail: String },
+}
+
+impl VlmError {
+    /// Attempts made before giving up.
+    pub fn attempts(&self) -> u32 {
+        match self {
+            VlmError::Status { attempts, .. } | VlmError::Transport { attempts, .. } => *attempts,
+            VlmError::Protocol { .. } => 1,
+        }
+    }
+
+    /// The server could not be reached at all (every attempt was refused or
+    /// found no route), as when it has died; a timeout or a dropped
+    /// connection is not this.
+    pub fn unreachable(&self) -> bool {
+        matches!(self, VlmError::Transport { connect: true, .. })
+    }
 }
 
 /// What the client did, for the run's report.
@@ -132,6 +159,70 @@ impl VlmClient {
         result
     }
 
+    /// Requests holding a slot now (sent and not yet answered, retries'
+    /// waits included): at most `max_in_flight`.
+    pub fn in_flight(&self) -> usize {
+        self.config.max_in_flight - self.slots.available_permits()
+    }
+
+    /// The model names the server lists at `GET {endpoint}/v1/models`, with
+    /// the same retries as a decision: the check `pigeon eval` makes before
+    /// any episode. `Ok(None)` when the server has no such route (404 or
+    /// 405): then only a decision can tell.
+    pub fn served_models(&self) -> Result<Option<Vec<String>>, VlmError> {
+        let url = self.url.trim_end_matches("/chat/completions").to_string() + "/models";
+        self.runtime.block_on(async {
+            let mut wait = Duration::from_millis(self.config.backoff_ms);
+            let mut attempts = 0;
+            loop {
+                attempts += 1;
+                let mut request = self.http.get(&url);
+                if let Some(key) = &self.api_key {
+                    request = request.bearer_auth(key);
+                }
+                let failed = match request.send().await {
+                    Ok(r)
+                        if r.status() == reqwest::StatusCode::NOT_FOUND
+                            || r.status() == reqwest::StatusCode::METHOD_NOT_ALLOWED =>
+                    {
+                        return Ok(None);
+                    }
+                    Ok(r) if r.status().is_success() => {
+                        let text = r.text().await.unwrap_or_default();
+                        return model_list(&text).map(Some).map_err(|detail| VlmError::Protocol {
+                            url: url.clone(),
+                            detail,
+                        });
+                    }
+                    Ok(r) => {
+                        let status = r.status();
+                        let e = VlmError::Status {
+                            url: url.clone(),
+                            status: status.as_u16(),
+                            attempts,
+                            body: r.text().await.unwrap_or_default().chars().take(300).collect(),
+                        };
+                        if !(status.is_server_error() || status == reqwest::StatusCode::TOO_MANY_REQUESTS) {
+                            return Err(e);
+                        }
+                        e
+                    }
+                    Err(e) => VlmError::Transport {
+                        url: url.clone(),
+                        cause: error_chain(&e),
+                        attempts,
+                        connect: e.is_connect(),
+                    },
+                };
+                if attempts > self.config.retries {
+                    return Err(failed);
+                }
+                tokio::time::sleep(wait).await;
+                wait = (wait * 2).min(MAX_BACKOFF);
+            }
+        })
+    }
+
     /// Count an answer whose text could not be read.
     pub fn count_unreadable(&self) {
         self.counters.unreadable.fetch_add(1, Ordering::Relaxed);
@@ -161,8 +252,10 @@ impl VlmClient {
             attempts += 1;
             let started = Instant::now();
             match self.attempt(&body, attempts).await {
-                Attempt::Done(c) => {
-                    self.record_answer(&c, started.elapsed());
+                Attempt::Done(mut c) => {
+                    c.attempts = attempts;
+                    c.latency = started.elapsed();
+                    self.record_answer(&c, c.latency);
                     return Ok(c);
                 }
                 Attempt::Fail(e) => return Err(e),
@@ -194,6 +287,7 @@ impl VlmClient {
                     url: url(),
                     cause: error_chain(&e),
                     attempts,
+                    connect: e.is_connect(),
                 });
             }
         };
@@ -205,6 +299,7 @@ impl VlmClient {
                     url: url(),
                     cause: error_chain(&e),
                     attempts,
+                    connect: false,
                 });
             }
         };
@@ -266,7 +361,22 @@ pub fn parse_completion(body: &str) -> Result<Completion, String> {
     Ok(Completion {
         text,
         completion_tokens,
+        attempts: 1,
+        latency: Duration::ZERO,
     })
+}
+
+/// The `id`s of an OpenAI model list (`{"data": [{"id": ...}, ...]}`).
+fn model_list(body: &str) -> Result<Vec<String>, String> {
+    let v: Value = serde_json::from_str(body).map_err(|e| format!("the model list is not JSON ({e})"))?;
+    let data = v
+        .get("data")
+        .and_then(Value::as_array)
+        .ok_or("the model list has no `data` array")?;
+    Ok(data
+        .iter()
+        .filter_map(|m| m.get("id").and_then(Value::as_str).map(str::to_string))
+        .collect())
 }
 
 /// An error and its causes on one line (reqwest hides the useful part, such

@@ -37,37 +37,87 @@ impl VlmPolicy {
     }
 }
 
-impl Policy for VlmPolicy {
-    fn decide(&mut self, decision: &Decision) -> Reply {
-        let answered = chat_body(self.client.config(), decision)
-            .map_err(|e| e.to_string())
-            .and_then(|body| self.client.complete(&body).map_err(|e| e.to_string()));
-        match answered {
+/// What one decision's request cost and what came back: for reports that
+/// count per episode and recordings that show each decision.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CallOutcome {
+    /// Attempts made (retries are `attempts - 1`).
+    pub attempts: u32,
+    /// Time of the answered attempt; `None` without an answer.
+    pub latency: Option<std::time::Duration>,
+    /// `usage.completion_tokens` of the answer, when the server sent it.
+    pub completion_tokens: Option<u64>,
+    /// The answer as the reward engine's reader read it (`None`: unreadable
+    /// or no answer).
+    pub read: Option<ReadAnswer>,
+    /// Why there was no answer, when there was none.
+    pub error: Option<String>,
+    /// No answer because the server could not be reached at all.
+    pub unreachable: bool,
+}
+
+impl VlmPolicy {
+    /// Answer `decision` and say how the request went.
+    pub fn decide_traced(&mut self, decision: &Decision) -> (Reply, CallOutcome) {
+        let body = match chat_body(self.client.config(), decision) {
+            Ok(body) => body,
+            Err(e) => return self.no_answer(decision, e.to_string(), 0, false),
+        };
+        match self.client.complete(&body) {
             Ok(completion) => {
                 let read = read_answer(&completion.text, &self.reading);
                 let choice = choice_of(decision, read);
                 if choice.is_none() {
                     self.client.count_unreadable();
                 }
-                Reply {
+                let outcome = CallOutcome {
+                    attempts: completion.attempts,
+                    latency: Some(completion.latency),
+                    completion_tokens: completion.completion_tokens,
+                    read,
+                    error: None,
+                    unreachable: false,
+                };
+                let reply = Reply {
                     unreadable: choice.is_none(),
                     text: Some(completion.text),
                     ..Reply::of(choice.unwrap_or_else(|| fallback(decision.task)))
-                }
+                };
+                (reply, outcome)
             }
             Err(e) => {
-                tracing::warn!(
-                    step = decision.step,
-                    task = decision.task.as_str(),
-                    "no answer from the VLM: {e}"
-                );
-                self.client.count_unreadable();
-                Reply {
-                    unreadable: true,
-                    ..Reply::of(fallback(decision.task))
-                }
+                let (attempts, unreachable) = (e.attempts(), e.unreachable());
+                self.no_answer(decision, e.to_string(), attempts, unreachable)
             }
         }
+    }
+
+    fn no_answer(&self, decision: &Decision, error: String, attempts: u32, unreachable: bool) -> (Reply, CallOutcome) {
+        tracing::warn!(
+            step = decision.step,
+            task = decision.task.as_str(),
+            "no answer from the VLM: {error}"
+        );
+        self.client.count_unreadable();
+        let reply = Reply {
+            unreadable: true,
+            ..Reply::of(fallback(decision.task))
+        };
+        let outcome = CallOutcome {
+            attempts,
+            latency: None,
+            completion_tokens: None,
+            read: None,
+            error: Some(error),
+            unreachable,
+        };
+        (reply, outcome)
+    }
+}
+
+impl Policy for VlmPolicy {
+    fn decide(&mut self, decision: &Decision) -> Reply {
+        self.decide_traced(decision).0
     }
 }
 

@@ -1,0 +1,176 @@
+//! `pigeon eval`: validate a checkpoint served behind an OpenAI-compatible
+//! endpoint on held-out episodes (SPEC §11), compare runs side by side, and
+//! (with `offline`) score a corpus's validation rows.
+//!
+//! Output directory of a run:
+//! - `run.json`: what the run is (episodes file and its SHA-256, model,
+//!   endpoint, seed; schemas/eval-run.schema.json), checked by `--resume`;
+//! - `episodes.jsonl`: one record per finished episode
+//!   (schemas/eval-episode.schema.json), appended as episodes end, in the
+//!   episodes file's order once the run completes;
+//! - `report.json` (schemas/eval-report.schema.json), `report.md`,
+//!   `report.png`: written when every episode is finished;
+//! - with `--record`: `recordings/EPISODE.mcap`, one per episode.
+
+use std::path::PathBuf;
+
+use anyhow::{Result, bail};
+use clap::{Args, Subcommand};
+
+use crate::agent::AgentConfig;
+use crate::agent::prompts::Prompts;
+use crate::cli::scene_input::single_scene;
+use crate::eval::{EvalConfig, EvalRequest, compare};
+use crate::sim::EnvConfig;
+
+#[derive(Debug, Args)]
+#[command(args_conflicts_with_subcommands = true, subcommand_negates_reqs = true)]
+pub struct EvalArgs {
+    #[command(subcommand)]
+    pub command: Option<EvalCommand>,
+    #[command(flatten)]
+    pub run: RunArgs,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum EvalCommand {
+    /// Print a side-by-side Markdown table of runs: `pigeon eval` output
+    /// directories (report.json) and `pigeon agent run` ones (summary.json
+    /// and episodes.jsonl), e.g. base model, checkpoint, oracle, random.
+    Compare(CompareArgs),
+}
+
+/// Arguments of a run (`pigeon eval --episodes ... --out ...`).
+#[derive(Debug, Args)]
+pub struct RunArgs {
+    /// Held-out episodes (JSONL, from `pigeon episodes sample`), each naming
+    /// its scene by `scene_path`.
+    #[arg(long, required = true)]
+    pub episodes: Option<PathBuf>,
+    /// Base URL of the OpenAI-compatible server (vLLM, SGLang), e.g.
+    /// http://localhost:8000; overrides `[vlm] endpoint`.
+    #[arg(long)]
+    pub endpoint: Option<String>,
+    /// The served model name; overrides `[vlm] model`.
+    #[arg(long)]
+    pub model: Option<String>,
+    /// TOML with `[vlm]` (endpoint, model, temperature, max_tokens,
+    /// timeout_s, retries, backoff_ms, max_in_flight, api_key_env,
+    /// jpeg_quality), `[eval]` (episodes_in_flight, bootstrap_resamples,
+    /// bootstrap_seed) and `[record]` (camera_every, depth, jpeg_quality,
+    /// map_size, step_ms) tables; docs/eval.md.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Agent parameters as TOML (as `pigeon agent run --config`).
+    #[arg(long)]
+    pub agent_config: Option<PathBuf>,
+    /// Simulator settings as TOML (as `pigeon agent run --env`).
+    #[arg(long)]
+    pub env: Option<PathBuf>,
+    /// Mixed into every episode's seed, as `pigeon agent run --seed`.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Output directory (created if missing); it must not hold another run.
+    #[arg(long, required = true)]
+    pub out: Option<PathBuf>,
+    /// Write one MCAP recording per episode into OUT/recordings/ (open in
+    /// Foxglove; read back with `pigeon replay`).
+    #[arg(long)]
+    pub record: bool,
+    /// Finish the run in OUT: skip the episodes its episodes.jsonl already
+    /// holds (the same episodes file, model and seed are required).
+    #[arg(long)]
+    pub resume: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct CompareArgs {
+    /// Run directories, one column each, in this order.
+    #[arg(required = true, num_args = 1..)]
+    pub dirs: Vec<PathBuf>,
+}
+
+pub fn run(args: EvalArgs) -> Result<()> {
+    match args.command {
+        Some(EvalCommand::Compare(c)) => run_compare(&c),
+        None => run_eval(args.run),
+    }
+}
+
+fn run_eval(args: RunArgs) -> Result<()> {
+    let (Some(episodes), Some(out)) = (args.episodes, args.out) else {
+        bail!("pigeon eval needs --episodes and --out");
+    };
+    let mut config = match &args.config {
+        Some(p) => EvalConfig::from_toml_file(p)?,
+        None => EvalConfig::default(),
+    };
+    if let Some(e) = args.endpoint {
+        config.vlm.endpoint = e;
+    }
+    if let Some(m) = args.model {
+        config.vlm.model = m;
+    }
+    config.vlm.validate()?;
+    let agent = match &args.agent_config {
+        Some(p) => AgentConfig::from_toml_file(p)?,
+        None => AgentConfig::default(),
+    };
+    let prompts = match &agent.prompts_dir {
+        Some(dir) => Prompts::from_dir(dir)?,
+        None => Prompts::builtin(),
+    };
+    let env = match &args.env {
+        Some(p) => EnvConfig::from_toml_file(p)?,
+        None => EnvConfig::default(),
+    };
+    let outcome = crate::eval::run(EvalRequest {
+        episodes_path: episodes,
+        out: out.clone(),
+        config,
+        agent,
+        prompts,
+        env,
+        seed: args.seed,
+        record: args.record,
+        resume: args.resume,
+        load_scene: &|p| single_scene(p)?.load(),
+    })?;
+    let r = &outcome.report;
+    let o = &r.overall;
+    eprintln!(
+        "{} episodes ({} played now): SR {:.3} [{:.3}, {:.3}], SPL {:.3} [{:.3}, {:.3}], SoftSPL {:.3}, {:.1} calls per episode -> {}",
+        o.episodes,
+        outcome.played,
+        o.success_rate.value,
+        o.success_rate.low,
+        o.success_rate.high,
+        o.spl.value,
+        o.spl.low,
+        o.spl.high,
+        o.soft_spl.value,
+        o.calls_per_episode,
+        out.join("report.md").display()
+    );
+    if let Some(c) = &r.calls {
+        eprintln!(
+            "vlm: {} calls, {} unreadable ({} without an answer), {} retries, #Out=0 {}, #Unconf. {}",
+            c.calls, c.unreadable, c.failed, c.retries, c.answered_zero, c.answered_unconfirmed
+        );
+    }
+    Ok(())
+}
+
+fn run_compare(args: &CompareArgs) -> Result<()> {
+    let defaults = crate::eval::EvalSettings::default();
+    let mut runs = Vec::new();
+    for dir in &args.dirs {
+        let report = compare::load(dir, defaults.bootstrap_resamples, defaults.bootstrap_seed)?;
+        let name = dir
+            .file_name()
+            .map_or_else(|| dir.display().to_string(), |n| n.to_string_lossy().into_owned());
+        runs.push((name, report));
+    }
+    print!("{}", compare::table(&runs));
+    Ok(())
+}
