@@ -85,7 +85,7 @@ impl Camera {
             ));
         }
         let n = self.sensor_downscale;
-        if !(1..=8).contains(&n) || self.width % n != 0 || self.height % n != 0 {
+        if !(1..=8).contains(&n) || !self.width.is_multiple_of(n) || !self.height.is_multiple_of(n) {
             return Err(format!(
                 "camera sensor_downscale must be in 1..=8 and divide width and height, got {n} for {}x{}",
                 self.width, self.height
