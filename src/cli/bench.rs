@@ -5,6 +5,7 @@ use clap::Subcommand;
 
 use super::bench_agent::AgentBenchArgs;
 use super::bench_collect::CollectBenchArgs;
+use super::bench_eval::EvalBenchArgs;
 use super::bench_procthor::ProcthorBenchArgs;
 use super::bench_render::BenchRenderArgs;
 use super::bench_scene::SceneBenchArgs;
@@ -39,6 +40,11 @@ pub enum BenchCommand {
     /// Collection: rows per second, bytes per row and peak memory, at all
     /// cores and at one thread side by side (the corpora must be identical).
     Collect(CollectBenchArgs),
+    /// Checkpoint validation: the agent's own time per decision (images,
+    /// markers, prompt, request encoding) at 640x480 with 4 images against a
+    /// server answering at once, and the requests in flight with a 200 ms
+    /// server at each max_in_flight.
+    Eval(EvalBenchArgs),
 }
 
 /// Run one benchmark.
@@ -51,5 +57,6 @@ pub fn run(command: BenchCommand) -> anyhow::Result<()> {
         BenchCommand::SceneGen(args) => super::bench_scene_gen::run(&args),
         BenchCommand::Agent(args) => super::bench_agent::run(&args),
         BenchCommand::Collect(args) => super::bench_collect::run(&args),
+        BenchCommand::Eval(args) => super::bench_eval::run(&args),
     }
 }

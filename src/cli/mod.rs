@@ -8,6 +8,7 @@ pub mod agent;
 pub mod bench;
 pub mod bench_agent;
 pub mod bench_collect;
+pub mod bench_eval;
 pub mod bench_procthor;
 pub mod bench_render;
 pub mod bench_scene;

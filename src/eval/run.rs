@@ -69,8 +69,10 @@ pub struct EvalRequest<'a> {
 /// What a finished run gives back.
 pub struct EvalOutcome {
     pub report: Report,
-    /// Requests in flight, sampled every 50 ms while episodes ran.
-    pub in_flight_samples: Vec<usize>,
+    /// Requests in flight, sampled every 50 ms while episodes ran, each
+    /// with whether every episode had started by then (the run's tail, when
+    /// fewer episodes than workers are left).
+    pub in_flight_samples: Vec<(usize, bool)>,
     /// Episodes played by this invocation.
     pub played: usize,
 }
@@ -176,7 +178,7 @@ pub fn run(req: EvalRequest) -> Result<EvalOutcome> {
             let mut samples = Vec::new();
             while running.load(Ordering::Relaxed) {
                 let now = client.in_flight();
-                samples.push(now);
+                samples.push((now, next.load(Ordering::Relaxed) >= remaining.len()));
                 let n = played.load(Ordering::Relaxed) + finished.len();
                 let ok = successes.load(Ordering::Relaxed) + prior_successes;
                 let sr = if n > 0 { ok as f64 / n as f64 } else { 0.0 };
@@ -265,9 +267,9 @@ pub fn run(req: EvalRequest) -> Result<EvalOutcome> {
         mean_calls_in_flight: if samples.is_empty() {
             0.0
         } else {
-            samples.iter().sum::<usize>() as f64 / samples.len() as f64
+            samples.iter().map(|s| s.0).sum::<usize>() as f64 / samples.len() as f64
         },
-        peak_calls_in_flight: samples.iter().copied().max().unwrap_or(0),
+        peak_calls_in_flight: samples.iter().map(|s| s.0).max().unwrap_or(0),
     };
     let info = RunInfo {
         policy: "vlm".into(),

@@ -26,7 +26,7 @@ mod writer;
 use std::cell::RefCell;
 use std::path::{Path, PathBuf};
 
-use anyhow::Result;
+use anyhow::{Context, Result};
 use image::RgbImage;
 use serde_json::{Value, json};
 
@@ -106,7 +106,7 @@ impl Recorder {
             let mut topics = Vec::new();
             for (k, img) in decision.images.iter().enumerate() {
                 let topic = format!("/decision/image_{}", k + 1);
-                let jpeg = jpeg(img.as_raw(), img.width(), img.height(), quality)?;
+                let jpeg = crate::policy::vlm::jpeg(img, quality)?;
                 file.write(
                     &topic,
                     ns,
@@ -338,14 +338,8 @@ fn trajectory_update(ns: u64, trail: &[[f64; 3]]) -> Value {
 }
 
 fn jpeg(rgb: &[u8], w: u32, h: u32, quality: u8) -> Result<Vec<u8>> {
-    let mut out = Vec::with_capacity(64 * 1024);
-    image::codecs::jpeg::JpegEncoder::new_with_quality(&mut out, quality).encode(
-        rgb,
-        w,
-        h,
-        image::ExtendedColorType::Rgb8,
-    )?;
-    Ok(out)
+    let img = RgbImage::from_raw(w, h, rgb.to_vec()).context("an image of the wrong size")?;
+    crate::policy::vlm::jpeg(&img, quality)
 }
 
 fn png(img: &RgbImage) -> Result<Vec<u8>> {

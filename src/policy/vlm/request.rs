@@ -40,8 +40,22 @@ pub fn chat_body(config: &VlmConfig, decision: &Decision) -> anyhow::Result<Valu
 }
 
 fn image_part(img: &RgbImage, quality: u8) -> anyhow::Result<Value> {
-    let mut jpeg = Vec::with_capacity(64 * 1024);
-    image::codecs::jpeg::JpegEncoder::new_with_quality(&mut jpeg, quality).encode_image(img)?;
+    let jpeg = jpeg(img, quality)?;
     let data = base64::engine::general_purpose::STANDARD.encode(&jpeg);
     Ok(json!({"type": "image_url", "image_url": {"url": format!("data:image/jpeg;base64,{data}")}}))
+}
+
+/// `img` as a JPEG file, with the encoder the corpus's images are written
+/// with (jpeg-encoder: 3-4x faster than image's own at the same size and
+/// quality), so the model is shown what it was trained on.
+pub fn jpeg(img: &RgbImage, quality: u8) -> anyhow::Result<Vec<u8>> {
+    let mut out = Vec::with_capacity(64 * 1024);
+    let side = |s: u32| u16::try_from(s).map_err(|_| anyhow::anyhow!("{s} pixels is too wide for JPEG"));
+    jpeg_encoder::Encoder::new(&mut out, quality.clamp(1, 100)).encode(
+        img.as_raw(),
+        side(img.width())?,
+        side(img.height())?,
+        jpeg_encoder::ColorType::Rgb,
+    )?;
+    Ok(out)
 }
