@@ -515,11 +515,24 @@ def score_answer(response: str, answer: dict, cfg: dict) -> dict:
     return {"overall": (1.0 - w) * accuracy + w * fmt, "accuracy": accuracy, "format": fmt}
 
 
+def model_text(response: str) -> str:
+    """``response`` as the server reads it from JSON: a lone surrogate (what
+    ``surrogateescape`` decoding leaves, and ``json.dumps`` writes as a
+    ``\\udc80`` escape) becomes U+FFFD; a surrogate pair becomes its character."""
+    if not _SURROGATE.search(response):
+        return response
+    return response.encode("utf-16-le", "surrogatepass").decode("utf-16-le", "replace")
+
+
+_SURROGATE = re.compile("[\ud800-\udfff]")
+
+
 def score(response: str, ground_truth_json: str, config: dict | None = None) -> dict:
     """Score one response against its target JSON (the dataset's ``answer`` string).
 
     Returns ``{"overall", "accuracy", "format"}``; raises :class:`AnswerError`
     (a ``ValueError`` with ``.field``) for a malformed target and
-    :class:`ConfigError` for a bad config.
+    :class:`ConfigError` for a bad config. A response is never an error: lone
+    surrogates in it are read as U+FFFD, as the server reads them.
     """
-    return score_answer(response, parse_answer(ground_truth_json), make_config(config))
+    return score_answer(model_text(response), parse_answer(ground_truth_json), make_config(config))

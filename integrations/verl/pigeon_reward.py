@@ -9,12 +9,19 @@ Use it in a verl config (see docs/integrations.md):
 verl's reward loop schedules one asyncio task per sample and awaits this
 coroutine directly, so each call is one POST /v1/reward. With aiohttp (which
 verl already depends on) one pooled session per event loop is shared by all
-calls; without it the standard library's urllib runs in a worker thread.
+calls, and closed when that loop shuts down (`asyncio.run` ends, or at
+exit); without aiohttp the standard library's urllib runs in a worker thread.
+
+Without a `url`, the server is `$PIGEON_REWARD_URL` (default
+http://127.0.0.1:8000); a server started with `--token-env` gets the bearer
+token from `$PIGEON_REWARD_TOKEN` (or the variable `token_env` names). Both
+are read at each call, so a trainer may set them after importing this file.
 """
 
 from __future__ import annotations
 
 import asyncio
+import atexit
 import json
 import os
 import time
@@ -29,10 +36,12 @@ try:
 except ImportError:  # the urllib fallback below needs nothing else
     aiohttp = None
 
-DEFAULT_URL = os.environ.get("PIGEON_REWARD_URL", "http://127.0.0.1:8000")
+DEFAULT_URL = "http://127.0.0.1:8000"
 RESULT_KEYS = ("overall", "accuracy", "format")
 
-_SESSIONS: "weakref.WeakKeyDictionary[asyncio.AbstractEventLoop, Any]" = weakref.WeakKeyDictionary()
+# One pooled session per event loop, with the async generator that closes it
+# when the loop shuts its generators down.
+_SESSIONS: "weakref.WeakKeyDictionary[asyncio.AbstractEventLoop, tuple[Any, Any]]" = weakref.WeakKeyDictionary()
 
 
 class PigeonRewardError(RuntimeError):
@@ -44,7 +53,7 @@ async def compute_score(
     solution_str: str,
     ground_truth: Any,
     extra_info: dict[str, Any] | None = None,
-    url: str = DEFAULT_URL,
+    url: str | None = None,
     timeout: float = 60.0,
     retries: int = 5,
     backoff: float = 0.5,
@@ -52,6 +61,8 @@ async def compute_score(
     config: dict[str, Any] | None = None,
     max_connections: int = 64,
     use_aiohttp: bool = True,
+    token: str | None = None,
+    token_env: str = "PIGEON_REWARD_TOKEN",
     **_ignored: Any,
 ) -> dict[str, float]:
     """Score one verl sample: `{"score", "overall", "accuracy", "format"}`, the same keys every time.
@@ -60,19 +71,23 @@ async def compute_score(
     ground_truth: `reward_model.ground_truth`, the pigeon answer JSON (string or dict).
     Retries connection errors and 5xx with exponential backoff; a 4xx raises
     PigeonRewardError at once (a malformed ground truth will not get better).
+    url: default `$PIGEON_REWARD_URL`, else http://127.0.0.1:8000.
+    token: the server's bearer token (`pigeon serve --token-env`); default
+        `$PIGEON_REWARD_TOKEN` (`token_env` names another variable).
     """
-    endpoint = _endpoint(url, "/v1/reward")
+    endpoint = _endpoint(url or os.environ.get("PIGEON_REWARD_URL") or DEFAULT_URL, "/v1/reward")
+    headers = _headers(token if token is not None else os.environ.get(token_env))
     body: dict[str, Any] = {"response": solution_str, "ground_truth": ground_truth}
     overrides = dict(config or {})
     if format_weight is not None:
         overrides["format_weight"] = float(format_weight)
     if overrides:
         body["config"] = overrides
-    data = json.dumps(body, default=_json_default, ensure_ascii=False).encode("utf-8")
+    data = _encode(body)
     if aiohttp is not None and use_aiohttp:
-        result = await _post_aiohttp(endpoint, data, timeout, retries, backoff, max_connections)
+        result = await _post_aiohttp(endpoint, data, headers, timeout, retries, backoff, max_connections)
     else:
-        result = await asyncio.to_thread(_post_urllib, endpoint, data, timeout, retries, backoff)
+        result = await asyncio.to_thread(_post_urllib, endpoint, data, headers, timeout, retries, backoff)
     scores = {key: float(result[key]) for key in RESULT_KEYS}
     return {"score": scores["overall"], **scores}
 
@@ -82,6 +97,23 @@ def _endpoint(url: str, path: str) -> str:
     if parts.path in ("", "/"):
         return urllib.parse.urlunsplit(parts._replace(path=path))
     return url
+
+
+def _headers(token: str | None) -> dict[str, str]:
+    headers = {"Content-Type": "application/json"}
+    if token and token.strip():
+        headers["Authorization"] = f"Bearer {token.strip()}"
+    return headers
+
+
+def _encode(body: dict[str, Any]) -> bytes:
+    """The body as UTF-8 JSON. A string with lone surrogates (from
+    `surrogateescape` decoding) cannot be UTF-8: it is sent with \\u escapes
+    instead, which the server reads as U+FFFD."""
+    try:
+        return json.dumps(body, default=_json_default, ensure_ascii=False).encode("utf-8")
+    except UnicodeEncodeError:
+        return json.dumps(body, default=_json_default).encode("ascii")
 
 
 def _json_default(value: Any) -> Any:
@@ -100,28 +132,66 @@ def _delay(attempt: int, backoff: float, retry_after: str | None) -> float:
     return delay
 
 
-def _session(max_connections: int) -> Any:
+async def _session(max_connections: int) -> Any:
     loop = asyncio.get_running_loop()
-    session = _SESSIONS.get(loop)
-    if session is None or session.closed:
-        connector = aiohttp.TCPConnector(limit=max_connections)
-        session = aiohttp.ClientSession(connector=connector)
-        _SESSIONS[loop] = session
+    entry = _SESSIONS.get(loop)
+    if entry is not None and not entry[0].closed:
+        return entry[0]
+    connector = aiohttp.TCPConnector(limit=max_connections)
+    session = aiohttp.ClientSession(connector=connector)
+    # An async generator started in this loop is closed by the loop's
+    # shutdown_asyncgens() (which asyncio.run calls before closing the loop);
+    # its `finally` closes the session then, so no "Unclosed client session"
+    # is reported when the loop goes away.
+    closer = _close_at_loop_shutdown(session)
+    await closer.__anext__()
+    _SESSIONS[loop] = (session, closer)
     return session
 
 
+async def _close_at_loop_shutdown(session: Any):
+    try:
+        yield
+    finally:
+        if not session.closed:
+            await session.close()
+
+
 async def close_sessions() -> None:
-    """Close the pooled aiohttp session of the running event loop (optional; for clean shutdowns)."""
-    session = _SESSIONS.pop(asyncio.get_running_loop(), None)
-    if session is not None:
-        await session.close()
+    """Close the pooled aiohttp session of the running event loop (optional; it is closed at loop shutdown)."""
+    entry = _SESSIONS.pop(asyncio.get_running_loop(), None)
+    if entry is not None:
+        await entry[1].aclose()
+
+
+@atexit.register
+def _close_sessions_at_exit() -> None:
+    """Close the sessions of loops still open at exit (a loop that was run,
+    stopped and never closed, as a Ray actor's may be)."""
+    for loop, (session, closer) in list(_SESSIONS.items()):
+        if session.closed or loop.is_closed():
+            continue
+        try:
+            # Closing the generator runs its `finally`, which closes the session.
+            if loop.is_running():
+                asyncio.run_coroutine_threadsafe(closer.aclose(), loop).result(timeout=5)
+            else:
+                loop.run_until_complete(closer.aclose())
+        except Exception:  # exiting anyway: nothing better to do with it
+            pass
+    _SESSIONS.clear()
 
 
 async def _post_aiohttp(
-    endpoint: str, data: bytes, timeout: float, retries: int, backoff: float, max_connections: int
+    endpoint: str,
+    data: bytes,
+    headers: dict[str, str],
+    timeout: float,
+    retries: int,
+    backoff: float,
+    max_connections: int,
 ) -> dict[str, Any]:
-    session = _session(max_connections)
-    headers = {"Content-Type": "application/json"}
+    session = await _session(max_connections)
     last_error = "no attempt made"
     for attempt in range(max(0, int(retries)) + 1):
         retry_after = None
@@ -143,13 +213,13 @@ async def _post_aiohttp(
     raise PigeonRewardError(f"{endpoint} unreachable after {retries + 1} attempts: {last_error}")
 
 
-def _post_urllib(endpoint: str, data: bytes, timeout: float, retries: int, backoff: float) -> dict[str, Any]:
+def _post_urllib(
+    endpoint: str, data: bytes, headers: dict[str, str], timeout: float, retries: int, backoff: float
+) -> dict[str, Any]:
     last_error = "no attempt made"
     for attempt in range(max(0, int(retries)) + 1):
         retry_after = None
-        request = urllib.request.Request(
-            endpoint, data=data, method="POST", headers={"Content-Type": "application/json"}
-        )
+        request = urllib.request.Request(endpoint, data=data, method="POST", headers=headers)
         try:
             with urllib.request.urlopen(request, timeout=timeout) as response:
                 return json.loads(response.read())

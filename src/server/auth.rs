@@ -2,7 +2,10 @@
 //! or `[server] token_env`), every route but `/healthz` needs
 //! `Authorization: Bearer <token>`; anything else is a 401 in the error
 //! shape. `/healthz` stays open so that probes and load balancers need no
-//! secret.
+//! secret. A client that can only be given a URL (OpenRLHF's
+//! `--reward.remote_url`) puts the token in it as the password,
+//! `http://pigeon:<token>@host:port/get_reward`, which HTTP clients send as
+//! `Authorization: Basic`; that password is accepted as the token too.
 //!
 //! The comparison is of SHA-256 digests, byte by byte without an early exit,
 //! so its time says nothing about how much of a guess was right, nor about
@@ -63,9 +66,9 @@ pub async fn require_token(State(token): State<Arc<Token>>, request: Request, ne
         .headers()
         .get(header::AUTHORIZATION)
         .map(HeaderValue::as_bytes)
-        .and_then(bearer);
+        .and_then(credentials);
     match offered {
-        Some(offered) if token.matches(offered) => next.run(request).await,
+        Some(offered) if token.matches(&offered) => next.run(request).await,
         Some(_) => unauthorized("wrong bearer token"),
         None => {
             unauthorized("missing `Authorization: Bearer <token>`; the server was started with a token (--token-env)")
@@ -73,15 +76,26 @@ pub async fn require_token(State(token): State<Arc<Token>>, request: Request, ne
     }
 }
 
-/// The credentials of an `Authorization` value of the `Bearer` scheme (the
-/// scheme name is case-insensitive, RFC 9110 §11.1).
-fn bearer(value: &[u8]) -> Option<&[u8]> {
-    let (scheme, rest) = value.split_at_checked(6)?;
-    if !scheme.eq_ignore_ascii_case(b"bearer") {
+/// The token an `Authorization` value offers: a `Bearer` token, or the
+/// password of `Basic` credentials (scheme names are case-insensitive, RFC
+/// 9110 §11.1).
+fn credentials(value: &[u8]) -> Option<Vec<u8>> {
+    let (scheme, rest) = value.split_at(value.iter().position(|&c| c == b' ')?);
+    let rest = rest.trim_ascii();
+    if rest.is_empty() {
         return None;
     }
-    let credentials = rest.strip_prefix(b" ")?.trim_ascii();
-    (!credentials.is_empty()).then_some(credentials)
+    if scheme.eq_ignore_ascii_case(b"bearer") {
+        return Some(rest.to_vec());
+    }
+    if scheme.eq_ignore_ascii_case(b"basic") {
+        use base64::Engine;
+        let decoded = base64::engine::general_purpose::STANDARD.decode(rest).ok()?;
+        let colon = decoded.iter().position(|&c| c == b':')?;
+        let password = &decoded[colon + 1..];
+        return (!password.is_empty()).then(|| password.to_vec());
+    }
+    None
 }
 
 fn unauthorized(message: &str) -> Response {
@@ -106,12 +120,27 @@ mod tests {
     }
 
     #[test]
-    fn bearer_credentials_are_read_with_any_scheme_case() {
-        assert_eq!(bearer(b"Bearer abc"), Some(&b"abc"[..]));
-        assert_eq!(bearer(b"bearer  abc "), Some(&b"abc"[..]));
-        assert_eq!(bearer(b"BEARER abc"), Some(&b"abc"[..]));
-        for bad in [&b"Basic abc"[..], b"Bearer", b"Bearer ", b"Bearerabc", b""] {
-            assert_eq!(bearer(bad), None, "{bad:?}");
+    fn credentials_are_a_bearer_token_or_a_basic_password() {
+        assert_eq!(credentials(b"Bearer abc").as_deref(), Some(&b"abc"[..]));
+        assert_eq!(credentials(b"bearer  abc ").as_deref(), Some(&b"abc"[..]));
+        assert_eq!(credentials(b"BEARER abc").as_deref(), Some(&b"abc"[..]));
+        // base64("pigeon:s3cret") and base64(":s3cret")
+        assert_eq!(
+            credentials(b"Basic cGlnZW9uOnMzY3JldA==").as_deref(),
+            Some(&b"s3cret"[..])
+        );
+        assert_eq!(credentials(b"basic OnMzY3JldA==").as_deref(), Some(&b"s3cret"[..]));
+        for bad in [
+            &b"Basic abc"[..],
+            b"Basic cGlnZW9u",     // "pigeon": no password
+            b"Basic cGlnZW9uOg==", // "pigeon:": an empty one
+            b"Bearer",
+            b"Bearer ",
+            b"Bearerabc",
+            b"Digest abc",
+            b"",
+        ] {
+            assert_eq!(credentials(bad), None, "{bad:?}");
         }
     }
 }

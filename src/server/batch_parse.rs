@@ -1,97 +1,47 @@
 //! Parsing `POST /v1/rewards` and `POST /v1/reward` bodies: one grammar.
 //! The scanner of `batch_scan` reads the common shape of a batch first,
 //! leaving escaped strings undecoded (see `json_string`); when it gives up,
-//! serde_json parses the body here with hand-written seeds, responses that
-//! contain escapes decoded into one shared arena instead of one heap string
-//! each (a malloc and a free saved per item). A body they refuse is read
-//! again by the same seeds under `serde_path_to_error` for the error naming
-//! the item and field, so the serde path and the error parser cannot
+//! serde_json parses the body here with hand-written seeds, each response
+//! borrowed from the body as serde_json checked it ([`ModelText`]) and
+//! decoded only when it is scored, like the scanner's. A body they refuse is
+//! read again by the same seeds under `serde_path_to_error` for the error
+//! naming the item and field, so the serde path and the error parser cannot
 //! disagree; the single route reads its body with the batch's item seed.
 //! Objects only: serde's struct-as-array form is refused everywhere.
+//!
+//! A response whose escapes hold a lone surrogate is scored (the surrogate
+//! read as U+FFFD): the scanner refuses it, and the serde path reads
+//! responses with serde_json's checks but not its strict string decoder.
+//! Ground truths stay strict on both paths.
 
 use std::fmt;
-use std::ops::Range;
 
 use serde::de::{self, DeserializeSeed, Deserializer, IgnoredAny, MapAccess, SeqAccess, Visitor};
 
 use super::batch_scan::scan_batch;
 use super::body::parse_seed;
 use super::error::ApiError;
-use super::json_string::{Escaped, JsonStr};
+use super::json_string::{JsonStr, ModelText};
 use super::raw_answer::RawAnswer;
-
-/// A response's text: borrowed from the body, a range of the arena (serde
-/// path), or the body's string with escapes not yet decoded (scanner).
-#[derive(Debug, Clone)]
-pub enum Text<'a> {
-    Body(&'a str),
-    Arena(Range<usize>),
-    Escaped(Escaped<'a>),
-}
 
 /// One parsed item.
 #[derive(Debug)]
 pub struct ParsedItem<'a> {
-    pub response: Text<'a>,
+    /// The response, borrowed from the body with its escapes (if any) not yet decoded.
+    pub response: JsonStr<'a>,
     pub ground_truth: RawAnswer<'a>,
 }
 
-/// A parsed batch body. Most texts are borrowed from the body (or left
-/// escaped, by the scanner); only responses with escapes read by the serde
-/// path are decoded, into the one shared `arena` they resolve against.
+/// A parsed batch body; every text is borrowed from the body.
 #[derive(Debug, Default)]
 pub struct ParsedBatch<'a> {
     pub items: Vec<ParsedItem<'a>>,
     pub config: Option<serde_json::Value>,
-    pub arena: String,
-}
-
-/// Arenas up to this capacity are kept for the thread's next batch.
-const KEEP_ARENA_BYTES: usize = 16 << 20;
-
-thread_local! {
-    /// The last batch's arena, reused: a fresh 3.6 MB buffer per request
-    /// costs a page fault per 4 KiB page (its pages are zeroed by the kernel
-    /// on first touch) and an munmap when freed.
-    static SPARE_ARENA: std::cell::RefCell<String> = const { std::cell::RefCell::new(String::new()) };
-}
-
-/// An empty arena with room for `len` bytes, the thread's spare if it has one.
-fn take_arena(len: usize) -> String {
-    let mut arena = SPARE_ARENA.with_borrow_mut(std::mem::take);
-    arena.clear();
-    arena.reserve(len);
-    arena
-}
-
-impl Drop for ParsedBatch<'_> {
-    fn drop(&mut self) {
-        let arena = std::mem::take(&mut self.arena);
-        if arena.capacity() > 0 && arena.capacity() <= KEEP_ARENA_BYTES {
-            SPARE_ARENA.with_borrow_mut(|spare| {
-                if arena.capacity() > spare.capacity() {
-                    *spare = arena;
-                }
-            });
-        }
-    }
-}
-
-impl<'a> ParsedBatch<'a> {
-    /// The text of a response, for scoring.
-    pub fn text(&'a self, text: &'a Text<'a>) -> JsonStr<'a> {
-        match text {
-            Text::Body(s) => JsonStr::Plain(s),
-            Text::Arena(range) => JsonStr::Plain(self.arena.get(range.clone()).unwrap_or("")),
-            Text::Escaped(e) => JsonStr::Escaped(*e),
-        }
-    }
 }
 
 /// Parse a batch body: the scanner first, then the serde path, which
 /// decides, and names the item and field of its error.
 pub fn parse_batch(bytes: &[u8]) -> Result<ParsedBatch<'_>, ApiError> {
-    // The scanner borrows everything from the body; only serde needs the arena.
     let mut batch = ParsedBatch::default();
     if scan_batch(bytes, &mut batch).is_some() {
         return Ok(batch);
@@ -103,21 +53,19 @@ pub fn parse_batch(bytes: &[u8]) -> Result<ParsedBatch<'_>, ApiError> {
 /// A `POST /v1/reward` body: one item, read by the same item grammar as a
 /// batch's, plus an optional `config`; returned as a batch of one.
 pub fn parse_single(bytes: &[u8]) -> Result<ParsedBatch<'_>, ApiError> {
-    parse_seed(bytes, || SingleSeed { reserve: bytes.len() }, &[])
+    parse_seed(bytes, || SingleSeed, &[])
 }
 
 /// The serde path alone. It is also the error parser: the same seeds run
 /// again under `serde_path_to_error`, so what it accepts and what has no
 /// error are one grammar with one depth budget.
 fn parse_with_serde(bytes: &[u8]) -> Result<ParsedBatch<'_>, ApiError> {
-    parse_seed(bytes, || BatchSeed { reserve: bytes.len() }, &["items"])
+    parse_seed(bytes, || BatchSeed, &["items"])
 }
 
-/// A whole batch, into a batch whose arena has room for `reserve` bytes.
+/// A whole batch.
 #[derive(Clone, Copy)]
-struct BatchSeed {
-    reserve: usize,
-}
+struct BatchSeed;
 
 impl<'de> DeserializeSeed<'de> for BatchSeed {
     type Value = ParsedBatch<'de>;
@@ -133,7 +81,6 @@ impl<'de> Visitor<'de> for BatchSeed {
     }
     fn visit_map<M: MapAccess<'de>>(self, mut map: M) -> Result<ParsedBatch<'de>, M::Error> {
         let mut out = ParsedBatch::default();
-        out.arena = take_arena(self.reserve);
         let (mut items, mut config) = (false, false);
         while let Some(key) = map.next_key::<std::borrow::Cow<'de, str>>()? {
             match key.as_ref() {
@@ -161,17 +108,13 @@ impl<'de> Visitor<'de> for BatchSeed {
 
 /// A single request: one item and its config.
 #[derive(Clone, Copy)]
-struct SingleSeed {
-    reserve: usize,
-}
+struct SingleSeed;
 
 impl<'de> DeserializeSeed<'de> for SingleSeed {
     type Value = ParsedBatch<'de>;
     fn deserialize<D: Deserializer<'de>>(self, d: D) -> Result<ParsedBatch<'de>, D::Error> {
         let mut out = ParsedBatch::default();
-        out.arena = take_arena(self.reserve);
         let item = ItemSeed {
-            arena: &mut out.arena,
             config: Some(&mut out.config),
         }
         .deserialize(d)?;
@@ -200,10 +143,7 @@ impl<'de: 'a, 'a> Visitor<'de> for ItemsSeed<'_, 'a> {
         if let Some(n) = seq.size_hint() {
             self.out.items.reserve(n);
         }
-        while let Some(item) = seq.next_element_seed(ItemSeed {
-            arena: &mut self.out.arena,
-            config: None,
-        })? {
+        while let Some(item) = seq.next_element_seed(ItemSeed { config: None })? {
             self.out.items.push(item);
         }
         Ok(())
@@ -213,7 +153,6 @@ impl<'de: 'a, 'a> Visitor<'de> for ItemsSeed<'_, 'a> {
 /// One item object. With `config` (a single request), its `config` key is
 /// read there; in a batch it is one more ignored key.
 struct ItemSeed<'o> {
-    arena: &'o mut String,
     config: Option<&'o mut Option<serde_json::Value>>,
 }
 
@@ -239,9 +178,7 @@ impl<'de> Visitor<'de> for ItemSeed<'_> {
         while let Some(key) = map.next_key::<std::borrow::Cow<'de, str>>()? {
             match (key.as_ref(), &mut self.config) {
                 ("response", _) if response.is_none() => {
-                    response = Some(map.next_value_seed(TextSeed {
-                        arena: &mut *self.arena,
-                    })?);
+                    response = Some(map.next_value::<ModelText<'de>>()?.0);
                 }
                 ("ground_truth", _) if ground_truth.is_none() => {
                     ground_truth = Some(map.next_value::<RawAnswer<'de>>()?);
@@ -266,47 +203,54 @@ impl<'de> Visitor<'de> for ItemSeed<'_> {
     }
 }
 
-struct TextSeed<'o> {
-    arena: &'o mut String,
-}
-
-impl<'de> DeserializeSeed<'de> for TextSeed<'_> {
-    type Value = Text<'de>;
-    fn deserialize<D: Deserializer<'de>>(self, d: D) -> Result<Text<'de>, D::Error> {
-        d.deserialize_str(self)
-    }
-}
-
-impl<'de> Visitor<'de> for TextSeed<'_> {
-    type Value = Text<'de>;
-    fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
-        f.write_str("a string")
-    }
-    fn visit_borrowed_str<E: de::Error>(self, v: &'de str) -> Result<Text<'de>, E> {
-        Ok(Text::Body(v))
-    }
-    fn visit_str<E: de::Error>(self, v: &str) -> Result<Text<'de>, E> {
-        let start = self.arena.len();
-        self.arena.push_str(v);
-        Ok(Text::Arena(start..self.arena.len()))
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::server::batch_scan::{could_start_item, scan_halves};
 
     #[test]
-    fn borrowed_and_arena_texts_resolve() {
+    fn texts_are_borrowed_from_the_body() {
         let body = br#"{"x": [1], "items": [{"response": "plain", "ground_truth": "g", "response_length": 3},
                          {"ground_truth": {"v": 1}, "response": "a\nb\u00e9"}], "config": {"format_weight": 0.2}}"#;
         let batch = parse_batch(body).unwrap();
         assert_eq!(batch.items.len(), 2);
-        assert!(matches!(batch.items[0].response, Text::Body("plain")));
-        assert_eq!(batch.text(&batch.items[1].response).decoded(), "a\nbé");
+        assert!(matches!(batch.items[0].response, JsonStr::Plain("plain")));
+        assert_eq!(batch.items[1].response.decoded(), "a\nbé");
         assert!(matches!(batch.items[1].ground_truth, RawAnswer::Document(_)));
         assert_eq!(batch.config.as_ref().unwrap()["format_weight"], 0.2);
+    }
+
+    #[test]
+    fn a_lone_surrogate_in_a_response_is_read_as_the_replacement_character() {
+        let body = br#"{"items": [{"response": "a \ud800 b", "ground_truth": "g"}, {"response": "\udc80<answer>1</answer>", "ground_truth": "g"}]}"#;
+        let batch = parse_batch(body).unwrap();
+        assert_eq!(batch.items[0].response.decoded(), "a \u{FFFD} b");
+        assert_eq!(batch.items[1].response.decoded(), "\u{FFFD}<answer>1</answer>");
+        let single = parse_single(br#"{"response": "\ud83d<answer>2</answer>", "ground_truth": "g"}"#).unwrap();
+        assert_eq!(single.items[0].response.decoded(), "\u{FFFD}<answer>2</answer>");
+        // Ground truths stay strict, in a string and in an object.
+        for body in [
+            &br#"{"items": [{"response": "r", "ground_truth": "{\"v\": 1, \"goal\": \"\ud800\"}"}]}"#[..],
+            br#"{"items": [{"response": "r", "ground_truth": {"v": 1, "goal": "\ud800"}}]}"#,
+            br#"{"items": [{"response": "\ud800", "ground_truth": "\udc00"}]}"#,
+        ] {
+            let err = parse_batch(body).unwrap_err();
+            assert_eq!(err.code, crate::server::ErrorCode::InvalidJson, "{err:?}");
+        }
+        // The rest of the string grammar is serde_json's, as before.
+        for body in [
+            &b"{\"items\": [{\"response\": \"raw\ttab\", \"ground_truth\": \"g\"}]}"[..],
+            br#"{"items": [{"response": "bad \x", "ground_truth": "g"}]}"#,
+            b"{\"items\": [{\"response\": \"bad \xff\", \"ground_truth\": \"g\"}]}",
+        ] {
+            let err = parse_batch(body).unwrap_err();
+            assert_eq!(err.code, crate::server::ErrorCode::InvalidJson, "{err:?}");
+        }
+        let err = parse_batch(br#"{"items": [{"response": 3, "ground_truth": "g"}]}"#).unwrap_err();
+        assert_eq!(
+            (err.code, err.item, err.field.as_deref()),
+            (crate::server::ErrorCode::InvalidField, Some(0), Some("response"))
+        );
     }
 
     #[test]
@@ -335,7 +279,7 @@ mod tests {
         batch
             .items
             .iter()
-            .map(|i| (batch.text(&i.response).decoded().into_owned(), owned(&i.ground_truth)))
+            .map(|i| (i.response.decoded().into_owned(), owned(&i.ground_truth)))
             .collect()
     }
 
@@ -405,7 +349,7 @@ mod tests {
     /// What the error parser (the seeds under `serde_path_to_error`, run
     /// on their own) says of a body: `None` when it finds no error.
     fn error_parser(body: &[u8]) -> Option<ApiError> {
-        let seed = BatchSeed { reserve: body.len() };
+        let seed = BatchSeed;
         crate::server::body::tracked(body, seed, &["items"]).err()
     }
 

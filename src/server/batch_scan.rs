@@ -17,7 +17,7 @@ use std::borrow::Cow;
 use serde::Deserialize;
 use serde::de::IgnoredAny;
 
-use super::batch_parse::{ParsedBatch, ParsedItem, Text};
+use super::batch_parse::{ParsedBatch, ParsedItem};
 use super::json_string::{JsonStr, scan_string};
 use super::raw_answer::RawAnswer;
 
@@ -334,10 +334,7 @@ impl<'a> Scanner<'a> {
                 match self.key()? {
                     "response" if response.is_none() => {
                         self.expect(b'"')?;
-                        response = Some(match self.string()? {
-                            JsonStr::Plain(text) => Text::Body(text),
-                            JsonStr::Escaped(text) => Text::Escaped(text),
-                        });
+                        response = Some(self.string()?);
                     }
                     "ground_truth" if ground_truth.is_none() => {
                         ground_truth = Some(if self.eat(b'"') {

@@ -9,8 +9,10 @@
 //! into a small buffer that stays in cache.
 
 /// The contents of a JSON string with escapes, as written between its
-/// quotes, escapes checked but not decoded. Only [`scan_string`] makes one,
-/// so decoding cannot fail.
+/// quotes, escapes checked but not decoded. Made by [`scan_string`] (which
+/// refuses lone surrogates) or by [`ModelText`] (serde_json's checks, which
+/// let them through), so decoding cannot fail; a lone surrogate decodes as
+/// U+FFFD.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Escaped<'a>(&'a str);
 
@@ -40,7 +42,7 @@ impl<'a> Escaped<'a> {
         let mut specials = Specials::new(b, 0);
         while let Some(at) = specials.next_from(pos) {
             out.push_str(self.0.get(pos..at).unwrap_or(""));
-            let Some((c, len)) = escape_at(&b[at + 1..]) else {
+            let Some((c, len)) = escape_at(&b[at + 1..], Surrogates::Replace) else {
                 // Unreachable for a scanned string; stop rather than guess.
                 return;
             };
@@ -55,6 +57,57 @@ impl<'a> Escaped<'a> {
         let mut out = String::with_capacity(self.0.len());
         self.decode_into(&mut out);
         out
+    }
+}
+
+/// A JSON string of model text, read by serde_json from a request body:
+/// serde_json checks it (escapes, control bytes) but lets the escape of a
+/// lone surrogate through (`"\ud800"`, which Python's `json.dumps` writes
+/// for a string decoded with `surrogateescape`), and such an escape decodes
+/// as U+FFFD. A response is never an error (SPEC §10); ground truths are
+/// read by serde_json's strict string reader instead.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ModelText<'a>(pub JsonStr<'a>);
+
+impl<'de: 'a, 'a> serde::Deserialize<'de> for ModelText<'a> {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let raw = <&'de serde_json::value::RawValue as serde::Deserialize>::deserialize(d)?;
+        string_of_raw(raw.get())
+            .map(ModelText)
+            .ok_or_else(|| serde::de::Error::invalid_type(unexpected(raw.get()), &"a string"))
+    }
+}
+
+/// The string a JSON value's text (as serde_json checked it) holds, or
+/// `None` when the value is not a string.
+pub fn string_of_raw(raw: &str) -> Option<JsonStr<'_>> {
+    let contents = raw.strip_prefix('"')?.strip_suffix('"')?;
+    Some(match memchr::memchr(b'\\', contents.as_bytes()) {
+        Some(_) => JsonStr::Escaped(Escaped(contents)),
+        None => JsonStr::Plain(contents),
+    })
+}
+
+/// What a JSON value's text is, for a type error's message.
+fn unexpected(raw: &str) -> serde::de::Unexpected<'_> {
+    use serde::de::Unexpected;
+    match raw.as_bytes().first() {
+        Some(b'n') => Unexpected::Unit,
+        Some(b't') => Unexpected::Bool(true),
+        Some(b'f') => Unexpected::Bool(false),
+        Some(b'{') => Unexpected::Map,
+        Some(b'[') => Unexpected::Seq,
+        _ => {
+            if let Ok(n) = raw.parse::<u64>() {
+                Unexpected::Unsigned(n)
+            } else if let Ok(n) = raw.parse::<i64>() {
+                Unexpected::Signed(n)
+            } else if let Ok(x) = raw.parse::<f64>() {
+                Unexpected::Float(x)
+            } else {
+                Unexpected::Other("a value")
+            }
+        }
     }
 }
 
@@ -81,7 +134,7 @@ pub fn scan_string(text: &str, start: usize) -> Option<(JsonStr<'_>, usize)> {
             }
             b'\\' => {
                 escaped = true;
-                let (_, len) = escape_at(&b[pos + 1..])?;
+                let (_, len) = escape_at(&b[pos + 1..], Surrogates::Refuse)?;
                 pos += 1 + len;
             }
             _ => return None,
@@ -89,10 +142,18 @@ pub fn scan_string(text: &str, start: usize) -> Option<(JsonStr<'_>, usize)> {
     }
 }
 
+/// What a `\u` escape of a lone surrogate is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Surrogates {
+    /// An error, as serde_json has it for a string (scanning).
+    Refuse,
+    /// U+FFFD, taking only its own six bytes (decoding model text).
+    Replace,
+}
+
 /// The escape whose backslash was just before `b[0]`: the character it
-/// stands for and how many bytes after the backslash it takes. Lone
-/// surrogates are refused, as serde_json refuses them.
-fn escape_at(b: &[u8]) -> Option<(char, usize)> {
+/// stands for and how many bytes after the backslash it takes.
+fn escape_at(b: &[u8], lone: Surrogates) -> Option<(char, usize)> {
     let c = match *b.first()? {
         b'"' => '"',
         b'\\' => '\\',
@@ -104,18 +165,19 @@ fn escape_at(b: &[u8]) -> Option<(char, usize)> {
         b't' => '\t',
         b'u' => {
             let first = hex4(b.get(1..5)?)?;
+            let lone = || (lone == Surrogates::Replace).then_some((char::REPLACEMENT_CHARACTER, 5));
             return match first {
                 0xD800..=0xDBFF => {
-                    if b.get(5..7)? != b"\\u" {
-                        return None;
-                    }
-                    let low = hex4(b.get(7..11)?)?;
+                    let low = match b.get(5..7) {
+                        Some(b"\\u") => hex4(b.get(7..11)?)?,
+                        _ => return lone(),
+                    };
                     if !(0xDC00..=0xDFFF).contains(&low) {
-                        return None;
+                        return lone();
                     }
                     Some((char::from_u32(0x10000 + ((first - 0xD800) << 10) + (low - 0xDC00))?, 11))
                 }
-                0xDC00..=0xDFFF => None,
+                0xDC00..=0xDFFF => lone(),
                 _ => Some((char::from_u32(first)?, 5)),
             };
         }
@@ -293,6 +355,49 @@ mod tests {
             assert_eq!(end, body.len(), "{body}");
             assert_eq!(s.decoded(), want, "{body}");
             assert_eq!(matches!(s, JsonStr::Plain(_)), !body.contains('\\'), "{body}");
+        }
+    }
+
+    #[test]
+    fn lone_surrogates_decode_as_the_replacement_character() {
+        for (body, want) in [
+            (r#""lone \ud800 high""#, "lone \u{FFFD} high"),
+            (r#""\udc80""#, "\u{FFFD}"),
+            (r#""\ud800\u0041""#, "\u{FFFD}A"),
+            (r#""\ud800\ud800\udc00""#, "\u{FFFD}\u{10000}"),
+            (r#""\udc00\ud800""#, "\u{FFFD}\u{FFFD}"),
+            (r#""end \ud83d""#, "end \u{FFFD}"),
+            (r#""\ud83d\ude00 \ud83d\n""#, "\u{1F600} \u{FFFD}\n"),
+        ] {
+            // The scanner refuses them (a ground truth must stay strict) ...
+            assert!(scan(body).is_none(), "{body}");
+            // ... serde_json's checks let them through, and they decode as U+FFFD.
+            let text: ModelText = serde_json::from_str(body).unwrap();
+            assert_eq!(text.0.decoded(), want, "{body}");
+        }
+    }
+
+    #[test]
+    fn model_text_is_otherwise_as_strict_as_serde_json() {
+        for body in [
+            "\"raw\ttab\"",
+            r#""bad \x""#,
+            r#""short \u12""#,
+            r#""open"#,
+            "3",
+            "null",
+            "[\"a\"]",
+            "{}",
+        ] {
+            assert!(serde_json::from_str::<ModelText>(body).is_err(), "{body}");
+        }
+        let err = serde_json::from_str::<ModelText>("3").unwrap_err().to_string();
+        assert!(err.contains("invalid type: integer `3`, expected a string"), "{err}");
+        let err = serde_json::from_str::<ModelText>("null").unwrap_err().to_string();
+        assert!(err.contains("invalid type: null, expected a string"), "{err}");
+        for body in [r#""plain""#, r#""a\nb \u00e9""#] {
+            let want: String = serde_json::from_str(body).unwrap();
+            assert_eq!(serde_json::from_str::<ModelText>(body).unwrap().0.decoded(), want);
         }
     }
 

@@ -166,3 +166,43 @@ def test_bad_config_file_fails_naming_file_and_key(start_server, tmp_path: Path)
     assert server.proc.wait(timeout=20) != 0
     err = server.proc.stderr.read().decode()
     assert "bad.toml" in err and "format_weight" in err, err
+
+
+def test_lone_surrogates_in_responses_are_scored_as_replacement_characters(pigeon_server: Server):
+    """Python's json.dumps writes a lone surrogate (what surrogateescape
+    decoding leaves in a str) as a \\udcXX escape: the response is scored with
+    it read as U+FFFD, like the reference scorer reads it; a ground truth
+    with one stays an error."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("pigeon_reference", ROOT / "integrations" / "reference" / "pigeon_reference.py")
+    ref = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(ref)
+    sel = '{"v":1,"task":"frontier_select","candidates":[1,2,3],"distances":[2.0,4.0,null]}'
+    responses = [
+        b"<think>caf\xe9 \xff</think><answer>1</answer>".decode("utf-8", "surrogateescape"),
+        "<think>\ud800 high, then a pair \ud83d\ude00</think>\n<answer>2</answer>",
+        "\udc80<answer>3</answer>",
+        "<think>x</think><answer>Marker 1\ud83d</answer>",
+    ]
+    for config in ({}, {"selection_mode": "random"}):
+        body = json.dumps({"items": [{"response": r, "ground_truth": sel} for r in responses], "config": config})
+        assert "\\udce9" in body and "\\ud800" in body
+        status, got, _ = pigeon_server.post("/v1/rewards", body.encode("ascii"))
+        assert status == 200, got
+        want = [ref.score(r, sel, config) for r in responses]
+        for g, w in zip(got["results"], want):
+            assert close(g, w), (g, w)
+    assert got["results"][0]["format"] == 1.0
+    status, got, _ = pigeon_server.post("/v1/reward", json.dumps({"response": responses[1], "ground_truth": sel}).encode())
+    assert status == 200 and close(got, ref.score(responses[1], sel)), got
+    query = "<|im_start|>user\nq\udc80<|im_end|>\n<|im_start|>assistant\n" + responses[0] + "<|im_end|>"
+    status, got, _ = pigeon_server.post("/get_reward", json.dumps({"query": [query], "prompts": ["q\udc80"], "labels": [sel]}).encode())
+    assert status == 200 and got["rewards"] == pytest.approx([ref.score(responses[0], sel)["overall"]], abs=TOL), got
+    # Ground truths stay strict.
+    bad_gt = json.dumps({"v": 1, "task": "floor_switch", "should_switch": True, "goal": "\ud800"})
+    status, got, _ = pigeon_server.post("/v1/rewards", json.dumps({"items": [{"response": "r", "ground_truth": bad_gt}]}).encode())
+    assert (status, got["code"], got["item"], got["field"]) == (400, "invalid_ground_truth", 0, "ground_truth"), got
+    body = json.dumps({"items": [{"response": "r", "ground_truth": json.loads(bad_gt)}]})
+    status, got, _ = pigeon_server.post("/v1/rewards", body.encode())
+    assert status == 400 and got["code"] == "invalid_json", got

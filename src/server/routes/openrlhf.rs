@@ -1,9 +1,9 @@
 //! `POST /get_reward`: OpenRLHF's remote reward protocol
 //! (`--reward.remote_url http://host:port/get_reward`).
 //!
-//! OpenRLHF >= 0.9.1 sends one sample per request (lists of length 1), and
-//! empty lists to every URL but the first when several are given; those
-//! answer 200 with empty lists.
+//! OpenRLHF >= 0.9.1 sends one sample per request (lists of length 1);
+//! 0.9.1 to 0.10.x send empty lists to every URL but the first when several
+//! are given (0.11 no longer does); those answer 200 with empty lists.
 
 use std::borrow::Cow;
 use std::sync::Arc;
@@ -15,7 +15,7 @@ use serde::{Deserialize, Serialize};
 use super::{json_response, run_sized};
 use crate::server::body::{JsonBytes, parse};
 use crate::server::error::{ApiError, ErrorCode};
-use crate::server::json_string::JsonStr;
+use crate::server::json_string::{JsonStr, ModelText, string_of_raw};
 use crate::server::raw_answer::RawAnswer;
 use crate::server::scoring::{Origin, Pair, score_pairs};
 use crate::server::state::AppState;
@@ -23,15 +23,28 @@ use crate::server::state::AppState;
 /// The body OpenRLHF posts.
 #[derive(Debug, Deserialize)]
 pub struct GetRewardRequest<'a> {
-    /// Full decoded sequences (prompt + response, special tokens kept).
+    /// Full decoded sequences (prompt + response, special tokens kept):
+    /// model text, so a lone surrogate escape reads as U+FFFD.
     #[serde(borrow)]
-    pub query: Vec<Cow<'a, str>>,
+    pub query: Vec<ModelText<'a>>,
     /// The templated prompts; used only when no assistant header is found.
-    #[serde(default)]
-    pub prompts: Vec<serde_json::Value>,
+    #[serde(default, borrow)]
+    pub prompts: Vec<Prompt<'a>>,
     /// `data[label_key]`: the answer JSON, as a string or an object.
     #[serde(default, borrow)]
     pub labels: Vec<RawAnswer<'a>>,
+}
+
+/// One of `prompts`: its text when it is a string (read like `query`); any
+/// other JSON value is accepted and unused.
+#[derive(Debug)]
+pub struct Prompt<'a>(Option<JsonStr<'a>>);
+
+impl<'de: 'a, 'a> Deserialize<'de> for Prompt<'a> {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let raw = <&'de serde_json::value::RawValue>::deserialize(d)?;
+        Ok(Prompt(string_of_raw(raw.get())))
+    }
 }
 
 /// What OpenRLHF reads back.
@@ -77,13 +90,14 @@ pub async fn get_reward(
             )
             .at_field("prompts"));
         }
-        let responses: Vec<&str> = request
-            .query
+        let queries: Vec<Cow<str>> = request.query.iter().map(|q| q.0.decoded()).collect();
+        let prompts: Vec<Option<Cow<str>>> = request.prompts.iter().map(|p| p.0.map(|p| p.decoded())).collect();
+        let responses: Vec<&str> = queries
             .iter()
             .enumerate()
             .map(|(i, q)| {
                 app.template
-                    .extract_response(q, request.prompts.get(i).and_then(|p| p.as_str()))
+                    .extract_response(q, prompts.get(i).and_then(|p| p.as_deref()))
             })
             .collect();
         let pairs: Vec<Pair> = responses

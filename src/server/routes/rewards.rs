@@ -33,7 +33,7 @@ pub async fn rewards(
             .items
             .iter()
             .map(|item| Pair {
-                response: batch.text(&item.response),
+                response: item.response,
                 ground_truth: &item.ground_truth,
             })
             .collect();
@@ -60,7 +60,7 @@ pub async fn reward(State(app): State<Arc<AppState>>, JsonBytes(body, _slot): Js
             .items
             .iter()
             .map(|item| Pair {
-                response: request.text(&item.response),
+                response: item.response,
                 ground_truth: &item.ground_truth,
             })
             .collect();
