@@ -66,7 +66,7 @@ async fn read_before_deadline(
     deadlines: &Deadlines,
 ) -> Result<PooledBody, ApiError> {
     let started = tokio::time::Instant::now();
-    let mut buffer = PooledBody::with_capacity(declared.unwrap_or(0));
+    let mut buffer = PooledBody::default();
     let mut deadline = started + deadlines.body_allowance(declared.unwrap_or(0));
     loop {
         let gap = tokio::time::Instant::now() + deadlines.body;
@@ -96,7 +96,7 @@ async fn read_before_deadline(
         };
         let frame = frame.map_err(|e| body_error(&e))?;
         if let Ok(data) = frame.into_data() {
-            buffer.bytes.extend_from_slice(&data);
+            buffer.extend(&data, declared.unwrap_or(0));
             if declared.is_none() {
                 deadline = started + deadlines.body_allowance(buffer.bytes.len());
             }
@@ -132,11 +132,19 @@ fn body_error(error: &axum::Error) -> ApiError {
 /// the allocator for every request and costs a zeroed page fault per 4 KiB
 /// on first touch (≈ 4 % of the server's CPU in the 8-client benchmark).
 /// Reused buffers are already mapped. Only large bodies use the pool; the
-/// pool keeps at most `POOL_BYTES` in all.
+/// pool keeps at most `POOL_BYTES` in all. A body is given its buffer
+/// (sized from `Content-Length`) only once `SIZE_AFTER` bytes of it have
+/// arrived, so that clients that send headers and then stall do not take
+/// the pool's buffers from the trainers.
 #[derive(Debug, Default)]
 pub struct PooledBody {
     bytes: Vec<u8>,
+    /// Whether `bytes` is the buffer sized for the whole body.
+    sized: bool,
 }
+
+/// Bytes of a body that must arrive before it gets its full-size buffer.
+const SIZE_AFTER: usize = 16 << 10;
 
 /// Bodies declared at least this large take their buffer from the pool.
 const POOL_MIN_BYTES: usize = 64 << 10;
@@ -151,12 +159,24 @@ const MAX_PREALLOCATION: usize = 64 << 20;
 static POOL: std::sync::Mutex<Vec<Vec<u8>>> = std::sync::Mutex::new(Vec::new());
 
 impl PooledBody {
+    /// Append `data` to a body declared `declared` bytes long (0: unknown).
+    fn extend(&mut self, data: &[u8], declared: usize) {
+        if !self.sized && self.bytes.len() + data.len() >= declared.clamp(1, SIZE_AFTER) {
+            let mut sized = Self::with_capacity(declared.max(self.bytes.len() + data.len()));
+            sized.bytes.extend_from_slice(&self.bytes);
+            std::mem::swap(self, &mut sized);
+            self.sized = true;
+        }
+        self.bytes.extend_from_slice(data);
+    }
+
     /// An empty body with room for `declared` bytes.
     fn with_capacity(declared: usize) -> Self {
         let want = declared.min(MAX_PREALLOCATION);
         if want < POOL_MIN_BYTES {
             return Self {
                 bytes: Vec::with_capacity(want),
+                sized: false,
             };
         }
         let reused = POOL.lock().ok().and_then(|mut pool| {
@@ -168,6 +188,7 @@ impl PooledBody {
         });
         Self {
             bytes: reused.unwrap_or_else(|| Vec::with_capacity(want)),
+            sized: false,
         }
     }
 }
@@ -426,6 +447,32 @@ mod tests {
             let e = parse::<Batch>(body, &["items"]).unwrap_err();
             assert_eq!(e.code, ErrorCode::InvalidJson, "{body:?}");
         }
+    }
+
+    #[test]
+    fn a_body_gets_its_full_buffer_only_once_it_is_being_sent() {
+        // A stalled uploader's byte: a small buffer, not one for 3.6 MB.
+        let mut stalled = PooledBody::default();
+        stalled.extend(b"{", 3_600_000);
+        assert!(!stalled.sized && stalled.bytes.capacity() < SIZE_AFTER);
+        // A body that is arriving gets the buffer for all of it, keeping what came.
+        let mut body = PooledBody::default();
+        body.extend(&[b'a'; 1000], 3_600_000);
+        body.extend(&vec![b'b'; SIZE_AFTER], 3_600_000);
+        assert!(body.sized && body.bytes.capacity() >= 3_600_000);
+        assert_eq!(
+            (body.bytes.len(), body.bytes[999], body.bytes[1000]),
+            (1000 + SIZE_AFTER, b'a', b'b')
+        );
+        // Small bodies are sized on their first piece; unknown lengths grow.
+        let mut small = PooledBody::default();
+        small.extend(b"{}", 2);
+        assert!(small.sized && &*small == b"{}");
+        let mut chunked = PooledBody::default();
+        for _ in 0..100 {
+            chunked.extend(&[b'x'; 1000], 0);
+        }
+        assert_eq!(chunked.len(), 100_000);
     }
 
     #[test]
