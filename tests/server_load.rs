@@ -52,6 +52,7 @@ fn server_two_hundred_connections_without_a_failure() {
             200,
             Duration::from_secs_f64(seconds),
             2_000_000,
+            None,
         ))
         .unwrap();
     stop.send(()).unwrap();

@@ -79,6 +79,22 @@ pub struct RewardBenchArgs {
     /// Seconds of --load.
     #[arg(long, default_value_t = 30.0)]
     pub load_seconds: f64,
+    /// Run the soak instead: mixed traffic (the --load mix and 2,560-item
+    /// batches) at --connections connections for --soak-seconds against a
+    /// `pigeon serve` child process with its default deadlines and a token,
+    /// --misbehaving of the clients misbehaving; the server's RSS at start
+    /// and end. Not for CI (10 minutes by default).
+    #[arg(long)]
+    pub soak: bool,
+    /// Seconds of --soak.
+    #[arg(long, default_value_t = 600.0)]
+    pub soak_seconds: f64,
+    /// Share of the --soak clients that misbehave (slow, hanging up mid-body, garbage).
+    #[arg(long, default_value_t = 0.05)]
+    pub misbehaving: f64,
+    /// Bearer token for --url, read from this environment variable.
+    #[arg(long, value_name = "VAR")]
+    pub token_env: Option<String>,
     /// Seed of the generated responses.
     #[arg(long, default_value_t = 7)]
     pub seed: u64,
@@ -108,9 +124,38 @@ pub struct RewardBenchReport {
     pub parity_max_abs_diff: Option<f64>,
 }
 
-/// Run the benchmark (or the load scenario) and print its figures.
+/// The bearer token of `--token-env`, if given.
+fn token(args: &RewardBenchArgs) -> anyhow::Result<Option<String>> {
+    args.token_env
+        .as_ref()
+        .map(|var| std::env::var(var).with_context(|| format!("--token-env {var}: the variable is not set")))
+        .transpose()
+}
+
+/// Run the benchmark (or the load scenario, or the soak) and print its figures.
 pub fn run(args: &RewardBenchArgs) -> anyhow::Result<RewardBenchReport> {
     let targets = workload::load_targets(&args.golden)?;
+    if args.soak {
+        let small = load_shots(&targets, args.reasoning_words, args.seed)?;
+        let items = workload::items(&targets, args.batch.max(1) * 2, args.reasoning_words, args.seed);
+        let large = super::soak::easyr1_shots(&items)?;
+        let rt = tokio::runtime::Builder::new_multi_thread()
+            .worker_threads(2)
+            .enable_all()
+            .build()
+            .context("starting the client runtime")?;
+        let report = rt.block_on(super::soak::run(
+            args.soak_seconds,
+            args.connections,
+            args.misbehaving.clamp(0.0, 0.5),
+            small,
+            large,
+        ))?;
+        if args.json {
+            println!("{}", serde_json::to_string(&report)?);
+        }
+        return Ok(RewardBenchReport::default());
+    }
     let server = match &args.url {
         Some(url) => Running::External(url.trim_end_matches('/').to_string()),
         None => Running::start(args.server_threads)?,
@@ -161,7 +206,14 @@ async fn run_speed(
         "pigeon bench reward: {} items/batch, {:.0} bytes/response on average, {} distinct batches, server {}",
         args.batch, mean_response_bytes, args.distinct_batches, base
     );
-    let client = reqwest::Client::builder().timeout(Duration::from_secs(120)).build()?;
+    let mut headers = reqwest::header::HeaderMap::new();
+    if let Some(token) = token(args)? {
+        headers.insert(reqwest::header::AUTHORIZATION, format!("Bearer {token}").parse()?);
+    }
+    let client = reqwest::Client::builder()
+        .timeout(Duration::from_secs(120))
+        .default_headers(headers)
+        .build()?;
     let url = format!("{base}/v1/rewards");
 
     // Warm-up, and the first batch's scores for the parity check.
@@ -324,6 +376,7 @@ async fn run_load(args: &RewardBenchArgs, targets: &[workload::Target], base: &s
         args.connections,
         Duration::from_secs_f64(args.load_seconds),
         u64::MAX,
+        token(args)?,
     )
     .await?;
     let total = report.ok + report.failures();

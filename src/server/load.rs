@@ -37,13 +37,14 @@ impl LoadReport {
 
 /// Hold `connections` connections to `base_url` (e.g. `http://127.0.0.1:8000`)
 /// for `duration` or until `max_requests` were sent, each connection cycling
-/// through `shots`.
+/// through `shots`, each request with `token` as its bearer token if given.
 pub async fn hold(
     base_url: &str,
     shots: Arc<Vec<Shot>>,
     connections: usize,
     duration: Duration,
     max_requests: u64,
+    token: Option<String>,
 ) -> anyhow::Result<LoadReport> {
     anyhow::ensure!(!shots.is_empty(), "no requests to send");
     let sent = Arc::new(AtomicU64::new(0));
@@ -59,6 +60,7 @@ pub async fn hold(
             .build()?;
         let shots = shots.clone();
         let sent = sent.clone();
+        let token = token.clone();
         let base = base_url.trim_end_matches('/').to_string();
         tasks.push(tokio::spawn(async move {
             let mut ok = 0u64;
@@ -68,12 +70,14 @@ pub async fn hold(
             while Instant::now() < deadline && sent.fetch_add(1, Ordering::Relaxed) < max_requests {
                 let shot = &shots[i % shots.len()];
                 i += connections;
-                let result = client
+                let mut request = client
                     .post(format!("{base}{}", shot.path))
                     .header("content-type", "application/json")
-                    .body(shot.body.clone())
-                    .send()
-                    .await;
+                    .body(shot.body.clone());
+                if let Some(token) = &token {
+                    request = request.bearer_auth(token);
+                }
+                let result = request.send().await;
                 match result {
                     Ok(resp) if resp.status().is_success() => match resp.bytes().await {
                         Ok(_) => ok += 1,

@@ -22,6 +22,7 @@ pub mod load;
 pub mod raw_answer;
 pub mod routes;
 pub mod scoring;
+pub mod soak;
 pub mod state;
 pub mod telemetry;
 pub mod workload;
