@@ -38,6 +38,37 @@ pub enum EvalCommand {
     /// directories (report.json) and `pigeon agent run` ones (summary.json
     /// and episodes.jsonl), e.g. base model, checkpoint, oracle, random.
     Compare(CompareArgs),
+    /// The fast check between training steps: send a corpus's validation
+    /// rows (their stored images and prompt) to the served model and score
+    /// each reply with the reward engine against the row's target; prints
+    /// mean overall, accuracy and format per task (--out: JSON,
+    /// schemas/eval-offline.schema.json).
+    Offline(OfflineArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct OfflineArgs {
+    /// A corpus directory (its manifest.json names the shards and layout).
+    #[arg(long)]
+    pub corpus: PathBuf,
+    /// Which split's rows to send.
+    #[arg(long, default_value = "val", value_parser = ["train", "val"])]
+    pub split: String,
+    /// Base URL of the OpenAI-compatible server; overrides `[vlm] endpoint`.
+    #[arg(long)]
+    pub endpoint: Option<String>,
+    /// The served model name; overrides `[vlm] model`.
+    #[arg(long)]
+    pub model: Option<String>,
+    /// Rows to send, spread evenly over the split (default: all).
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
+    pub samples: Option<u64>,
+    /// TOML with a `[vlm]` table (as `pigeon eval --config`; other tables are ignored here).
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Also write the figures as JSON to this file.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
 }
 
 /// Arguments of a run (`pigeon eval --episodes ... --out ...`).
@@ -93,6 +124,7 @@ pub struct CompareArgs {
 pub fn run(args: EvalArgs) -> Result<()> {
     match args.command {
         Some(EvalCommand::Compare(c)) => run_compare(&c),
+        Some(EvalCommand::Offline(o)) => run_offline(o),
         None => run_eval(args.run),
     }
 }
@@ -172,5 +204,31 @@ fn run_compare(args: &CompareArgs) -> Result<()> {
         runs.push((name, report));
     }
     print!("{}", compare::table(&runs));
+    Ok(())
+}
+
+fn run_offline(args: OfflineArgs) -> Result<()> {
+    let mut config = match &args.config {
+        Some(p) => EvalConfig::from_toml_file(p)?,
+        None => EvalConfig::default(),
+    };
+    if let Some(e) = args.endpoint {
+        config.vlm.endpoint = e;
+    }
+    if let Some(m) = args.model {
+        config.vlm.model = m;
+    }
+    config.vlm.validate()?;
+    let split = crate::dataset::Split::from_name(&args.split).expect("clap checks the split");
+    let report = crate::eval::offline::run(&crate::eval::offline::OfflineRequest {
+        corpus: args.corpus,
+        split,
+        vlm: config.vlm,
+        samples: args.samples.map(|n| n as usize),
+    })?;
+    print!("{}", crate::eval::offline::markdown(&report));
+    if let Some(out) = &args.out {
+        crate::eval::write_atomically(out, (serde_json::to_string_pretty(&report)? + "\n").as_bytes())?;
+    }
     Ok(())
 }

@@ -39,6 +39,10 @@ pub struct ShardRow {
     /// The prompt's image slots: `<image>` tags (EasyR1, verl) or image
     /// parts (TRL).
     pub prompt_images: Option<usize>,
+    /// The prompt as one text with an `<image>` tag where each image goes,
+    /// whatever the layout (verl's message content; TRL's parts joined,
+    /// an image part as a tag): what a model is asked (`pigeon eval offline`).
+    pub prompt: Option<String>,
     /// `images[k].bytes` of each image; `None` for a null list.
     pub images: RowImages,
     /// Layout rules the row breaks, as (field, message).
@@ -182,6 +186,7 @@ fn rows_of(batch: &RecordBatch, layout: Layout) -> Result<Vec<ShardRow>, Dataset
             let answer = strings_at(&top, "answer")?;
             for (i, row) in rows.iter_mut().enumerate() {
                 row.prompt_images = prompt[i].as_deref().map(|p| p.matches(IMAGE_TAG).count());
+                row.prompt = prompt[i].clone();
                 row.answer = answer[i].clone();
             }
         }
@@ -260,6 +265,7 @@ fn read_verl(top: &StructArray, rows: &mut [ShardRow]) -> Result<(), DatasetErro
                 .push(("prompt".into(), "must be one message with role `user`".into()));
         }
         row.prompt_images = Some(contents.iter().flatten().map(|c| c.matches(IMAGE_TAG).count()).sum());
+        row.prompt = Some(contents.iter().flatten().map(String::as_str).collect());
     }
     Ok(())
 }
@@ -286,6 +292,7 @@ fn read_trl_prompts(top: &StructArray, rows: &mut [ShardRow]) -> Result<(), Data
             .and_then(|c| c.as_list_opt::<i32>())
             .ok_or_else(|| missing("prompt.item.content"))?;
         let mut images = 0;
+        let mut text_prompt = String::new();
         for m in 0..content.len() {
             if content.is_null(m) {
                 row.layout_problems
@@ -300,14 +307,17 @@ fn read_trl_prompts(top: &StructArray, rows: &mut [ShardRow]) -> Result<(), Data
             for (p, (t, text)) in types.iter().zip(&texts).enumerate() {
                 let field = format!("prompt[{m}].content[{p}]");
                 match (t.as_deref(), text) {
-                    (Some("image"), None) => images += 1,
+                    (Some("image"), None) => {
+                        images += 1;
+                        text_prompt.push_str(IMAGE_TAG);
+                    }
                     (Some("image"), Some(_)) => row
                         .layout_problems
                         .push((field, "an image part carries no text".into())),
                     (Some("text"), Some(text)) if text.contains(IMAGE_TAG) => row
                         .layout_problems
                         .push((field, format!("TRL does not parse {IMAGE_TAG}; use an image part"))),
-                    (Some("text"), Some(_)) => {}
+                    (Some("text"), Some(text)) => text_prompt.push_str(text),
                     (Some("text"), None) => row.layout_problems.push((field, "a text part needs its text".into())),
                     _ => row
                         .layout_problems
@@ -316,6 +326,7 @@ fn read_trl_prompts(top: &StructArray, rows: &mut [ShardRow]) -> Result<(), Data
             }
         }
         row.prompt_images = Some(images);
+        row.prompt = Some(text_prompt);
     }
     Ok(())
 }

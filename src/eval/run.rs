@@ -421,7 +421,7 @@ fn check_dir(dir: &RunDir, identity: &RunIdentity, resume: bool) -> Result<()> {
 }
 
 /// A clear error before any episode when the endpoint cannot answer.
-fn check_endpoint(client: &VlmClient) -> Result<()> {
+pub(super) fn check_endpoint(client: &VlmClient) -> Result<()> {
     let model = &client.config().model;
     match client.served_models() {
         Err(e) => bail!("the VLM endpoint does not answer, so no episode was run: {e}"),

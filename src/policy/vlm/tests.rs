@@ -189,3 +189,17 @@ fn bad_settings_are_refused_by_name() {
         .contains("`max_in_flight`")
     );
 }
+
+#[test]
+fn stored_images_go_as_data_urls_of_their_own_type() {
+    let png = [0x89, b'P', b'N', b'G', 13, 10, 26, 10];
+    let jpeg = [0xff, 0xd8, 0xff, 0xe0];
+    let body = chat_body_encoded(&config(), "A <image> and B <image>.", &[&png, &jpeg]).unwrap();
+    let content = body["messages"][0]["content"].as_array().unwrap();
+    let urls: Vec<&str> = content.iter().filter_map(|p| p["image_url"]["url"].as_str()).collect();
+    assert!(urls[0].starts_with("data:image/png;base64,"));
+    assert!(urls[1].starts_with("data:image/jpeg;base64,"));
+    assert_eq!(content[0]["text"], "A ");
+    let err = chat_body_encoded(&config(), "<image>", &[b"GIF89a"]).unwrap_err();
+    assert!(err.to_string().contains("image 1"), "{err}");
+}
