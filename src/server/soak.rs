@@ -134,7 +134,9 @@ async fn drain(stream: &TcpStream, limit: Duration) {
 }
 
 /// One misbehaving client: a different kind of trouble each turn until `until`.
-async fn misbehave(addr: String, index: usize, until: Instant, attempts: Arc<AtomicU64>) {
+async fn misbehave(addr: String, token: String, index: usize, until: Instant, attempts: Arc<AtomicU64>) {
+    // The slow and half-sent bodies carry the token, so that they reach the body deadline.
+    let auth = format!("Authorization: Bearer {token}\r\n");
     let mut turn = index;
     while Instant::now() < until {
         turn += 1;
@@ -147,7 +149,8 @@ async fn misbehave(addr: String, index: usize, until: Instant, attempts: Arc<Ato
         let _ = match turn % 6 {
             // Far below the minimum upload rate: a byte every 2 s of 200 kB.
             0 => async {
-                write_all(&stream, b"POST /v1/rewards HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\nContent-Length: 200000\r\n\r\n{").await?;
+                let head = format!("POST /v1/rewards HTTP/1.1\r\nHost: x\r\n{auth}Content-Type: application/json\r\nContent-Length: 200000\r\n\r\n{{");
+                write_all(&stream, head.as_bytes()).await?;
                 let stop = Instant::now() + Duration::from_secs(40).min(left);
                 while Instant::now() < stop {
                     tokio::time::sleep(Duration::from_secs(2)).await;
@@ -161,7 +164,11 @@ async fn misbehave(addr: String, index: usize, until: Instant, attempts: Arc<Ato
             // Half a body, then hang up.
             1 => {
                 let body = vec![b' '; 50_000];
-                write_all(&stream, b"POST /v1/rewards HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\nContent-Length: 100000\r\n\r\n").await.and(write_all(&stream, &body).await)
+                let head = format!("POST /v1/rewards HTTP/1.1\r\nHost: x\r\n{auth}Content-Type: application/json\r\nContent-Length: 100000\r\n\r\n");
+                let r = write_all(&stream, head.as_bytes()).await.and(write_all(&stream, &body).await);
+                // Give the server the half body before hanging up.
+                tokio::time::sleep(Duration::from_millis(200)).await;
+                r
             }
             // Stall inside the headers.
             2 => {
@@ -264,7 +271,13 @@ async fn soak(
     let addr = server.base.trim_start_matches("http://").to_string();
     let mut troublemakers = Vec::new();
     for i in 0..bad {
-        troublemakers.push(tokio::spawn(misbehave(addr.clone(), i, until, attempts.clone())));
+        troublemakers.push(tokio::spawn(misbehave(
+            addr.clone(),
+            server.token.clone(),
+            i,
+            until,
+            attempts.clone(),
+        )));
     }
     let token = Some(server.token.clone());
     let (small_report, large_report) = tokio::join!(
