@@ -1,6 +1,7 @@
 //! Collection end to end on small recipes: the same bytes at one and two
 //! threads, a run killed mid-way and resumed equals an uninterrupted one,
-//! partitioned pieces merge into the whole run's rows, pixel counts agree
+//! partitioned pieces merge into the whole run's rows (targets and caps
+//! included), one writer per directory, pixel counts agree
 //! with a fresh render, and bad input (a missing scene, a full disk) gives a
 //! clear error and no partial shard.
 
@@ -81,7 +82,7 @@ fn rows(dir: &Path, m: &Manifest) -> BTreeMap<String, (String, Vec<Vec<u8>>)> {
 
 #[test]
 fn collect_gives_the_same_bytes_at_one_and_two_threads() {
-    let r = recipe(Some(20), 8);
+    let r = recipe(Some(20), 48);
     let (a, b) = (tmp("t1"), tmp("t2"));
     let one = run(&r, &a, 1);
     let two = run(&r, &b, 2);
@@ -107,7 +108,7 @@ fn collect_gives_the_same_bytes_at_one_and_two_threads() {
 
 #[test]
 fn collect_killed_mid_run_and_resumed_equals_an_uninterrupted_run() {
-    let text = recipe_text(Some(48), 24);
+    let text = recipe_text(Some(48), 60);
     let whole_dir = tmp("whole");
     let whole = run(&Recipe::parse(&text, "r").unwrap(), &whole_dir, 2);
     let dir = tmp("killed");
@@ -166,17 +167,34 @@ fn collect_killed_mid_run_and_resumed_equals_an_uninterrupted_run() {
 }
 
 #[test]
-fn partitioned_pieces_merge_into_the_whole_runs_rows() {
-    let r = recipe(None, 9);
+fn partitioned_pieces_merge_into_the_whole_runs_rows_with_targets_and_caps() {
+    // a target and a task cap, both shared out over the scene jobs in the plan
+    let text = format!(
+        "{}\n[tasks]\nmax = {{ frontier_select = 14 }}\n",
+        recipe_text(Some(30), 60)
+    );
+    let r = Recipe::parse(&text, "test recipe").expect("the test recipe parses");
     let whole_dir = tmp("p-whole");
     let whole = run(&r, &whole_dir, 2);
+    assert_eq!(
+        whole.shards.iter().map(|s| s.rows).sum::<u64>(),
+        30,
+        "the target is met"
+    );
+    assert!(
+        whole
+            .counts
+            .values()
+            .all(|t| t.get("frontier_select").is_none_or(|&n| n <= 14))
+    );
+    let count = 3;
     let mut pieces = Vec::new();
-    for i in 0..2 {
+    for i in 0..count {
         let dir = tmp(&format!("p{i}"));
         let options = RunOptions {
             threads: 2,
             shard_index: i,
-            shard_count: 2,
+            shard_count: count,
             resume: false,
         };
         collect(&r, &dir, &options, &|_| {}).expect("piece runs");
@@ -185,7 +203,7 @@ fn partitioned_pieces_merge_into_the_whole_runs_rows() {
     let merged_dir = tmp("p-merged");
     let status = Command::new(BIN)
         .args(["collect", "merge"])
-        .args(&pieces)
+        .args(pieces.iter().rev())
         .arg("--out")
         .arg(&merged_dir)
         .status()
@@ -194,12 +212,42 @@ fn partitioned_pieces_merge_into_the_whole_runs_rows() {
     let merged = Manifest::read(&merged_dir).unwrap();
     assert!(merged.is_complete());
     assert_eq!(merged.counts, whole.counts);
+    assert_eq!(merged.dropped, whole.dropped);
     assert_eq!(rows(&merged_dir, &merged), rows(&whole_dir, &whole));
     let report = validate_corpus(&merged_dir);
     assert!(report.is_ok(), "{:?}", report.problems);
     for d in pieces.into_iter().chain([whole_dir, merged_dir]) {
         std::fs::remove_dir_all(&d).ok();
     }
+}
+
+#[test]
+fn a_second_writer_on_the_same_directory_is_refused_and_nothing_is_written() {
+    let r = recipe(Some(4), 12);
+    let dir = tmp("locked");
+    std::fs::create_dir_all(&dir).unwrap();
+    let held = std::fs::File::create(dir.join(".collect-lock")).unwrap();
+    held.try_lock()
+        .expect("the test holds the lock, as a running collect would");
+    let err = collect(&r, &dir, &RunOptions::default(), &|_| {}).expect_err("a second writer is refused");
+    let message = format!("{err:#}");
+    assert!(
+        message.contains("another `pigeon collect` is writing this directory"),
+        "{message}"
+    );
+    assert!(!dir.join("manifest.json").exists() && !Checkpoint::path(&dir).exists());
+    assert!(
+        dir.join(".collect-lock").exists(),
+        "the holder's lock file is left alone"
+    );
+    drop(held);
+    let m = collect(&r, &dir, &RunOptions::default(), &|_| {}).expect("runs once the lock is free");
+    assert_eq!(m.shards.iter().map(|s| s.rows).sum::<u64>(), 4);
+    assert!(
+        !dir.join(".collect-lock").exists(),
+        "a finished corpus keeps no lock file"
+    );
+    std::fs::remove_dir_all(&dir).ok();
 }
 
 #[test]

@@ -48,6 +48,20 @@ pub struct CollectArgs {
     /// Go on with an interrupted run in --out from its last finished shard.
     #[arg(long)]
     pub resume: bool,
+    /// How progress is shown: `bar` (a progress bar on stderr), `jsonl`
+    /// (after each scene job one JSON object per line on stderr,
+    /// schemas/collect-progress.schema.json, for launchers such as
+    /// integrations/ray), or `none`.
+    #[arg(long, value_enum, default_value_t = ProgressMode::Bar)]
+    pub progress: ProgressMode,
+}
+
+/// How `pigeon collect` reports progress.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum ProgressMode {
+    Bar,
+    Jsonl,
+    None,
 }
 
 #[derive(Debug, Subcommand)]
@@ -84,27 +98,69 @@ pub fn run(args: CollectArgs) -> Result<()> {
         resume: args.resume,
     };
     let started = Instant::now();
-    let bar = ProgressBar::new(0);
+    let bar = if args.progress == ProgressMode::Bar {
+        ProgressBar::new(0)
+    } else {
+        ProgressBar::hidden()
+    };
     if let Ok(style) = ProgressStyle::with_template("{prefix} [{bar:30}] {pos}/{len} rows {msg} ({elapsed}, eta {eta})")
     {
         bar.set_style(style.progress_chars("=> "));
     }
-    let report = |p: Progress| {
-        bar.set_prefix(p.split.as_str());
-        bar.set_length(p.target.unwrap_or(p.rows.max(1)));
-        bar.set_position(p.rows);
-        let seconds = started.elapsed().as_secs_f64().max(1e-3);
-        bar.set_message(format!(
-            "{:.1} rows/s, episode {}/{}",
-            p.rows as f64 / seconds,
-            p.episodes_done,
-            p.episodes
-        ));
+    let piece = (args.shard_index, args.shard_count);
+    let report = |p: Progress| match args.progress {
+        ProgressMode::Bar => {
+            bar.set_prefix(p.split.as_str());
+            bar.set_length(p.target.unwrap_or(p.rows.max(1)));
+            bar.set_position(p.rows);
+            let seconds = started.elapsed().as_secs_f64().max(1e-3);
+            bar.set_message(format!(
+                "{:.1} rows/s, scene {}/{}, {} episodes",
+                p.rows as f64 / seconds,
+                p.jobs_done,
+                p.jobs,
+                p.episodes_done
+            ));
+        }
+        ProgressMode::Jsonl => eprintln!("{}", progress_line(&p, piece, started)),
+        ProgressMode::None => {}
     };
     let manifest = collect(&recipe, &out, &options, &report)?;
     bar.finish_and_clear();
+    if args.progress == ProgressMode::Jsonl {
+        eprintln!("{}", done_line(&manifest, piece));
+    }
     print_summary(&manifest, &out);
     Ok(())
+}
+
+/// One line of `--progress jsonl` (schemas/collect-progress.schema.json).
+fn progress_line(p: &Progress, (index, count): (u32, u32), started: Instant) -> serde_json::Value {
+    serde_json::json!({
+        "event": "progress",
+        "shard_index": index,
+        "shard_count": count,
+        "split": p.split.as_str(),
+        "rows": p.rows,
+        "target": p.target,
+        "jobs_done": p.jobs_done,
+        "jobs": p.jobs,
+        "episodes_done": p.episodes_done,
+        "elapsed_s": started.elapsed().as_secs_f64(),
+    })
+}
+
+/// The last line of `--progress jsonl`: the piece is whole.
+fn done_line(manifest: &Manifest, (index, count): (u32, u32)) -> serde_json::Value {
+    let rows = |split: Split| -> u64 { manifest.counts.get(&split).map_or(0, |t| t.values().sum()) };
+    serde_json::json!({
+        "event": "done",
+        "shard_index": index,
+        "shard_count": count,
+        "rows": {"train": rows(Split::Train), "val": rows(Split::Val)},
+        "shards": manifest.shards.len(),
+        "wall_time_s": manifest.wall_time_s,
+    })
 }
 
 fn print_summary(manifest: &Manifest, out: &Path) {
@@ -120,6 +176,20 @@ fn print_summary(manifest: &Manifest, out: &Path) {
         bytes as f64 / 1e6,
         manifest.wall_time_s
     );
+    for split in Split::ALL {
+        if let Some(target) = manifest.recipe.target(split)
+            && manifest.is_complete()
+            && rows(split) < target
+        {
+            eprintln!(
+                "note: {split} has {} of its {target} target rows: some scenes gave fewer rows than \
+                 their share within their episodes; raise [episodes] {split} (an upper bound: a scene \
+                 stops at its share)",
+                rows(split),
+                split = split.as_str()
+            );
+        }
+    }
 }
 
 fn merge(args: &MergeArgs) -> Result<()> {

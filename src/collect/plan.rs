@@ -7,12 +7,14 @@
 //! I --shard-count K`), never on the thread count or the clock, so the same
 //! recipe always gives the same jobs in the same order.
 
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use anyhow::{Context, Result, bail};
 use sha2::{Digest, Sha256};
 
+use crate::agent::Task;
 use crate::dataset::{Recipe, SceneSource, Split};
 use crate::scene::procedural::{ProceduralConfig, try_generate};
 use crate::scene::procthor::{self, AssetDb, HouseReader, HouseText};
@@ -60,7 +62,14 @@ impl SceneEntry {
     }
 }
 
-/// One unit of work: run `episodes` episodes in one scene.
+/// One unit of work: up to `episodes` episodes in one scene, until the job
+/// has its `quota` of rows.
+///
+/// A job's rows depend only on the recipe and the job, never on another
+/// job: the split's target and task caps are shared out over its jobs in
+/// advance instead of being counted across them as rows arrive. That is
+/// what lets any partition of the jobs (`--shard-count K`, scheduled and
+/// retried in any order) add up to exactly the rows of a single run.
 #[derive(Debug, Clone)]
 pub struct SceneJob {
     /// Position in the run's (unpartitioned) job list; seeds and the
@@ -69,14 +78,26 @@ pub struct SceneJob {
     pub scene: Arc<SceneEntry>,
     pub split: Split,
     pub episodes: u64,
+    /// Rows the job writes at most (its share of the split's
+    /// `target_samples`), if the recipe sets a target.
+    pub quota: Option<u64>,
+    /// Rows of a task the job writes at most (its share of `tasks.max`).
+    pub task_caps: BTreeMap<String, u64>,
+}
+
+impl SceneJob {
+    /// The job's cap on `task`, if the recipe caps it.
+    pub fn task_cap(&self, task: Task) -> Option<u64> {
+        self.task_caps.get(task.as_str()).copied()
+    }
 }
 
 /// The jobs of one piece of a run, train's first, each split in its order.
 #[derive(Debug, Clone)]
 pub struct Plan {
     pub jobs: Vec<SceneJob>,
-    /// Rows each split of this piece stops at (the recipe's target, shared
-    /// out over the pieces), if the recipe sets one.
+    /// Rows each split of this piece writes at most (the sum of its jobs'
+    /// quotas), if the recipe sets a target.
     pub targets: [Option<u64>; 2],
     /// Scenes per split in the whole run (train, val).
     pub scenes: [usize; 2],
@@ -114,28 +135,44 @@ impl Plan {
                 continue;
             }
             let n = mine.len() as u64;
-            for (i, (entry, _)) in mine.into_iter().enumerate() {
-                let episodes = total / n + u64::from((i as u64) < total % n);
-                if episodes == 0 {
+            let with_episodes: Vec<(&SceneEntry, u64)> = mine
+                .into_iter()
+                .enumerate()
+                .map(|(i, (entry, _))| (entry, share(total, n, i as u64)))
+                .filter(|&(_, episodes)| episodes > 0)
+                .collect();
+            let jobs_here = with_episodes.len() as u64;
+            let target = recipe.target(split);
+            for (p, (entry, episodes)) in with_episodes.into_iter().enumerate() {
+                let p = p as u64;
+                let quota = target.map(|t| share(t, jobs_here, p));
+                if quota == Some(0) {
                     continue;
                 }
+                let task_caps = recipe
+                    .tasks
+                    .max
+                    .iter()
+                    .map(|(task, &cap)| (task.clone(), share(cap, jobs_here, p)))
+                    .collect();
                 jobs.push(SceneJob {
                     index: jobs.len(),
                     scene: Arc::new(entry.clone()),
                     split,
                     episodes,
+                    quota,
+                    task_caps,
                 });
             }
         }
         jobs.retain(|j| j.index % count as usize == index as usize);
-        let share = |target: Option<u64>| {
-            target.map(|t| t / u64::from(count) + u64::from(u64::from(index) < t % u64::from(count)))
+        let target_of = |split: Split| {
+            recipe
+                .target(split)
+                .map(|_| jobs.iter().filter(|j| j.split == split).filter_map(|j| j.quota).sum())
         };
-        Ok(Plan {
-            jobs,
-            targets: [share(recipe.target_samples.train), share(recipe.target_samples.val)],
-            scenes,
-        })
+        let targets = [target_of(Split::Train), target_of(Split::Val)];
+        Ok(Plan { jobs, targets, scenes })
     }
 
     /// The target of one split, if any.
@@ -147,6 +184,12 @@ impl Plan {
     pub fn episodes(&self) -> u64 {
         self.jobs.iter().map(|j| j.episodes).sum()
     }
+}
+
+/// Position `p`'s part of `total` shared out over `n` (the first
+/// `total mod n` positions get one more).
+fn share(total: u64, n: u64, p: u64) -> u64 {
+    total / n + u64::from(p < total % n)
 }
 
 fn order_key(seed: u64, key: &str) -> [u8; 32] {

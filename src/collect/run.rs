@@ -1,24 +1,26 @@
-//! The collection driver: runs a plan's jobs in parallel, puts their
-//! decisions back in the plan's order, applies the recipe's caps and
-//! targets in that order, and feeds the shard writer.
+//! The collection driver: runs a plan's scene jobs on worker threads, takes
+//! their rows back in the plan's order, and feeds the shard writer.
 //!
 //! The stream of decisions (job by job, episode by episode, decision by
 //! decision) is fixed by the recipe, and every choice about a decision
-//! (keep it, drop it, stop the split) is made on the driver thread in
-//! stream order; so the corpus is the same bytes at any thread count, and a
-//! run resumed from its checkpoint ends as an uninterrupted one would.
+//! (keep it, drop it, stop the job at its quota) is made by its job alone
+//! (`job`); so the corpus is the same bytes at any thread count, a run
+//! resumed from its checkpoint ends as an uninterrupted one would, and the
+//! pieces of a partitioned run hold exactly the rows of a single run.
 
 use std::collections::BTreeMap;
 use std::path::Path;
 use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
-use rayon::prelude::*;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Condvar, Mutex, mpsc};
 
 use super::checkpoint::{Checkpoint, Cursor};
-use super::episode::{LoadedJob, Outcome, RunSettings};
+use super::episode::RunSettings;
+use super::job::{JobRows, run_job};
 use super::label::DropReason;
-use super::plan::{Plan, SceneJob};
+use super::plan::Plan;
 use crate::agent::Task;
 use crate::dataset::shards::partition_prefix;
 use crate::dataset::{CorpusWriter, MANIFEST_FILE, Manifest, Recipe, Split};
@@ -45,21 +47,24 @@ impl Default for RunOptions {
     }
 }
 
-/// Where a run stands, for progress bars.
+/// Where a run stands, for progress bars: sent after each scene job.
 #[derive(Debug, Clone, Copy)]
 pub struct Progress {
     pub split: Split,
     /// Rows of this split so far (written or queued).
     pub rows: u64,
-    /// The split's target, if the recipe sets one.
+    /// The most rows this piece writes of the split, if the recipe sets a target.
     pub target: Option<u64>,
-    /// Episodes finished in this piece, of at most `episodes`.
+    /// Scene jobs of this split finished in this piece, of `jobs`.
+    pub jobs_done: usize,
+    pub jobs: usize,
+    /// Episodes run in this piece so far.
     pub episodes_done: u64,
-    pub episodes: u64,
 }
 
-/// Scene jobs run side by side; more keep both cores busy through long
-/// episodes, fewer bound the memory (each holds a scene's ground truth).
+/// Scene jobs started ahead of the one the driver waits for, per worker:
+/// more keep the workers busy through a long job, fewer bound the memory
+/// (each finished job waits with its encoded rows).
 const JOBS_PER_THREAD: usize = 2;
 
 /// Collect the corpus `recipe` describes into `out`; returns its manifest.
@@ -76,6 +81,7 @@ pub fn collect(
     let mut writer_options = recipe.writer_options();
     writer_options.name_prefix = partition_prefix(index, count);
 
+    let lock = DirLock::take(out)?;
     let previous = if options.resume { Checkpoint::read(out)? } else { None };
     if options.resume && previous.is_none() && out.join(MANIFEST_FILE).exists() {
         bail!(
@@ -91,7 +97,10 @@ pub fn collect(
         }
         None => (CorpusWriter::create(out, writer_options)?, State::default()),
     };
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(options.threads).build()?;
+    let threads = match options.threads {
+        0 => std::thread::available_parallelism().map_or(1, |n| n.get()),
+        n => n,
+    };
     let mut driver = Driver {
         recipe,
         out,
@@ -106,9 +115,46 @@ pub fn collect(
         progress,
     };
     driver.checkpoint()?;
-    let window = (pool.current_num_threads() * JOBS_PER_THREAD).max(2);
-    pool.install(|| driver.run(window))?;
-    driver.finish()
+    driver.run(threads)?;
+    let manifest = driver.finish();
+    drop(lock);
+    manifest
+}
+
+/// File at the corpus root that the writing process holds locked.
+const LOCK_FILE: &str = ".collect-lock";
+
+/// One writer per output directory: a second `pigeon collect` on the same
+/// `--out` (a retried cluster task whose first attempt still runs, say)
+/// stops at once instead of writing the same shards twice. The lock is the
+/// operating system's, so it goes with the process however that ends.
+struct DirLock {
+    path: std::path::PathBuf,
+    _file: std::fs::File,
+}
+
+impl DirLock {
+    fn take(dir: &Path) -> Result<DirLock> {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+        let path = dir.join(LOCK_FILE);
+        let file = std::fs::File::create(&path).with_context(|| format!("creating {}", path.display()))?;
+        match file.try_lock() {
+            Ok(()) => Ok(DirLock { path, _file: file }),
+            Err(std::fs::TryLockError::WouldBlock) => bail!(
+                "{}: another `pigeon collect` is writing this directory (it holds {LOCK_FILE}); \
+                 wait for it to end or choose another --out",
+                dir.display()
+            ),
+            Err(std::fs::TryLockError::Error(e)) => Err(e).with_context(|| format!("locking {}", path.display())),
+        }
+    }
+}
+
+impl Drop for DirLock {
+    /// The file goes too, so a finished corpus holds only what trainers read.
+    fn drop(&mut self) {
+        std::fs::remove_file(&self.path).ok();
+    }
 }
 
 /// What the driver has decided so far; restored from a checkpoint.
@@ -155,51 +201,17 @@ struct Driver<'a> {
     progress: &'a (dyn Fn(Progress) + Sync),
 }
 
-/// Load and run jobs `range` in parallel (the driver owns the writer, which
-/// stays on its thread); their episodes come back in stream order, those
-/// before `cursor` left out.
-fn run_window(
-    plan: &Plan,
-    range: std::ops::Range<usize>,
-    cursor: Cursor,
-    recipe: &Recipe,
-    settings: &RunSettings,
-) -> Result<Vec<EpisodeResult>> {
-    let start = range.start;
-    let jobs: &[SceneJob] = &plan.jobs[range];
-    let per_job: Vec<Result<Vec<EpisodeResult>>> = jobs
-        .par_iter()
-        .enumerate()
-        .map(|(w, job)| {
-            let at = start + w;
-            let loaded = LoadedJob::load(job, recipe, settings)?;
-            let first = if at == cursor.job { cursor.episode } else { 0 };
-            Ok((first..loaded.episodes.len())
-                .into_par_iter()
-                .map(|k| EpisodeResult {
-                    job: at,
-                    episode: k,
-                    outcomes: loaded.run(k, settings),
-                })
-                .collect())
-        })
-        .collect();
-    let mut out = Vec::new();
-    for r in per_job {
-        out.extend(r?);
-    }
-    Ok(out)
-}
-
-/// One episode's outcomes, with where it sits in the stream.
-struct EpisodeResult {
-    job: usize,
-    episode: usize,
-    outcomes: Result<Vec<Outcome>>,
+/// Which job a worker starts next: jobs start in order, at most `window`
+/// ahead of the first one the driver has not taken yet.
+struct Gate {
+    next: usize,
+    taken: usize,
+    end: usize,
+    cancelled: bool,
 }
 
 impl Driver<'_> {
-    fn run(&mut self, window: usize) -> Result<()> {
+    fn run(&mut self, threads: usize) -> Result<()> {
         for split in Split::ALL {
             let jobs = &self.plan.jobs;
             let lo = jobs.iter().position(|j| j.split == split).unwrap_or(jobs.len());
@@ -207,85 +219,112 @@ impl Driver<'_> {
             if self.state.cursor.job >= hi {
                 continue;
             }
-            let mut j = lo.max(self.state.cursor.job);
-            while j < hi && !self.split_full(split) {
-                let end = (j + window).min(hi);
-                let results = run_window(self.plan, j..end, self.state.cursor, self.recipe, self.settings)?;
-                for result in results {
-                    self.consume(result)?;
-                    if self.split_full(split) {
-                        break;
-                    }
-                }
-                j = end;
-            }
+            self.run_jobs(lo.max(self.state.cursor.job)..hi, threads)?;
             self.close_split(split, hi)?;
         }
         Ok(())
     }
 
-    fn split_full(&self, split: Split) -> bool {
-        self.plan
-            .target(split)
-            .is_some_and(|t| self.state.rows[split as usize] >= t)
+    /// Run jobs `range` on `threads` workers while this thread takes their
+    /// rows in job order (it owns the writer). A failed job stops the rest.
+    fn run_jobs(&mut self, range: std::ops::Range<usize>, threads: usize) -> Result<()> {
+        let window = (threads * JOBS_PER_THREAD).max(2);
+        let gate = Mutex::new(Gate {
+            next: range.start,
+            taken: range.start,
+            end: range.end,
+            cancelled: false,
+        });
+        let wake = Condvar::new();
+        let cancel = AtomicBool::new(false);
+        let (plan, recipe, settings) = (self.plan, self.recipe, self.settings);
+        std::thread::scope(|scope| {
+            let (tx, rx) = mpsc::channel::<(usize, Result<JobRows>)>();
+            for _ in 0..threads.min(range.len()) {
+                let tx = tx.clone();
+                let (gate, wake, cancel) = (&gate, &wake, &cancel);
+                scope.spawn(move || {
+                    while let Some(at) = next_job(gate, wake, window) {
+                        let rows = run_job(&plan.jobs[at], at, recipe, settings, cancel);
+                        if tx.send((at, rows)).is_err() {
+                            return;
+                        }
+                    }
+                });
+            }
+            drop(tx);
+            let result = self.take_in_order(range.clone(), &rx, &gate, &wake);
+            if result.is_err() {
+                cancel.store(true, Ordering::Relaxed);
+                gate.lock().unwrap_or_else(|e| e.into_inner()).cancelled = true;
+                wake.notify_all();
+            }
+            result
+        })
     }
 
-    /// Take one episode's decisions, in order, from the cursor on.
-    fn consume(&mut self, result: EpisodeResult) -> Result<()> {
-        let split = self.plan.jobs[result.job].split;
-        let outcomes = result.outcomes?;
-        let cursor = self.state.cursor;
-        for (d, outcome) in outcomes.into_iter().enumerate() {
-            let here = Cursor {
-                job: result.job,
-                episode: result.episode,
-                decision: d,
-            };
-            if here < cursor {
+    fn take_in_order(
+        &mut self,
+        range: std::ops::Range<usize>,
+        rx: &mpsc::Receiver<(usize, Result<JobRows>)>,
+        gate: &Mutex<Gate>,
+        wake: &Condvar,
+    ) -> Result<()> {
+        let mut waiting: BTreeMap<usize, Result<JobRows>> = BTreeMap::new();
+        let mut next = range.start;
+        while next < range.end {
+            if let Some(rows) = waiting.remove(&next) {
+                self.consume(next, rows?)?;
+                next += 1;
+                gate.lock().unwrap_or_else(|e| e.into_inner()).taken = next;
+                wake.notify_all();
                 continue;
             }
-            if self.split_full(split) {
-                return Ok(());
+            let (at, rows) = rx.recv().context("a collection worker stopped")?;
+            waiting.insert(at, rows);
+        }
+        Ok(())
+    }
+
+    /// Take one job's decisions, in order, from the cursor on.
+    fn consume(&mut self, job: usize, rows: JobRows) -> Result<()> {
+        let split = self.plan.jobs[job].split;
+        let cursor = self.state.cursor;
+        for placed in rows.placed {
+            if placed.at < cursor {
+                continue;
             }
             let shards_before = self.writer.shards().len();
-            self.take(split, outcome)?;
+            match placed.row {
+                Ok(sample) => {
+                    *self.state.tasks.entry((split, placed.task.as_str())).or_insert(0) += 1;
+                    self.state.rows[split as usize] += 1;
+                    self.writer.push_encoded(sample).context("writing shards")?;
+                }
+                Err(reason) => self.drop(reason, placed.task),
+            }
             if self.writer.shards().len() != shards_before {
                 self.state.cursor = Cursor {
-                    decision: d + 1,
-                    ..here
+                    decision: placed.at.decision + 1,
+                    ..placed.at
                 };
                 self.checkpoint()?;
             }
         }
-        self.episodes_done += 1;
+        self.episodes_done += rows.episodes_run;
         (self.progress)(Progress {
             split,
             rows: self.state.rows[split as usize],
             target: self.plan.target(split),
+            jobs_done: job + 1 - self.first_job(split),
+            jobs: self.plan.jobs.iter().filter(|j| j.split == split).count(),
             episodes_done: self.episodes_done,
-            episodes: self.plan.episodes(),
         });
         Ok(())
     }
 
-    fn take(&mut self, split: Split, outcome: Outcome) -> Result<()> {
-        let task = outcome.task;
-        let sample = match outcome.sample {
-            Ok(sample) => sample,
-            Err(reason) => {
-                self.drop(reason, task);
-                return Ok(());
-            }
-        };
-        let taken = self.state.tasks.entry((split, task.as_str())).or_insert(0);
-        if self.recipe.task_cap(task).is_some_and(|cap| *taken >= cap) {
-            self.drop(DropReason::TaskCap, task);
-            return Ok(());
-        }
-        *taken += 1;
-        self.state.rows[split as usize] += 1;
-        self.writer.push_encoded(sample).context("writing shards")?;
-        Ok(())
+    fn first_job(&self, split: Split) -> usize {
+        self.plan.jobs.iter().position(|j| j.split == split).unwrap_or(0)
     }
 
     fn drop(&mut self, reason: DropReason, task: Task) {
@@ -338,5 +377,21 @@ impl Driver<'_> {
         let cp = Checkpoint::path(self.out);
         std::fs::remove_file(&cp).with_context(|| format!("removing {}", cp.display()))?;
         Ok(manifest)
+    }
+}
+
+/// The next job for a worker, once it is within the window; `None` when
+/// none is left or the run is cancelled.
+fn next_job(gate: &Mutex<Gate>, wake: &Condvar, window: usize) -> Option<usize> {
+    let mut g = gate.lock().unwrap_or_else(|e| e.into_inner());
+    loop {
+        if g.cancelled || g.next >= g.end {
+            return None;
+        }
+        if g.next < g.taken + window {
+            g.next += 1;
+            return Some(g.next - 1);
+        }
+        g = wake.wait(g).unwrap_or_else(|e| e.into_inner());
     }
 }

@@ -66,7 +66,8 @@ pub struct Recipe {
     #[serde(default, skip_serializing_if = "ProcthorOptions::is_default")]
     pub procthor: ProcthorOptions,
     pub episodes: EpisodePlan,
-    /// Optional sample targets: a split stops collecting when it has this many rows.
+    /// Optional sample targets: the most rows of each split, shared out over
+    /// its scenes (each scene's job stops at its share).
     #[serde(default, skip_serializing_if = "SplitTargets::is_empty")]
     pub target_samples: SplitTargets,
     /// Share of scenes (not samples) held out for validation, in [0, 1).
@@ -474,9 +475,13 @@ impl Recipe {
         self.tasks.keep.iter().any(|t| t == task.as_str())
     }
 
-    /// The most rows of `task` per split, if capped.
-    pub fn task_cap(&self, task: Task) -> Option<u64> {
-        self.tasks.max.get(task.as_str()).copied()
+    /// The most rows of a split, if the recipe sets a target: shared out
+    /// over the split's scene jobs (the collector's `SceneJob::quota`).
+    pub fn target(&self, split: Split) -> Option<u64> {
+        match split {
+            Split::Train => self.target_samples.train,
+            Split::Val => self.target_samples.val,
+        }
     }
 
     /// How images are encoded.

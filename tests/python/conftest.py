@@ -97,3 +97,27 @@ def start_server():
     yield start
     for server in started:
         server.stop()
+
+
+@pytest.fixture(scope="session")
+def smoke_corpus(tmp_path_factory) -> Path:
+    """The shipped smoke recipe collected once by the real binary, its
+    `--progress jsonl` lines checked against schemas/collect-progress.schema.json."""
+    from pigeon_cli import schema_validator
+
+    out = tmp_path_factory.mktemp("smoke") / "corpus"
+    recipe = ROOT / "datasets" / "recipes" / "smoke.toml"
+    run = subprocess.run(
+        [pigeon_bin(), "collect", "--recipe", str(recipe), "--out", str(out), "--progress", "jsonl"],
+        capture_output=True,
+        text=True,
+        timeout=900,
+    )
+    assert run.returncode == 0, run.stderr
+    lines = [json.loads(line) for line in run.stderr.splitlines() if line.startswith("{")]
+    validator = schema_validator("collect-progress.schema.json")
+    for line in lines:
+        validator.validate(line)
+    assert [line["event"] for line in lines].count("done") == 1 and lines[-1]["event"] == "done"
+    assert lines[-1]["rows"] == {"train": 200, "val": 40}, lines[-1]
+    return out

@@ -26,3 +26,20 @@ def schema_validator(name: str) -> jsonschema.Draft202012Validator:
     s = json.loads((ROOT / "schemas" / name).read_text("utf-8"))
     jsonschema.Draft202012Validator.check_schema(s)
     return jsonschema.Draft202012Validator(s)
+
+
+def corpus_rows(corpus: Path) -> dict[str, dict[str, tuple]]:
+    """split -> sample_id -> (prompt, answer, image bytes) of a corpus, read with pyarrow.
+
+    What "the same rows" means when partitioned or resumed runs are compared
+    with a single run (the shard boundaries may differ; the rows may not)."""
+    import pyarrow.parquet as pq
+
+    manifest = json.loads((corpus / "manifest.json").read_text())
+    out: dict[str, dict[str, tuple]] = {}
+    for shard in manifest["shards"]:
+        split = out.setdefault(shard["split"], {})
+        for row in pq.read_table(corpus / shard["file"]).to_pylist():
+            assert row["sample_id"] not in split, f"{corpus}: {row['sample_id']} twice"
+            split[row["sample_id"]] = (row["prompt"], row["answer"], tuple(i["bytes"] for i in row["images"]))
+    return out

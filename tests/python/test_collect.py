@@ -24,7 +24,7 @@ import PIL.Image  # noqa: E402
 import pytest  # noqa: E402
 
 from conftest import Server  # noqa: E402
-from pigeon_cli import ROOT, pigeon_bin, schema_validator  # noqa: E402
+from pigeon_cli import pigeon_bin, schema_validator  # noqa: E402
 
 datasets.disable_progress_bars()
 BIN = pigeon_bin()
@@ -39,10 +39,8 @@ def pigeon(*args, check=True, timeout=900):
 
 
 @pytest.fixture(scope="module")
-def corpus(tmp_path_factory):
-    out = tmp_path_factory.mktemp("smoke") / "corpus"
-    pigeon("collect", "--recipe", ROOT / "datasets" / "recipes" / "smoke.toml", "--out", out)
-    return out
+def corpus(smoke_corpus):
+    return smoke_corpus
 
 
 @pytest.fixture(scope="module")
