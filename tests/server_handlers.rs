@@ -350,18 +350,37 @@ async fn server_admission_queues_then_refuses_with_retry_after() {
     assert!(!admission.is_full());
 }
 
-#[tokio::test]
-async fn server_metrics_count_requests_items_and_mean_reward_per_task() {
-    let app = app();
-    let gt = r#"{"v":1,"task":"stagnation_ban","should_ban":true}"#;
-    let body = json!({"items": [{"response": "<think>a</think><answer>1</answer>", "ground_truth": gt}]});
-    assert_eq!(post(&app, "/v1/rewards", &body).await.0, StatusCode::OK);
+async fn scrape(app: &Router) -> String {
     let resp = app
         .clone()
         .oneshot(Request::get("/metrics").body(Body::empty()).unwrap())
         .await
         .unwrap();
-    let text = String::from_utf8(to_bytes(resp.into_body(), usize::MAX).await.unwrap().to_vec()).unwrap();
+    String::from_utf8(to_bytes(resp.into_body(), usize::MAX).await.unwrap().to_vec()).unwrap()
+}
+
+/// The value of the metric line that starts with `series` (0 when absent).
+fn metric(text: &str, series: &str) -> f64 {
+    text.lines()
+        .find_map(|l| l.strip_prefix(series).and_then(|v| v.trim().parse().ok()))
+        .unwrap_or(0.0)
+}
+
+#[tokio::test]
+async fn server_metrics_count_requests_items_and_mean_reward_per_task() {
+    // The recorder is process-wide and other tests score stagnation_ban
+    // items at the same time, so the figures are checked as increments.
+    let app = app();
+    let (count, sum, mean) = (
+        "pigeon_items_scored_total{task=\"stagnation_ban\"}",
+        "pigeon_reward_overall_sum{task=\"stagnation_ban\"}",
+        "pigeon_reward_overall_mean{task=\"stagnation_ban\"}",
+    );
+    let before = scrape(&app).await;
+    let gt = r#"{"v":1,"task":"stagnation_ban","should_ban":true}"#;
+    let body = json!({"items": [{"response": "<think>a</think><answer>1</answer>", "ground_truth": gt}]});
+    assert_eq!(post(&app, "/v1/rewards", &body).await.0, StatusCode::OK);
+    let text = scrape(&app).await;
     assert!(
         text.contains("pigeon_http_requests_total{route=\"/v1/rewards\",status=\"200\"}"),
         "{text}"
@@ -370,14 +389,13 @@ async fn server_metrics_count_requests_items_and_mean_reward_per_task() {
         text.contains("pigeon_http_request_duration_seconds_bucket{route=\"/v1/rewards\""),
         "{text}"
     );
+    assert!(metric(&text, count) >= metric(&before, count) + 1.0, "{text}");
     assert!(
-        text.contains("pigeon_items_scored_total{task=\"stagnation_ban\"}"),
-        "{text}"
+        metric(&text, sum) >= metric(&before, sum) + 1.0,
+        "the item scored 1: {text}"
     );
-    assert!(
-        text.contains("pigeon_reward_overall_mean{task=\"stagnation_ban\"} 1"),
-        "{text}"
-    );
+    assert!(text.contains(mean), "{text}");
+    assert!((0.0..=1.0).contains(&metric(&text, mean)), "{text}");
 }
 
 // ---------------------------------------------------------------------------

@@ -35,6 +35,7 @@ import ctypes
 import json
 import os
 import re
+import resource
 import shutil
 import signal
 import socket
@@ -85,6 +86,12 @@ def _die_with_parent() -> None:
         libc.prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
     except OSError:
         pass  # not Linux: the directory lock still keeps a retry from writing beside us
+
+
+def _children_cpu() -> float:
+    """User + system CPU seconds of this process's finished children."""
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
 
 
 def _log(out: Path, record: dict[str, Any]) -> None:
@@ -168,6 +175,7 @@ def collect_piece(
         "--resume", "--threads", str(threads), "--progress", "jsonl",
     ]  # fmt: skip
     started = time.time()
+    cpu_before = _children_cpu()
     child = subprocess.Popen(
         command, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
         text=True, preexec_fn=_die_with_parent,
@@ -186,7 +194,8 @@ def collect_piece(
         if line:
             messages = (messages + [line])[-30:]
     code = child.wait()
-    _log(out_path, {"event": "end", "piece": index, "pieces": count, "worker_pid": os.getpid(), "exit": code})
+    cpu = _children_cpu() - cpu_before
+    _log(out_path, {"event": "end", "piece": index, "pieces": count, "worker_pid": os.getpid(), "exit": code, "cpu_s": cpu})
     tail = "\n".join(messages)
     if code < 0 or "another `pigeon collect` is writing" in tail:
         raise PieceInterrupted(f"piece {index} of {count}: pigeon stopped (exit {code}); retrying\n{tail}")

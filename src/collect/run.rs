@@ -62,10 +62,12 @@ pub struct Progress {
     pub episodes_done: u64,
 }
 
-/// Scene jobs started ahead of the one the driver waits for, per worker:
-/// more keep the workers busy through a long job, fewer bound the memory
-/// (each finished job waits with its encoded rows).
-const JOBS_PER_THREAD: usize = 2;
+/// Scene jobs started ahead of the one the driver waits for, per worker: a
+/// job's episodes run one after another, so a long job would otherwise
+/// leave the other workers idle. Only a worker's current job holds a scene
+/// and its ground truth; a finished job waits with its encoded rows (about
+/// 1 MB for 32 rows), so the window is cheap.
+const JOBS_PER_THREAD: usize = 8;
 
 /// Collect the corpus `recipe` describes into `out`; returns its manifest.
 pub fn collect(
