@@ -358,6 +358,10 @@ async fn soak(
         fmt(report.server_rss_end_mib),
         fmt(report.server_rss_max_mib)
     );
+    println!(
+        "server RSS over the run: {}",
+        rss_by_tenth(&samples, duration.as_secs_f64())
+    );
     if let Some(first) = small_report.first_failure.or(large_report.first_failure) {
         anyhow::bail!(
             "{} well-formed requests failed; first: {first}",
@@ -365,6 +369,22 @@ async fn soak(
         );
     }
     Ok(report)
+}
+
+/// The server's RSS at each tenth of the run ("60 s 98.1 MiB, ..."): flat
+/// after the pools fill, or growing, which the start and end alone do not tell.
+fn rss_by_tenth(samples: &[(f64, f64)], seconds: f64) -> String {
+    (1..=10)
+        .filter_map(|k| {
+            let at = seconds * f64::from(k) / 10.0;
+            samples
+                .iter()
+                .rev()
+                .find(|(t, _)| *t <= at)
+                .map(|(t, mib)| format!("{t:.0} s {mib:.1} MiB"))
+        })
+        .collect::<Vec<_>>()
+        .join(", ")
 }
 
 /// The 2,560-item batches the EasyR1-like soak clients send.
