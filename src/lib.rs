@@ -9,6 +9,7 @@ pub mod agent;
 pub mod cli;
 pub mod collect;
 pub mod dataset;
+pub mod deploy;
 pub mod eval;
 pub mod grid;
 pub mod policy;

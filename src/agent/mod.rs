@@ -22,6 +22,7 @@ pub mod planner;
 mod poi;
 pub mod prompts;
 mod stairs;
+mod view;
 
 pub use config::AgentConfig;
 pub use decision::{Candidate, Choice, Confirm, Decision, ImageSource, PoiKind, Policy, Reply, Task};
@@ -32,6 +33,7 @@ pub use observation::{
     Body, CameraAxes, CameraPose, Colour, ColourSource, Command, Detection, Intrinsics, Label, Mask, Observation,
 };
 pub use planner::{PlanStep, Planner};
+pub use view::{AgentView, PoiView, TargetView};
 
 #[cfg(test)]
 mod tests;

@@ -5,6 +5,7 @@ use clap::Subcommand;
 
 use super::bench_agent::AgentBenchArgs;
 use super::bench_collect::CollectBenchArgs;
+use super::bench_deploy::DeployBenchArgs;
 use super::bench_eval::EvalBenchArgs;
 use super::bench_procthor::ProcthorBenchArgs;
 use super::bench_render::BenchRenderArgs;
@@ -45,6 +46,10 @@ pub enum BenchCommand {
     /// server answering at once, and the requests in flight with a 200 ms
     /// server at each max_in_flight.
     Eval(EvalBenchArgs),
+    /// The deploy step API: a step without a decision (body, image decoding,
+    /// maps, PoIs, planning) over HTTP at 640x480, one session back to back
+    /// and 8 sessions at once, each paced like a robot.
+    Deploy(DeployBenchArgs),
 }
 
 /// Run one benchmark.
@@ -58,5 +63,6 @@ pub fn run(command: BenchCommand) -> anyhow::Result<()> {
         BenchCommand::Agent(args) => super::bench_agent::run(&args),
         BenchCommand::Collect(args) => super::bench_collect::run(&args),
         BenchCommand::Eval(args) => super::bench_eval::run(&args),
+        BenchCommand::Deploy(args) => super::bench_deploy::run(&args),
     }
 }

@@ -8,6 +8,7 @@ pub mod agent;
 pub mod bench;
 pub mod bench_agent;
 pub mod bench_collect;
+pub mod bench_deploy;
 pub mod bench_eval;
 pub mod bench_procthor;
 pub mod bench_render;
@@ -16,6 +17,8 @@ pub mod bench_scene_gen;
 mod bench_timing;
 pub mod collect;
 pub mod dataset;
+pub mod deploy;
+pub mod deploy_check;
 pub mod episodes;
 pub mod eval;
 pub mod replay;
@@ -92,6 +95,10 @@ pub enum Command {
     /// synthetic corpus for checking trainer loaders.
     #[command(subcommand, hide = true)]
     Dataset(dataset::DatasetCommand),
+    /// Drive a real robot: one agent session per robot through a step API
+    /// (observations in, commands out), the served VLM as its policy
+    /// (docs/deploy.md).
+    Deploy(deploy::DeployArgs),
 }
 
 /// Parse the command line, run the subcommand, and turn errors into a message
@@ -125,6 +132,7 @@ fn run(command: Command) -> anyhow::Result<()> {
         Command::Replay(args) => replay::run(&args),
         Command::Validate(args) => validate::run(&args),
         Command::Dataset(command) => dataset::run(command),
+        Command::Deploy(args) => deploy::run(args),
     }
 }
 

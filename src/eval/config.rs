@@ -60,6 +60,10 @@ pub struct RecordSettings {
     pub jpeg_quality: u8,
     /// Side of the agent's map pictures, pixels.
     pub map_size: u32,
+    /// Also write every step's observation losslessly (`/pigeon/observation`:
+    /// PNG colour, float32 depth, pose, detections), so `pigeon deploy
+    /// check` can post the episode to a deploy server as a robot would.
+    pub observations: bool,
     /// Simulated time of one step, milliseconds: step `k` is logged at
     /// `k * step_ms` (the simulator has no clock; 100 ms plays an episode
     /// of 500 steps in 50 s at 1x).
@@ -73,6 +77,7 @@ impl Default for RecordSettings {
             depth: true,
             jpeg_quality: 80,
             map_size: 480,
+            observations: true,
             step_ms: 100,
         }
     }

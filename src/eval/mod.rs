@@ -29,5 +29,5 @@ pub use plot::draw as draw_plot;
 pub use policy::EvalPolicy;
 pub use record::{EvalEpisode, read_records};
 pub use report::{CallFigures, Group, IntervalMethod, REPORT_FORMAT_VERSION, Report, RunInfo, Timing};
-pub use run::{EvalOutcome, EvalRequest, RunIdentity, run, write_atomically, write_reports};
+pub use run::{EvalOutcome, EvalRequest, RunIdentity, check_endpoint, run, write_atomically, write_reports};
 pub use stats::{Interval, bootstrap_mean, wilson};

@@ -344,6 +344,9 @@ fn play(
         )),
         false => None,
     };
+    if let Some(r) = &recorder {
+        r.borrow_mut().set_body(env.body());
+    }
     let mut policy = EvalPolicy::new(VlmPolicy::new(client.clone()), stop, recorder.as_ref());
     let record = match &recorder {
         Some(r) => run_episode(
@@ -421,7 +424,7 @@ fn check_dir(dir: &RunDir, identity: &RunIdentity, resume: bool) -> Result<()> {
 }
 
 /// A clear error before any episode when the endpoint cannot answer.
-pub(super) fn check_endpoint(client: &VlmClient) -> Result<()> {
+pub fn check_endpoint(client: &VlmClient) -> Result<()> {
     let model = &client.config().model;
     match client.served_models() {
         Err(e) => bail!("the VLM endpoint does not answer, so no episode was run: {e}"),

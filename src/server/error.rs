@@ -40,6 +40,12 @@ pub enum ErrorCode {
     MethodNotAllowed,
     /// A server bug (never expected; tests assert it never happens).
     Internal,
+    /// Deploy: the session has stopped and takes no more steps (409).
+    SessionEnded,
+    /// Deploy: every session slot is taken (503).
+    TooManySessions,
+    /// Deploy: the detector service failed (502); the session lives on.
+    DetectorFailed,
 }
 
 /// An error response: status plus the JSON body.

@@ -8,7 +8,10 @@
 //!
 //! Channels (docs/eval.md describes each):
 //! - `/pigeon/episode` (`pigeon.Episode`): the episode, at time 0;
+//! - `/pigeon/session` (`pigeon.Session`): a deploy session's opening, at time 0, in place of the episode;
 //! - `/pigeon/step` (`pigeon.Step`): each step's pose and command;
+//! - `/pigeon/observation` (`pigeon.Observation`): each step's observation,
+//!   lossless (with `[record] observations`), for `pigeon deploy check`;
 //! - `/pigeon/decision` (`pigeon.Decision`): each decision's prompt, reply,
 //!   parsed answer, choice, latency;
 //! - `/pigeon/result` (`pigeon.EpisodeResult`): the record and VLM figures, at the end;
@@ -19,6 +22,7 @@
 //! - `/scene` (`foxglove.SceneUpdate`): the trajectory and the current decision's candidates.
 
 pub mod foxglove;
+mod observation;
 mod replay;
 mod schemas;
 mod writer;
@@ -30,7 +34,7 @@ use anyhow::{Context, Result};
 use image::RgbImage;
 use serde_json::{Value, json};
 
-use crate::agent::{Agent, Command, Decision, Observation, PoiKind, Reply};
+use crate::agent::{Agent, Body, Command, Decision, Observation, PoiKind, Reply};
 use crate::policy::vlm::CallOutcome;
 use crate::reward::ReadAnswer;
 use crate::rollout::Observer;
@@ -56,6 +60,11 @@ pub struct Recorder {
     /// The camera positions so far (the trajectory).
     trail: Vec<[f64; 3]>,
     step: u32,
+    /// The robot as the agent knows it, written with each observation.
+    body: Option<Body>,
+    /// Log time of step `k` is `start_ns + k * step_ms` (a deploy session
+    /// logs wall-clock times instead, see [`Recorder::at_time`]).
+    time_ns: Option<u64>,
     error: Option<anyhow::Error>,
 }
 
@@ -65,10 +74,30 @@ impl Recorder {
     /// `decision_quality` is the JPEG quality the model's images were sent at.
     pub fn create(dir: &Path, episode: &Episode, settings: &RecordSettings, decision_quality: u8) -> Result<Recorder> {
         let name = file_name(&episode.episode_id);
+        Recorder::create_named(
+            dir,
+            &name,
+            "/pigeon/episode",
+            &serde_json::to_value(episode)?,
+            settings,
+            decision_quality,
+        )
+    }
+
+    /// Start `DIR/NAME.mcap` with `header` on `topic` as its first message
+    /// (a deploy session's recording opens with `/pigeon/session`).
+    pub fn create_named(
+        dir: &Path,
+        name: &str,
+        topic: &str,
+        header: &Value,
+        settings: &RecordSettings,
+        decision_quality: u8,
+    ) -> Result<Recorder> {
         let path = dir.join(format!("{name}.mcap"));
         let tmp = dir.join(format!(".{name}.mcap.tmp"));
         let mut file = McapFile::create(&tmp)?;
-        file.write("/pigeon/episode", 0, &serde_json::to_value(episode)?)?;
+        file.write(topic, 0, header)?;
         Ok(Recorder {
             file: Some(file),
             tmp,
@@ -77,12 +106,30 @@ impl Recorder {
             decision_quality,
             trail: Vec::new(),
             step: 0,
+            body: None,
+            time_ns: None,
             error: None,
         })
     }
 
+    /// Write `body` with every observation.
+    pub fn set_body(&mut self, body: Body) {
+        self.body = Some(body);
+    }
+
+    /// Log what follows at `ns` rather than at its step's simulated time.
+    pub fn at_time(&mut self, ns: u64) {
+        self.time_ns = Some(ns);
+    }
+
+    /// Where the finished recording will be.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
     fn ns(&self, step: u32) -> u64 {
-        u64::from(step) * self.settings.step_ms * 1_000_000
+        self.time_ns
+            .unwrap_or(u64::from(step) * self.settings.step_ms * 1_000_000)
     }
 
     /// Run `f` on the file unless an earlier write failed (the first error
@@ -123,7 +170,8 @@ impl Recorder {
         });
     }
 
-    fn observation(&mut self, step: u32, obs: &Observation) {
+    /// What the agent is about to act on at `step`.
+    pub fn observation(&mut self, step: u32, obs: &Observation) {
         self.step = step;
         let ns = self.ns(step);
         let p = obs.pose.position;
@@ -132,11 +180,22 @@ impl Recorder {
             let q = foxglove::yaw_pitch_quaternion(f64::from(obs.pose.yaw), f64::from(obs.pose.pitch));
             let at = me.trail[me.trail.len() - 1];
             file.write("/tf", ns, &foxglove::frame_transform(ns, "world", "camera", at, q))?;
-            if step.is_multiple_of(me.settings.camera_every) {
-                // the colour image at its own resolution (drawn now if the
-                // simulator only promised it), depth at the depth sensor's
-                let colour = obs.rgb.intrinsics();
-                let pixels = obs.rgb.pixels(&obs.pose);
+            let camera = step.is_multiple_of(me.settings.camera_every);
+            // the colour image at its own resolution (drawn now, once, if the
+            // simulator only promised it), depth at the depth sensor's
+            let colour = obs.rgb.intrinsics();
+            let pixels = match camera || me.settings.observations {
+                true => obs.rgb.pixels(&obs.pose),
+                false => Vec::new(),
+            };
+            if me.settings.observations {
+                file.write(
+                    "/pigeon/observation",
+                    ns,
+                    &observation::message(ns, step, obs, &pixels, me.body)?,
+                )?;
+            }
+            if camera {
                 let rgb = jpeg(&pixels, colour.width, colour.height, me.settings.jpeg_quality)?;
                 file.write(
                     "/camera/rgb",
@@ -158,7 +217,8 @@ impl Recorder {
         });
     }
 
-    fn after_step(&mut self, agent: &Agent, step: u32, command: Command, decided: bool) {
+    /// The agent after `step`, which produced `command`.
+    pub fn after_step(&mut self, agent: &Agent, step: u32, command: Command, decided: bool) {
         let ns = self.ns(step);
         let last = command == Command::Stop;
         self.with_file(|file, me| {
@@ -190,12 +250,22 @@ impl Recorder {
     }
 
     /// The result message, then the file's index; the file takes its name.
-    pub fn finish(mut self, result: &EvalEpisode) -> Result<()> {
+    pub fn finish(self, result: &EvalEpisode) -> Result<()> {
+        let value = serde_json::to_value(result)?;
+        self.finish_with(Some(("/pigeon/result", value)))
+    }
+
+    /// The trajectory, `last` (a topic and its message) if any, then the
+    /// file's index; the file takes its name.
+    pub fn finish_with(mut self, last: Option<(&str, Value)>) -> Result<()> {
         let ns = self.ns(self.step);
         let trail_update = trajectory_update(ns, &self.trail);
         self.with_file(|file, _| {
             file.write("/scene", ns, &trail_update)?;
-            file.write("/pigeon/result", ns, &serde_json::to_value(result)?)
+            match last {
+                Some((topic, value)) => file.write(topic, ns, &value),
+                None => Ok(()),
+            }
         });
         if let Some(e) = self.error.take() {
             return Err(e);

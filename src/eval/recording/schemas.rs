@@ -16,6 +16,8 @@ const EPISODE: &str = include_str!("../../../schemas/episode.schema.json");
 const STEP: &str = include_str!("../../../schemas/mcap/pigeon.Step.schema.json");
 const DECISION: &str = include_str!("../../../schemas/mcap/pigeon.Decision.schema.json");
 const RESULT: &str = include_str!("../../../schemas/eval-episode.schema.json");
+const OBSERVATION: &str = include_str!("../../../schemas/mcap/pigeon.Observation.schema.json");
+const SESSION: &str = include_str!("../../../schemas/mcap/pigeon.Session.schema.json");
 
 /// Every channel a recording may hold.
 pub const CHANNELS: &[ChannelSpec] = &[
@@ -38,6 +40,16 @@ pub const CHANNELS: &[ChannelSpec] = &[
         topic: "/pigeon/result",
         schema_name: "pigeon.EpisodeResult",
         schema: RESULT,
+    },
+    ChannelSpec {
+        topic: "/pigeon/observation",
+        schema_name: "pigeon.Observation",
+        schema: OBSERVATION,
+    },
+    ChannelSpec {
+        topic: "/pigeon/session",
+        schema_name: "pigeon.Session",
+        schema: SESSION,
     },
     ChannelSpec {
         topic: "/camera/rgb",
