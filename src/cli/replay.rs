@@ -25,18 +25,27 @@ pub fn run(args: &ReplayArgs) -> Result<()> {
         std::fs::create_dir_all(dir)?;
     }
     let replay = read_replay(&args.file, args.frames.as_deref())?;
-    let ep = replay.episode.as_ref().expect("read_replay checks the episode");
     let s = |v: &Value, k: &str| {
         v.get(k)
             .map_or("?".to_string(), |x| x.as_str().map_or(x.to_string(), str::to_string))
     };
-    println!(
-        "episode {} in {}: find a {}, seed {}",
-        s(ep, "episode_id"),
-        s(ep, "scene_id"),
-        s(ep, "goal_category"),
-        s(ep, "seed")
-    );
+    match (&replay.episode, &replay.session) {
+        (Some(ep), _) => println!(
+            "episode {} in {}: find a {}, seed {}",
+            s(ep, "episode_id"),
+            s(ep, "scene_id"),
+            s(ep, "goal_category"),
+            s(ep, "seed")
+        ),
+        (None, Some(session)) => println!(
+            "deploy session {} ({}): find a {}, policy {}",
+            s(session, "session"),
+            s(session, "label"),
+            s(session, "goal"),
+            s(session, "policy")
+        ),
+        (None, None) => anyhow::bail!("{}: neither an episode nor a session", args.file.display()),
+    }
     match &replay.result {
         Some(r) => {
             let m = r.get("metrics").cloned().unwrap_or(Value::Null);

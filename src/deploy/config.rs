@@ -166,7 +166,7 @@ impl DeployConfig {
         if let Some(d) = &self.detector {
             d.validate().context("[detector]")?;
         }
-        Ok(())
+        self.record.check().context("[record]")
     }
 }
 
@@ -194,6 +194,7 @@ mod tests {
             "[deploy]\npolicy = \"random\"\n[server]\nmax_body = 3\n",
             "[deploy]\npolicy = \"random\"\nmax_sessions = 0\n",
             "[vlm]\nendpoint = \"https://x\"\nmodel = \"m\"\n",
+            "[deploy]\npolicy = \"random\"\n[record]\ncamera_every = 0\n",
         ] {
             assert!(DeployConfig::from_toml(bad).is_err(), "{bad}");
         }

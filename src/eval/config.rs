@@ -83,6 +83,26 @@ impl Default for RecordSettings {
     }
 }
 
+impl RecordSettings {
+    /// Refuse settings that cannot work, naming the key (`pigeon deploy`'s
+    /// `[record]` is checked the same way).
+    pub fn check(&self) -> Result<()> {
+        if self.camera_every == 0 {
+            bail!("record `camera_every`: must be at least 1");
+        }
+        if !(1..=100).contains(&self.jpeg_quality) {
+            bail!("record `jpeg_quality`: {} is not in 1..=100", self.jpeg_quality);
+        }
+        if !(64..=4096).contains(&self.map_size) {
+            bail!("record `map_size`: {} is not in 64..=4096", self.map_size);
+        }
+        if self.step_ms == 0 {
+            bail!("record `step_ms`: must be at least 1");
+        }
+        Ok(())
+    }
+}
+
 impl EvalConfig {
     /// Read `path` (TOML).
     pub fn from_toml_file(path: &Path) -> Result<EvalConfig> {
@@ -104,20 +124,7 @@ impl EvalConfig {
                 self.eval.bootstrap_resamples
             );
         }
-        let r = &self.record;
-        if r.camera_every == 0 {
-            bail!("record `camera_every`: must be at least 1");
-        }
-        if !(1..=100).contains(&r.jpeg_quality) {
-            bail!("record `jpeg_quality`: {} is not in 1..=100", r.jpeg_quality);
-        }
-        if !(64..=4096).contains(&r.map_size) {
-            bail!("record `map_size`: {} is not in 64..=4096", r.map_size);
-        }
-        if r.step_ms == 0 {
-            bail!("record `step_ms`: must be at least 1");
-        }
-        Ok(())
+        self.record.check()
     }
 
     /// Episodes at once, `episodes_in_flight` resolved.

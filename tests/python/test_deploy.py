@@ -429,3 +429,57 @@ def test_deploy_check_fails_naming_the_step_when_the_model_answers_otherwise(rec
     assert r.stdout.count("FAIL") == 1 and r.stdout.count("ok  ") == 1
     assert "first mismatch at step" in r.stdout and "decision 0" in r.stdout
     assert "1 of 2 recordings do not match" in r.stderr
+
+
+def test_every_session_is_recorded_and_replayable(deploy, tmp_path):
+    from mcap.reader import make_reader
+
+    with MockVlm("first") as mock:
+        server = deploy(f'[vlm]\nendpoint = "{mock.url}"\nmodel = "{mock.model}"\n'
+                        f'[deploy]\nrecord_dir = "{tmp_path / "runs"}"\n[record]\ncamera_every = 2\n')
+        robot = toy_robot.ToyRobot()
+        session = pigeon_robot.Session(server.url, "bed", toy_robot.ROBOT)
+        seen = Recorder(session)
+        pigeon_robot.drive(session, lambda: frames(robot), robot.execute, max_steps=400, wait_s=0.01)
+        closed = session.close()
+    path = tmp_path / "runs" / f"{session.id}.mcap"
+    assert closed["recording"] == str(path) and path.is_file()
+    counts, schemas = {}, {}
+    with open(path, "rb") as f:
+        for sch, channel, message in make_reader(f).iter_messages():
+            if channel.topic not in schemas:
+                schemas[channel.topic] = jsonschema.Draft202012Validator(json.loads(sch.data))
+            schemas[channel.topic].validate(json.loads(message.data))
+            counts[channel.topic] = counts.get(channel.topic, 0) + 1
+    used = closed["observations_used"]
+    assert counts["/pigeon/session"] == 1 and "/pigeon/episode" not in counts
+    assert counts["/pigeon/step"] == counts["/pigeon/observation"] == counts["/tf"] == used
+    assert counts["/camera/rgb"] == (used + 1) // 2
+    assert counts["/pigeon/decision"] == closed["decisions"] == sum(len(a["decisions"]) for a in seen.answers) > 0
+    r = subprocess.run([pigeon_bin(), "replay", str(path)], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    assert f"deploy session {session.id}" in r.stdout and f"decisions ({closed['decisions']})" in r.stdout
+
+
+def test_the_config_schema_names_the_tables_it_shares(tmp_path):
+    import tomllib
+
+    config = json.loads((ROOT / "schemas" / "deploy-config.schema.json").read_text())
+    jsonschema.Draft202012Validator.check_schema(config)
+    server = json.loads((ROOT / "schemas" / "server-config.schema.json").read_text())
+    agent = json.loads((ROOT / "schemas" / "agent-config.schema.json").read_text())
+    assert config["properties"]["server"] == server["properties"]["server"]
+    assert config["properties"]["agent"]["properties"] == agent["properties"]
+    # the configs these tests start servers with, and the documented one
+    doc = (ROOT / "docs" / "deploy.md").read_text()
+    example = doc.split("## deploy.toml\n\n```toml\n", 1)[1].split("```", 1)[0]
+    for text in (RANDOM, RANDOM + '[detector]\nendpoint = "http://127.0.0.1:9/detect"\n',
+                 '[vlm]\nendpoint = "http://127.0.0.1:9"\nmodel = "m"\n[record]\ncamera_every = 2\n', example):
+        jsonschema.validate(tomllib.loads(text), config)
+    with pytest.raises(jsonschema.ValidationError):
+        jsonschema.validate(tomllib.loads('[deploy]\npolicy = "oracle"\n'), config)
+    # and the binary refuses what the schema refuses, naming the key
+    bad = tmp_path / "bad.toml"
+    bad.write_text('[deploy]\npolicy = "random"\n[record]\ncamera_every = 0\n')
+    r = subprocess.run([pigeon_bin(), "deploy", "--config", str(bad)], capture_output=True, text=True, timeout=30)
+    assert r.returncode == 1 and "camera_every" in r.stderr

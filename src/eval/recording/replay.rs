@@ -26,6 +26,8 @@ pub struct Replay {
     /// Messages per topic, with the topic's schema name.
     pub channels: BTreeMap<String, (String, u64)>,
     pub episode: Option<Value>,
+    /// A deploy session's opening (`/pigeon/session`), in place of the episode.
+    pub session: Option<Value>,
     pub result: Option<Value>,
     pub decisions: Vec<ReplayDecision>,
     /// `/pigeon/step` messages.
@@ -56,6 +58,7 @@ pub fn read_replay(path: &Path, frames: Option<&Path>) -> Result<Replay> {
             .with_context(|| format!("{}: a message on {topic} is not JSON", path.display()))?;
         match topic.as_str() {
             "/pigeon/episode" => replay.episode = Some(value),
+            "/pigeon/session" => replay.session = Some(value),
             "/pigeon/result" => replay.result = Some(value),
             "/pigeon/step" => {
                 replay.steps += 1;
@@ -73,8 +76,11 @@ pub fn read_replay(path: &Path, frames: Option<&Path>) -> Result<Replay> {
             _ => {}
         }
     }
-    if replay.episode.is_none() {
-        bail!("{}: no /pigeon/episode message: not a pigeon recording", path.display());
+    if replay.episode.is_none() && replay.session.is_none() {
+        bail!(
+            "{}: no /pigeon/episode or /pigeon/session message: not a pigeon recording",
+            path.display()
+        );
     }
     if let Some(dir) = frames {
         for (topic, ns, value) in images {
