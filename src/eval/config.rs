@@ -60,6 +60,10 @@ pub struct RecordSettings {
     pub jpeg_quality: u8,
     /// Side of the agent's map pictures, pixels.
     pub map_size: u32,
+    /// Also write every step's observation losslessly (`/pigeon/observation`:
+    /// PNG colour, float32 depth, pose, detections), so `pigeon deploy
+    /// check` can post the episode to a deploy server as a robot would.
+    pub observations: bool,
     /// Simulated time of one step, milliseconds: step `k` is logged at
     /// `k * step_ms` (the simulator has no clock; 100 ms plays an episode
     /// of 500 steps in 50 s at 1x).
@@ -73,8 +77,29 @@ impl Default for RecordSettings {
             depth: true,
             jpeg_quality: 80,
             map_size: 480,
+            observations: true,
             step_ms: 100,
         }
+    }
+}
+
+impl RecordSettings {
+    /// Refuse settings that cannot work, naming the key (`pigeon deploy`'s
+    /// `[record]` is checked the same way).
+    pub fn check(&self) -> Result<()> {
+        if self.camera_every == 0 {
+            bail!("record `camera_every`: must be at least 1");
+        }
+        if !(1..=100).contains(&self.jpeg_quality) {
+            bail!("record `jpeg_quality`: {} is not in 1..=100", self.jpeg_quality);
+        }
+        if !(64..=4096).contains(&self.map_size) {
+            bail!("record `map_size`: {} is not in 64..=4096", self.map_size);
+        }
+        if self.step_ms == 0 {
+            bail!("record `step_ms`: must be at least 1");
+        }
+        Ok(())
     }
 }
 
@@ -99,20 +124,7 @@ impl EvalConfig {
                 self.eval.bootstrap_resamples
             );
         }
-        let r = &self.record;
-        if r.camera_every == 0 {
-            bail!("record `camera_every`: must be at least 1");
-        }
-        if !(1..=100).contains(&r.jpeg_quality) {
-            bail!("record `jpeg_quality`: {} is not in 1..=100", r.jpeg_quality);
-        }
-        if !(64..=4096).contains(&r.map_size) {
-            bail!("record `map_size`: {} is not in 64..=4096", r.map_size);
-        }
-        if r.step_ms == 0 {
-            bail!("record `step_ms`: must be at least 1");
-        }
-        Ok(())
+        self.record.check()
     }
 
     /// Episodes at once, `episodes_in_flight` resolved.
