@@ -28,16 +28,35 @@ const LATENCY_BUCKETS: &[f64] = &[
     0.0005, 0.001, 0.0025, 0.005, 0.01, 0.025, 0.05, 0.1, 0.25, 0.5, 1.0, 2.5, 10.0,
 ];
 
+/// How often the recorder's histogram samples are folded into its buckets.
+const UPKEEP_EVERY: std::time::Duration = std::time::Duration::from_secs(5);
+
 /// The process-wide Prometheus handle (installs the recorder the first time).
+///
+/// The recorder keeps every histogram sample until an upkeep folds it into
+/// the buckets; a server nobody scrapes grew by about 17 bytes a request
+/// (a 10-minute soak: 32 -> 126 MiB), so a thread runs the upkeep every
+/// [`UPKEEP_EVERY`].
 pub fn prometheus() -> Result<PrometheusHandle, String> {
     static HANDLE: OnceLock<Result<PrometheusHandle, String>> = OnceLock::new();
     HANDLE
         .get_or_init(|| {
-            PrometheusBuilder::new()
+            let handle = PrometheusBuilder::new()
                 .set_buckets_for_metric(Matcher::Full(REQUEST_SECONDS.to_string()), LATENCY_BUCKETS)
                 .map_err(|e| e.to_string())?
                 .install_recorder()
-                .map_err(|e| format!("could not install the Prometheus recorder: {e}"))
+                .map_err(|e| format!("could not install the Prometheus recorder: {e}"))?;
+            let upkeep = handle.clone();
+            std::thread::Builder::new()
+                .name("metrics-upkeep".into())
+                .spawn(move || {
+                    loop {
+                        std::thread::sleep(UPKEEP_EVERY);
+                        upkeep.run_upkeep();
+                    }
+                })
+                .map_err(|e| format!("could not start the metrics upkeep thread: {e}"))?;
+            Ok(handle)
         })
         .clone()
 }
