@@ -247,7 +247,12 @@ impl Driver<'_> {
                 let (gate, wake, cancel) = (&gate, &wake, &cancel);
                 scope.spawn(move || {
                     while let Some(at) = next_job(gate, wake, window) {
-                        let rows = run_job(&plan.jobs[at], at, recipe, settings, cancel);
+                        // A panic becomes the job's error: the driver waits
+                        // for every job in order, so a lost result would hang it.
+                        let rows = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                            run_job(&plan.jobs[at], at, recipe, settings, cancel)
+                        }))
+                        .unwrap_or_else(|panic| Err(job_panicked(&plan.jobs[at].scene.key, panic.as_ref())));
                         if tx.send((at, rows)).is_err() {
                             return;
                         }
@@ -380,6 +385,16 @@ impl Driver<'_> {
         std::fs::remove_file(&cp).with_context(|| format!("removing {}", cp.display()))?;
         Ok(manifest)
     }
+}
+
+/// The error of a scene job that panicked, with the panic's message.
+fn job_panicked(scene: &str, panic: &(dyn std::any::Any + Send)) -> anyhow::Error {
+    let message = panic
+        .downcast_ref::<&str>()
+        .map(|s| s.to_string())
+        .or_else(|| panic.downcast_ref::<String>().cloned())
+        .unwrap_or_else(|| "no message".into());
+    anyhow::anyhow!("the scene job of {scene} panicked: {message}")
 }
 
 /// The next job for a worker, once it is within the window; `None` when
