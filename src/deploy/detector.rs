@@ -19,6 +19,7 @@ use serde::{Deserialize, Serialize};
 
 use super::decode::{Cameras, label, rle_bits};
 use crate::agent::{Detection, Intrinsics, Mask};
+use crate::policy::vlm::error_chain;
 use crate::scene::Category;
 use crate::server::{ApiError, ErrorCode};
 
@@ -227,17 +228,6 @@ fn to_depth(f: &Found, rgb: &Intrinsics, depth: &Intrinsics) -> Result<Option<Ma
         }
     }
     Ok(Some(mask))
-}
-
-fn error_chain(e: &dyn std::error::Error) -> String {
-    let mut out = e.to_string();
-    let mut source = e.source();
-    while let Some(s) = source {
-        out.push_str(": ");
-        out.push_str(&s.to_string());
-        source = s.source();
-    }
-    out
 }
 
 #[cfg(test)]

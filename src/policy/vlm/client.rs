@@ -380,8 +380,9 @@ fn model_list(body: &str) -> Result<Vec<String>, String> {
 }
 
 /// An error and its causes on one line (reqwest hides the useful part, such
-/// as "connection refused", in its sources).
-fn error_chain(e: &dyn std::error::Error) -> String {
+/// as "connection refused", in its sources). Also the deploy server's
+/// detector client's, which talks over the same HTTP client.
+pub fn error_chain(e: &dyn std::error::Error) -> String {
     let mut out = e.to_string();
     let mut source = e.source();
     while let Some(s) = source {

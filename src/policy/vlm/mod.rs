@@ -15,7 +15,7 @@ mod request;
 
 use std::sync::Arc;
 
-pub use client::{Completion, VlmClient, VlmError, VlmStats, parse_completion};
+pub use client::{Completion, VlmClient, VlmError, VlmStats, error_chain, parse_completion};
 pub use config::VlmConfig;
 pub use request::{chat_body, chat_body_encoded, jpeg};
 
