@@ -3,10 +3,12 @@
 //!
 //! Modules follow the data flow of SPEC §2: `scene` -> ground truth ->
 //! simulator -> agent <-> policy -> rollout -> collect -> dataset; `reward` and `server` score what a
-//! trainer samples; `cli` is the command line over all of them.
+//! trainer samples; `codec` compresses the pictures that leave the program;
+//! `cli` is the command line over all of them.
 
 pub mod agent;
 pub mod cli;
+pub mod codec;
 pub mod collect;
 pub mod dataset;
 pub mod deploy;

@@ -30,21 +30,14 @@ impl Agent {
     pub fn map_picture(&self, highlight: Option<[f32; 2]>, size: u32) -> RgbImage {
         let map = self.map();
         let g = *map.geometry();
-        // bbox of explored or obstacle cells, plus the trajectory
-        let (mut c0, mut r0, mut c1, mut r1) = (usize::MAX, usize::MAX, 0usize, 0usize);
-        for i in 0..g.len() {
-            if map.is_explored(i) || map.is_obstacle(i) {
-                let (c, r) = g.col_row(i);
-                c0 = c0.min(c);
-                r0 = r0.min(r);
-                c1 = c1.max(c);
-                r1 = r1.max(r);
+        // the cells seen so far, or the robot's cell before anything was
+        let (c0, r0, c1, r1) = match map.seen_box() {
+            Some(b) => (b.c0, b.r0, b.c1, b.r1),
+            None => {
+                let (c, r) = g.cell_of(self.here().0).unwrap_or((g.width / 2, g.height / 2));
+                (c, r, c, r)
             }
-        }
-        if c0 > c1 {
-            let (c, r) = g.cell_of(self.here().0).unwrap_or((g.width / 2, g.height / 2));
-            (c0, r0, c1, r1) = (c, r, c, r);
-        }
+        };
         let m = (MARGIN / g.cell).ceil() as usize;
         let side = (c1 - c0).max(r1 - r0) + 1 + 2 * m;
         let cx = (c0 + c1) / 2;
@@ -52,30 +45,34 @@ impl Agent {
         let col0 = cx as i64 - side as i64 / 2;
         let row0 = cy as i64 - side as i64 / 2;
         let scale = size as f32 / side as f32;
+        // the map cell under each pixel column and row (None: off the grid)
+        let on_grid = |k: i64, n: usize| usize::try_from(k).ok().filter(|&k| k < n);
+        let cols: Vec<Option<usize>> = (0..size)
+            .map(|px| on_grid(col0 + (px as f32 / scale) as i64, g.width))
+            .collect();
         let mut img = RgbImage::from_pixel(size, size, UNKNOWN);
         for py in 0..size {
             // image rows grow downward, map rows grow with +y: flip
-            let row = row0 + ((size - 1 - py) as f32 / scale) as i64;
-            for px in 0..size {
-                let col = col0 + (px as f32 / scale) as i64;
-                if col < 0 || row < 0 || col as usize >= g.width || row as usize >= g.height {
-                    continue;
-                }
-                let i = g.index(col as usize, row as usize);
+            let Some(row) = on_grid(row0 + ((size - 1 - py) as f32 / scale) as i64, g.height) else {
+                continue;
+            };
+            for (px, col) in cols.iter().enumerate() {
+                let Some(col) = *col else { continue };
+                let i = g.index(col, row);
                 let colour = if map.is_obstacle(i) {
                     OBSTACLE
                 } else if map.is_stair(i) {
                     STAIR
-                } else if map.is_banned(g.center_of_index(i)) {
+                } else if map.is_banned_cell(i) {
                     BANNED
                 } else if map.is_frontier_cell(i) {
                     FRONTIER
                 } else if map.is_explored(i) {
                     FREE
                 } else {
-                    UNKNOWN
+                    continue;
                 };
-                img.put_pixel(px, py, colour);
+                img.put_pixel(px as u32, py, colour);
             }
         }
         let to_px = |p: [f32; 2]| -> (f32, f32) {

@@ -113,7 +113,7 @@ fn frames(steps: usize, depth_downscale: u32) -> Result<(Value, Vec<Vec<u8>>)> {
             }
             let rgb =
                 image::RgbImage::from_raw(ck.width, ck.height, obs.rgb.pixels(&obs.pose)).context("colour size")?;
-            let jpeg = crate::policy::vlm::jpeg(&rgb, 90)?;
+            let jpeg = crate::codec::jpeg(&rgb, 90)?;
             let mm: Vec<u16> = obs.depth.iter().map(|d| (d * 1000.0).round() as u16).collect();
             let grey =
                 image::ImageBuffer::<image::Luma<u16>, _>::from_raw(dk.width, dk.height, mm).context("depth size")?;

@@ -35,6 +35,7 @@ use super::bench_agent::Figure;
 use crate::agent::prompts::Prompts;
 use crate::agent::{Agent, AgentConfig, Decision, Policy, Reply};
 use crate::cli::scene_input::single_scene;
+use crate::codec::ImageEncoding;
 use crate::eval::{EvalConfig, EvalRequest};
 use crate::policy::vlm::{VlmClient, VlmConfig, VlmPolicy, chat_body};
 use crate::scene::procedural::{ProceduralConfig, try_generate};
@@ -64,6 +65,11 @@ pub struct EvalBenchArgs {
     /// Episodes of each concurrency run.
     #[arg(long, default_value_t = 24)]
     pub episodes: usize,
+    /// Image encodings of the request to time, side by side in one run (the
+    /// first is the `[vlm]` default, PNG; the others get their name as a
+    /// suffix).
+    #[arg(long, value_delimiter = ',', default_value = "png,jpeg")]
+    pub encodings: Vec<ImageEncoding>,
     /// Run only the figures whose name contains this text.
     #[arg(long)]
     pub only: Option<String>,
@@ -77,11 +83,20 @@ pub fn run(args: &EvalBenchArgs) -> Result<()> {
     let mut figures = Vec::new();
     if wanted("decision_overhead") || wanted("encode") || wanted("plain_step") {
         let server = TestServer::start(Duration::ZERO)?;
-        figures.extend(decision_overhead(
-            &server.url,
-            args.decisions as usize,
-            args.max_episodes,
-        )?);
+        for (k, &encoding) in args.encodings.iter().enumerate() {
+            let suffix = if k == 0 {
+                String::new()
+            } else {
+                format!("_{}", encoding.foxglove_format())
+            };
+            figures.extend(decision_overhead(
+                &server.url,
+                encoding,
+                &suffix,
+                args.decisions as usize,
+                args.max_episodes,
+            )?);
+        }
     }
     for &k in &args.in_flight {
         let name = format!("in_flight_{}ms_{k}", args.delay_ms);
@@ -176,11 +191,18 @@ impl Policy for Timed {
     }
 }
 
-fn decision_overhead(url: &str, wanted: usize, max_episodes: usize) -> Result<Vec<Figure>> {
+fn decision_overhead(
+    url: &str,
+    encoding: ImageEncoding,
+    suffix: &str,
+    wanted: usize,
+    max_episodes: usize,
+) -> Result<Vec<Figure>> {
     let episodes = sample_episodes(max_episodes.div_ceil(SCENE_SEEDS.len()).max(1))?;
     let config = VlmConfig {
         endpoint: url.to_string(),
         model: TestServer::MODEL.to_string(),
+        image_encoding: encoding,
         ..VlmConfig::default()
     };
     let client = Arc::new(VlmClient::new(config.clone())?);
@@ -268,7 +290,7 @@ fn decision_overhead(url: &str, wanted: usize, max_episodes: usize) -> Result<Ve
     );
     Ok(vec![
         Figure::from_ms(
-            format!("decision_overhead_{w}x{h}_4img"),
+            format!("decision_overhead_{w}x{h}_4img{suffix}"),
             four,
             Some(20.0),
             format!(
@@ -276,32 +298,32 @@ fn decision_overhead(url: &str, wanted: usize, max_episodes: usize) -> Result<Ve
             ),
         ),
         Figure::from_ms(
-            format!("decision_overhead_{w}x{h}_4img_wall"),
+            format!("decision_overhead_{w}x{h}_4img_wall{suffix}"),
             wall_4img,
             None,
             "the same step's wall time, the HTTP round trip taken out (the machine's load shows here)".into(),
         ),
         Figure::from_ms(
-            format!("decision_overhead_{w}x{h}_all"),
+            format!("decision_overhead_{w}x{h}_all{suffix}"),
             all,
             None,
             format!("CPU time of every decision step; {}", counts.join(", ")),
         ),
         Figure::from_ms(
-            format!("decision_agent_{w}x{h}_4img"),
+            format!("decision_agent_{w}x{h}_4img{suffix}"),
             agent_4img,
             None,
             "CPU time of the 4-image step without the request encoding: maps, PoIs, views drawn, markers, prompt"
                 .into(),
         ),
         Figure::from_ms(
-            format!("encode_{w}x{h}_4img"),
+            format!("encode_{w}x{h}_4img{suffix}"),
             encode_4img,
             None,
-            "CPU time of chat_body alone: 4 JPEGs (jpeg-encoder, quality 90), base64, the JSON body".into(),
+            format!("CPU time of chat_body alone: 4 images ({encoding:?}), base64, the JSON body"),
         ),
         Figure::from_ms(
-            format!("plain_step_{w}x{h}"),
+            format!("plain_step_{w}x{h}{suffix}"),
             plain,
             None,
             "CPU time of Agent::act of a step without a decision, for scale".into(),

@@ -10,7 +10,7 @@ use image::RgbImage;
 use serde::{Deserialize, Serialize};
 
 use super::error::DatasetError;
-use super::images::{EncodedImage, ImageOptions, encode_image, image_path};
+use super::images::{EncodedImage, ImageOptions, image_path};
 use crate::reward::answer::{Answer, Task, parse_answer};
 
 /// The placeholder EasyR1 and verl replace by one image each, in order.
@@ -176,7 +176,7 @@ impl Sample {
             .iter()
             .enumerate()
             .map(|(k, img)| {
-                let bytes = encode_image(img, options)
+                let bytes = crate::codec::encode(img, options)
                     .map_err(|e| DatasetError::sample(&self.sample_id, format!("images[{k}]"), e.to_string()))?;
                 Ok(EncodedImage {
                     bytes,

@@ -127,7 +127,7 @@ impl DetectorClient {
         let k = cameras.rgb;
         let img = image::RgbImage::from_raw(k.width, k.height, rgb.to_vec())
             .ok_or_else(|| failed(url, "the colour image has the wrong size"))?;
-        let jpeg = crate::policy::vlm::jpeg(&img, self.config.jpeg_quality).map_err(|e| failed(url, e))?;
+        let jpeg = crate::codec::jpeg(&img, self.config.jpeg_quality).map_err(|e| failed(url, e))?;
         let body = serde_json::json!({
             "image": {"format": "jpeg", "data": base64::engine::general_purpose::STANDARD.encode(jpeg)},
             "width": k.width,

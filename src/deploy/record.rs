@@ -31,7 +31,7 @@ impl SessionRecorder {
         open: &OpenSession,
         body: Body,
         settings: &RecordSettings,
-        decision_quality: u8,
+        decision_images: crate::codec::ImageOptions,
     ) -> Result<SessionRecorder> {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
         let header = json!({
@@ -42,7 +42,7 @@ impl SessionRecorder {
             "request": open,
         });
         let name = crate::eval::recording::file_name(session);
-        let mut inner = Recorder::create_named(dir, &name, "/pigeon/session", &header, settings, decision_quality)?;
+        let mut inner = Recorder::create_named(dir, &name, "/pigeon/session", &header, settings, decision_images)?;
         inner.set_body(body);
         Ok(SessionRecorder {
             inner,

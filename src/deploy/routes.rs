@@ -158,7 +158,7 @@ pub async fn open(State(app): State<Arc<DeployState>>, body: Bytes) -> Result<Re
                 &open,
                 body,
                 &app.config.record,
-                app.config.vlm.as_ref().map_or(90, |v| v.jpeg_quality),
+                app.config.vlm.clone().unwrap_or_default().image_options(),
             )
             .map_err(|e| internal(format!("starting the session's recording: {e:#}")))?,
         ),

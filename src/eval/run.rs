@@ -338,7 +338,7 @@ fn play(
                 &dir.recordings(),
                 episode,
                 &req.config.record,
-                req.config.vlm.jpeg_quality,
+                req.config.vlm.image_options(),
             )
             .with_context(what)?,
         )),

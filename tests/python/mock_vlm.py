@@ -92,6 +92,7 @@ class MockVlm:
         self.pending = {}  # script mode: body hash -> (kind, task) waiting for its retry
         self.answered = 0
         self.requests = []  # (body, images as PIL sizes) of every accepted request
+        self.formats = []  # PIL format of every accepted image ("PNG" or "JPEG")
         self.attempts = 0
         self.errors = []  # protocol problems the mock saw (must stay empty)
         self.in_flight = 0
@@ -130,18 +131,27 @@ class MockVlm:
         handler.send_header("Content-Type", "application/json")
         handler.send_header("Content-Length", str(len(data)))
         handler.end_headers()
+        # a request leaves the flight before its last bytes go out: the
+        # client may send its next one the moment it has them
+        self._land(handler)
         handler.wfile.write(data)
+
+    def _land(self, handler):
+        with self._lock:
+            if getattr(handler, "in_flight", False):
+                handler.in_flight = False
+                self.in_flight -= 1
 
     def _handle(self, handler):
         with self._lock:
             self.attempts += 1
             self.in_flight += 1
+            handler.in_flight = True
             self.max_in_flight = max(self.max_in_flight, self.in_flight)
         try:
             self._answer(handler)
         finally:
-            with self._lock:
-                self.in_flight -= 1
+            self._land(handler)
 
     def _answer(self, handler):
         if handler.path != "/v1/chat/completions":
@@ -152,13 +162,16 @@ class MockVlm:
         try:
             body = json.loads(raw)
             jsonschema.validate(body, SCHEMA)
-            sizes = []
+            sizes, formats = [], []
             for part in body["messages"][0]["content"]:
                 if part["type"] == "image_url":
-                    data = base64.b64decode(part["image_url"]["url"].split(",", 1)[1])
-                    img = Image.open(io.BytesIO(data))
-                    assert img.format == "JPEG", img.format
+                    head, data = part["image_url"]["url"].split(",", 1)
+                    img = Image.open(io.BytesIO(base64.b64decode(data)))
+                    # the data URL says what the bytes are
+                    assert head == f"data:image/{img.format.lower()};base64", (head, img.format)
+                    img.load()
                     sizes.append(img.size)
+                    formats.append(img.format)
         except Exception as e:  # noqa: BLE001 - reported to the test
             with self._lock:
                 self.errors.append(repr(e))
@@ -194,6 +207,7 @@ class MockVlm:
             )
         with self._lock:
             self.requests.append((body, sizes))
+            self.formats.extend(formats)
         self._answer_text(handler, body, text)
 
     def _scripted(self, handler, raw, prompt):

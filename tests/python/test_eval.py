@@ -138,9 +138,9 @@ def test_every_request_body_is_checked_field_by_field(scripted):
                 label = re.search(r"(View \d+|Map): ?$", parts[k - 1]["text"])
                 assert label, parts[k - 1]["text"][-40:]
                 url = p["image_url"]["url"]
-                assert url.startswith("data:image/jpeg;base64,")
+                assert url.startswith("data:image/png;base64,")
                 img = Image.open(io.BytesIO(base64.b64decode(url.split(",", 1)[1])))
-                assert img.format == "JPEG" and img.mode == "RGB"
+                assert img.format == "PNG" and img.mode == "RGB"
                 assert img.size == sizes[k_image]
                 if label.group(1) == "Map":
                     assert img.size[0] == img.size[1]

@@ -1,7 +1,8 @@
 """`pigeon agent run --policy vlm` against a mock of a served VLM that speaks
 the OpenAI chat-completions wire protocol (tests/python/mock_vlm.py; a 7B
 model cannot run here). Checks what crosses the wire (every request matches
-schemas/vlm-chat-request.schema.json, one image per decision image, JPEG,
+schemas/vlm-chat-request.schema.json, one image per decision image, PNG
+by default and JPEG when configured,
 the model name and the API key), that answers drive the agent (marker 1
 every time gives the same episodes twice, and the same episodes as a server
 that fails each request once and is retried), and that a server that is
@@ -65,6 +66,7 @@ def test_every_request_is_a_valid_chat_completion_with_the_decisions_images(firs
         # the prompt names its views; one image per view, camera views at the camera's size
         assert 1 <= len(sizes) <= 6
         assert any(s == (640, 480) for s in sizes) or len(sizes) == 1
+    assert set(mock.formats) == {"PNG"}, "decision images are sent as PNG by default"
 
 
 def test_answers_drive_the_agent_and_are_counted(first_run):
@@ -84,9 +86,11 @@ def test_answers_drive_the_agent_and_are_counted(first_run):
 def test_the_same_answers_give_the_same_episodes_and_retries_change_nothing(episodes, first_run, tmp_path):
     out, _, _ = first_run
     with MockVlm("flaky") as mock:
+        # JPEG this time: how the images travel changes nothing the agent does
         again = run(episodes, tmp_path / "flaky", mock.url, "--threads", 1, "--vlm-config", write_config(
-            tmp_path, backoff_ms=5))
+            tmp_path, backoff_ms=5, image_encoding="jpeg", jpeg_quality=85))
     assert mock.errors == []
+    assert mock.formats and set(mock.formats) == {"JPEG"}
     assert (tmp_path / "flaky" / "episodes.jsonl").read_bytes() == (out / "episodes.jsonl").read_bytes()
     assert mock.attempts == 2 * len(mock.requests)
     assert "retries" in again.stderr

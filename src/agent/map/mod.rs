@@ -106,6 +106,8 @@ pub struct FloorMap {
     sink_z: f32,
     explored_cells: u32,
     explored_box: Option<CellBox>,
+    /// Bounding box of the cells ever explored or blocking.
+    seen_box: Option<CellBox>,
     revision: u64,
     bans: Vec<([f32; 2], f32)>,
     /// Cells changed since the current update began.
@@ -146,6 +148,7 @@ impl FloorMap {
             sink_z: level_z + config.h_floor,
             explored_cells: 0,
             explored_box: None,
+            seen_box: None,
             revision: 0,
             bans: Vec::new(),
             pending: None,
@@ -275,6 +278,17 @@ impl FloorMap {
     /// Bounding box of the explored cells.
     pub fn explored_box(&self) -> Option<CellBox> {
         self.explored_box
+    }
+
+    /// Bounding box of the cells ever explored or blocking: what a picture
+    /// of the map should show.
+    pub fn seen_box(&self) -> Option<CellBox> {
+        self.seen_box
+    }
+
+    /// Whether the cell lies in a banned disk (its centre does).
+    pub fn is_banned_cell(&self, i: usize) -> bool {
+        self.flags[i] & flag::BANNED != 0
     }
 
     /// Make every cell within `radius` of `center` restricted, and remember the disk.
@@ -426,6 +440,9 @@ impl FloorMap {
             include(&mut self.explored_box, c, r);
         }
         let (was, is) = (blocking(old), blocking(new));
+        if is && !was || new & flag::EXPLORED != 0 && old & flag::EXPLORED == 0 {
+            include(&mut self.seen_box, c, r);
+        }
         if was != is {
             self.inflate(c, r, is);
         }

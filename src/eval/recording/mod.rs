@@ -35,6 +35,7 @@ use image::RgbImage;
 use serde_json::{Value, json};
 
 use crate::agent::{Agent, Body, Command, Decision, Observation, PoiKind, Reply};
+use crate::codec::ImageOptions;
 use crate::policy::vlm::CallOutcome;
 use crate::reward::ReadAnswer;
 use crate::rollout::Observer;
@@ -56,7 +57,7 @@ pub struct Recorder {
     tmp: PathBuf,
     path: PathBuf,
     settings: RecordSettings,
-    decision_quality: u8,
+    decision_images: ImageOptions,
     /// The camera positions so far (the trajectory).
     trail: Vec<[f64; 3]>,
     step: u32,
@@ -71,8 +72,14 @@ pub struct Recorder {
 impl Recorder {
     /// Start `DIR/EPISODE.mcap` (written as a hidden temporary file until
     /// [`Recorder::finish`]); the episode is its first message.
-    /// `decision_quality` is the JPEG quality the model's images were sent at.
-    pub fn create(dir: &Path, episode: &Episode, settings: &RecordSettings, decision_quality: u8) -> Result<Recorder> {
+    /// `decision_images` is how the model's images were sent (they are
+    /// recorded the same way).
+    pub fn create(
+        dir: &Path,
+        episode: &Episode,
+        settings: &RecordSettings,
+        decision_images: ImageOptions,
+    ) -> Result<Recorder> {
         let name = file_name(&episode.episode_id);
         Recorder::create_named(
             dir,
@@ -80,7 +87,7 @@ impl Recorder {
             "/pigeon/episode",
             &serde_json::to_value(episode)?,
             settings,
-            decision_quality,
+            decision_images,
         )
     }
 
@@ -92,7 +99,7 @@ impl Recorder {
         topic: &str,
         header: &Value,
         settings: &RecordSettings,
-        decision_quality: u8,
+        decision_images: ImageOptions,
     ) -> Result<Recorder> {
         let path = dir.join(format!("{name}.mcap"));
         let tmp = dir.join(format!(".{name}.mcap.tmp"));
@@ -103,7 +110,7 @@ impl Recorder {
             tmp,
             path,
             settings: settings.clone(),
-            decision_quality,
+            decision_images,
             trail: Vec::new(),
             step: 0,
             body: None,
@@ -148,16 +155,21 @@ impl Recorder {
     /// A decision, its reply and how the call went.
     pub fn decision(&mut self, decision: &Decision, reply: &Reply, outcome: &CallOutcome) {
         let ns = self.ns(decision.step);
-        let quality = self.decision_quality;
+        let options = self.decision_images;
         self.with_file(|file, _| {
             let mut topics = Vec::new();
             for (k, img) in decision.images.iter().enumerate() {
                 let topic = format!("/decision/image_{}", k + 1);
-                let jpeg = crate::policy::vlm::jpeg(img, quality)?;
+                let bytes = crate::codec::encode(img, &options)?;
                 file.write(
                     &topic,
                     ns,
-                    &foxglove::compressed_image(ns, &format!("decision_image_{}", k + 1), "jpeg", &jpeg),
+                    &foxglove::compressed_image(
+                        ns,
+                        &format!("decision_image_{}", k + 1),
+                        options.encoding.foxglove_format(),
+                        &bytes,
+                    ),
                 )?;
                 topics.push(topic);
             }
@@ -409,13 +421,11 @@ fn trajectory_update(ns: u64, trail: &[[f64; 3]]) -> Value {
 
 fn jpeg(rgb: &[u8], w: u32, h: u32, quality: u8) -> Result<Vec<u8>> {
     let img = RgbImage::from_raw(w, h, rgb.to_vec()).context("an image of the wrong size")?;
-    crate::policy::vlm::jpeg(&img, quality)
+    Ok(crate::codec::jpeg(&img, quality)?)
 }
 
 fn png(img: &RgbImage) -> Result<Vec<u8>> {
-    let mut out = Vec::new();
-    img.write_to(&mut std::io::Cursor::new(&mut out), image::ImageFormat::Png)?;
-    Ok(out)
+    Ok(crate::codec::png(img)?)
 }
 
 /// Depth as colours: near dark blue through cyan and yellow to far red;

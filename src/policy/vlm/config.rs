@@ -6,6 +6,8 @@ use std::path::Path;
 use anyhow::{Context, Result, bail};
 use serde::{Deserialize, Serialize};
 
+use crate::codec::{ImageEncoding, ImageOptions};
+
 /// Settings of the `vlm` policy. The defaults suit a local vLLM or SGLang
 /// server: greedy decoding (so a deterministic server gives the same
 /// episode twice), generous timeouts for a 7B model answering four images,
@@ -34,7 +36,13 @@ pub struct VlmConfig {
     pub max_in_flight: usize,
     /// Environment variable holding the API key, sent as a bearer token when set.
     pub api_key_env: String,
-    /// JPEG quality of the images sent.
+    /// How the images are sent: `png` (lossless, and for the simulator's
+    /// renders both smaller and 6-10x faster to encode than JPEG) or `jpeg`
+    /// (at `jpeg_quality`, byte for byte as a JPEG corpus with that quality
+    /// stored them: choose it to show a checkpoint exactly its training
+    /// images' compression).
+    pub image_encoding: ImageEncoding,
+    /// JPEG quality of the images sent when `image_encoding` is `jpeg`.
     pub jpeg_quality: u8,
 }
 
@@ -50,6 +58,7 @@ impl Default for VlmConfig {
             backoff_ms: 500,
             max_in_flight: 8,
             api_key_env: "OPENAI_API_KEY".to_string(),
+            image_encoding: ImageEncoding::Png,
             jpeg_quality: 90,
         }
     }
@@ -69,6 +78,14 @@ impl VlmConfig {
         let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
         let file: File = toml::from_str(&text).with_context(|| format!("{}: not a vlm config", path.display()))?;
         Ok(file.vlm)
+    }
+
+    /// How the request's images are compressed.
+    pub fn image_options(&self) -> ImageOptions {
+        ImageOptions {
+            encoding: self.image_encoding,
+            jpeg_quality: self.jpeg_quality,
+        }
     }
 
     /// The chat-completions URL.

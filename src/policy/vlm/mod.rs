@@ -17,7 +17,7 @@ use std::sync::Arc;
 
 pub use client::{Completion, VlmClient, VlmError, VlmStats, error_chain, parse_completion};
 pub use config::VlmConfig;
-pub use request::{chat_body, chat_body_encoded, jpeg};
+pub use request::{chat_body, chat_body_encoded};
 
 use crate::agent::{Choice, Confirm, Decision, Policy, Reply, Task};
 use crate::reward::{ReadAnswer, RewardConfig, read_answer};

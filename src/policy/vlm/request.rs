@@ -1,6 +1,7 @@
 //! The chat-completions request of one decision: the prompt cut at its
-//! `<image>` tags, each image as a base64 JPEG data URL in its tag's place,
-//! so the model reads "View 1: [image]" exactly where the prompt says.
+//! `<image>` tags, each image as a base64 data URL (PNG or JPEG, as the
+//! config says) in its tag's place, so the model reads "View 1: [image]"
+//! exactly where the prompt says.
 
 use base64::Engine;
 use image::RgbImage;
@@ -15,7 +16,7 @@ pub fn chat_body(config: &VlmConfig, decision: &Decision) -> anyhow::Result<Valu
     let parts = decision
         .images
         .iter()
-        .map(|img| image_part(img, config.jpeg_quality))
+        .map(|img| image_part(img, config))
         .collect::<anyhow::Result<Vec<Value>>>()?;
     Ok(body(config, &decision.prompt, parts))
 }
@@ -71,21 +72,7 @@ fn data_url_part(mime: &str, bytes: &[u8]) -> Value {
     json!({"type": "image_url", "image_url": {"url": format!("data:{mime};base64,{data}")}})
 }
 
-fn image_part(img: &RgbImage, quality: u8) -> anyhow::Result<Value> {
-    Ok(data_url_part("image/jpeg", &jpeg(img, quality)?))
-}
-
-/// `img` as a JPEG file, with the encoder the corpus's images are written
-/// with (jpeg-encoder: 3-4x faster than image's own at the same size and
-/// quality), so the model is shown what it was trained on.
-pub fn jpeg(img: &RgbImage, quality: u8) -> anyhow::Result<Vec<u8>> {
-    let mut out = Vec::with_capacity(64 * 1024);
-    let side = |s: u32| u16::try_from(s).map_err(|_| anyhow::anyhow!("{s} pixels is too wide for JPEG"));
-    jpeg_encoder::Encoder::new(&mut out, quality.clamp(1, 100)).encode(
-        img.as_raw(),
-        side(img.width())?,
-        side(img.height())?,
-        jpeg_encoder::ColorType::Rgb,
-    )?;
-    Ok(out)
+fn image_part(img: &RgbImage, config: &VlmConfig) -> anyhow::Result<Value> {
+    let bytes = crate::codec::encode(img, &config.image_options())?;
+    Ok(data_url_part(config.image_encoding.mime(), &bytes))
 }

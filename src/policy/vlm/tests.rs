@@ -59,12 +59,10 @@ fn images_go_where_the_prompt_has_its_tags_in_order() {
     // each image is the decision's own, in order: decode and compare a pixel
     for (k, part) in content.iter().filter(|p| p["type"] == "image_url").enumerate() {
         let url = part["image_url"]["url"].as_str().unwrap();
-        let b64 = url.strip_prefix("data:image/jpeg;base64,").expect("a JPEG data URL");
+        let b64 = url.strip_prefix("data:image/png;base64,").expect("a PNG data URL");
         let bytes = base64::engine::general_purpose::STANDARD.decode(b64).unwrap();
         let img = image::load_from_memory(&bytes).unwrap().to_rgb8();
-        assert_eq!(img.dimensions(), (8, 6));
-        let red = img.get_pixel(4, 3)[0] as i32;
-        assert!((red - 40 * k as i32).abs() <= 8, "image {k}: red {red}");
+        assert_eq!(&img, &d.images[k], "image {k} is the decision's own, losslessly");
     }
     assert!(
         !content
@@ -202,4 +200,24 @@ fn stored_images_go_as_data_urls_of_their_own_type() {
     assert_eq!(content[0]["text"], "A ");
     let err = chat_body_encoded(&config(), "<image>", &[b"GIF89a"]).unwrap_err();
     assert!(err.to_string().contains("image 1"), "{err}");
+}
+
+#[test]
+fn jpeg_when_configured_is_the_corpus_encoders_jpeg() {
+    let d = decision(Task::FrontierSelect, &[1, 2], 2);
+    let config = VlmConfig {
+        image_encoding: crate::codec::ImageEncoding::Jpeg,
+        jpeg_quality: 85,
+        ..config()
+    };
+    let body = chat_body(&config, &d).unwrap();
+    let content = body["messages"][0]["content"].as_array().unwrap();
+    let urls: Vec<&str> = content.iter().filter_map(|p| p["image_url"]["url"].as_str()).collect();
+    assert_eq!(urls.len(), 2);
+    for (k, url) in urls.iter().enumerate() {
+        let b64 = url.strip_prefix("data:image/jpeg;base64,").expect("a JPEG data URL");
+        let bytes = base64::engine::general_purpose::STANDARD.decode(b64).unwrap();
+        // byte for byte what a JPEG corpus at quality 85 stores for this view
+        assert_eq!(bytes, crate::codec::jpeg(&d.images[k], 85).unwrap(), "image {k}");
+    }
 }
