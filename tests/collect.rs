@@ -1,7 +1,7 @@
 //! Collection end to end on small recipes: the same bytes at one and two
 //! threads, a run killed mid-way and resumed equals an uninterrupted one,
 //! partitioned pieces merge into the whole run's rows (targets and caps
-//! included), one writer per directory, pixel counts agree
+//! included, and pieces holding only val jobs), one writer per directory, pixel counts agree
 //! with a fresh render, and bad input (a missing scene, a full disk) gives a
 //! clear error and no partial shard.
 
@@ -11,7 +11,7 @@ use std::process::Command;
 use std::time::{Duration, Instant};
 
 use pigeon::collect::{Checkpoint, RunOptions, collect};
-use pigeon::dataset::{Manifest, Recipe, ShardReader, validate_corpus};
+use pigeon::dataset::{Manifest, Recipe, ShardReader, Split, validate_corpus};
 use pigeon::reward::answer::{Target, parse_answer};
 use pigeon::scene::procedural::{ProceduralConfig, try_generate};
 use pigeon::sim::Pose;
@@ -217,6 +217,46 @@ fn partitioned_pieces_merge_into_the_whole_runs_rows_with_targets_and_caps() {
     let report = validate_corpus(&merged_dir);
     assert!(report.is_ok(), "{:?}", report.problems);
     for d in pieces.into_iter().chain([whole_dir, merged_dir]) {
+        std::fs::remove_dir_all(&d).ok();
+    }
+}
+
+#[test]
+fn pieces_holding_only_val_jobs_write_them() {
+    // 4 train houses and 2 val houses in 6 pieces: pieces 4 and 5 hold one
+    // val job each and no train job
+    let text = recipe_text(None, 4)
+        .replace("val_fraction = 0.0", "val_fraction = 0.34")
+        .replace("[episodes]\n", "[episodes]\nval = 2\n");
+    let r = Recipe::parse(&text, "test recipe").expect("the test recipe parses");
+    let whole_dir = tmp("v-whole");
+    let whole = run(&r, &whole_dir, 2);
+    let val_rows = |m: &Manifest| m.counts.get(&Split::Val).map_or(0, |t| t.values().sum::<u64>());
+    assert!(val_rows(&whole) > 0, "the whole run has val rows: {:?}", whole.counts);
+    let count = 6;
+    let mut pieces = Vec::new();
+    for i in 0..count {
+        let dir = tmp(&format!("v{i}"));
+        let options = RunOptions {
+            threads: 1,
+            shard_index: i,
+            shard_count: count,
+            resume: false,
+        };
+        let m = collect(&r, &dir, &options, &|_| {}).expect("piece runs");
+        if i >= 4 {
+            assert_eq!(m.counts.get(&Split::Train), None, "piece {i} holds no train job");
+        }
+        pieces.push((dir, m));
+    }
+    let pieces_val: u64 = pieces.iter().map(|(_, m)| val_rows(m)).sum();
+    assert_eq!(pieces_val, val_rows(&whole), "the val rows of the pieces add up");
+    let mut all = BTreeMap::new();
+    for (dir, m) in &pieces {
+        all.extend(rows(dir, m));
+    }
+    assert_eq!(all, rows(&whole_dir, &whole));
+    for d in pieces.into_iter().map(|(d, _)| d).chain([whole_dir]) {
         std::fs::remove_dir_all(&d).ok();
     }
 }

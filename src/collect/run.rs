@@ -216,7 +216,12 @@ impl Driver<'_> {
     fn run(&mut self, threads: usize) -> Result<()> {
         for split in Split::ALL {
             let jobs = &self.plan.jobs;
-            let lo = jobs.iter().position(|j| j.split == split).unwrap_or(jobs.len());
+            // a piece may hold no job of a split (with more pieces than
+            // train jobs, the last pieces hold only val jobs): skip it
+            // without moving the cursor past the next split's jobs
+            let Some(lo) = jobs.iter().position(|j| j.split == split) else {
+                continue;
+            };
             let hi = lo + jobs[lo..].iter().take_while(|j| j.split == split).count();
             if self.state.cursor.job >= hi {
                 continue;
