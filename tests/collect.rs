@@ -60,6 +60,23 @@ fn run(recipe: &Recipe, out: &Path, threads: usize) -> Manifest {
     collect(recipe, out, &options, &|_| {}).expect("collection runs")
 }
 
+/// Every piece of a `count`-way partitioned run, each in its own directory.
+fn run_pieces(recipe: &Recipe, name: &str, count: u32, threads: usize) -> Vec<(PathBuf, Manifest)> {
+    (0..count)
+        .map(|i| {
+            let dir = tmp(&format!("{name}{i}"));
+            let options = RunOptions {
+                threads,
+                shard_index: i,
+                shard_count: count,
+                resume: false,
+            };
+            let m = collect(recipe, &dir, &options, &|_| {}).expect("piece runs");
+            (dir, m)
+        })
+        .collect()
+}
+
 /// (file, sha256) of every shard.
 fn hashes(m: &Manifest) -> Vec<(String, String)> {
     m.shards.iter().map(|s| (s.file.clone(), s.sha256.clone())).collect()
@@ -187,19 +204,7 @@ fn partitioned_pieces_merge_into_the_whole_runs_rows_with_targets_and_caps() {
             .values()
             .all(|t| t.get("frontier_select").is_none_or(|&n| n <= 14))
     );
-    let count = 3;
-    let mut pieces = Vec::new();
-    for i in 0..count {
-        let dir = tmp(&format!("p{i}"));
-        let options = RunOptions {
-            threads: 2,
-            shard_index: i,
-            shard_count: count,
-            resume: false,
-        };
-        collect(&r, &dir, &options, &|_| {}).expect("piece runs");
-        pieces.push(dir);
-    }
+    let pieces: Vec<PathBuf> = run_pieces(&r, "p", 3, 2).into_iter().map(|(d, _)| d).collect();
     let merged_dir = tmp("p-merged");
     let status = Command::new(BIN)
         .args(["collect", "merge"])
@@ -233,21 +238,9 @@ fn pieces_holding_only_val_jobs_write_them() {
     let whole = run(&r, &whole_dir, 2);
     let val_rows = |m: &Manifest| m.counts.get(&Split::Val).map_or(0, |t| t.values().sum::<u64>());
     assert!(val_rows(&whole) > 0, "the whole run has val rows: {:?}", whole.counts);
-    let count = 6;
-    let mut pieces = Vec::new();
-    for i in 0..count {
-        let dir = tmp(&format!("v{i}"));
-        let options = RunOptions {
-            threads: 1,
-            shard_index: i,
-            shard_count: count,
-            resume: false,
-        };
-        let m = collect(&r, &dir, &options, &|_| {}).expect("piece runs");
-        if i >= 4 {
-            assert_eq!(m.counts.get(&Split::Train), None, "piece {i} holds no train job");
-        }
-        pieces.push((dir, m));
+    let pieces = run_pieces(&r, "v", 6, 1);
+    for (i, (_, m)) in pieces.iter().enumerate().skip(4) {
+        assert_eq!(m.counts.get(&Split::Train), None, "piece {i} holds no train job");
     }
     let pieces_val: u64 = pieces.iter().map(|(_, m)| val_rows(m)).sum();
     assert_eq!(pieces_val, val_rows(&whole), "the val rows of the pieces add up");
