@@ -55,9 +55,11 @@ pub struct AgentConfig {
     pub min_obstacle_height: f32,
     pub max_obstacle_height: f32,
     /// Depth pixels used per map update: every `depth_stride`-th column and
-    /// row. The default, 2, takes 160 x 120 samples from the simulator's
-    /// 320 x 240 depth image; a robot with 640 x 480 depth would use 4 for
-    /// the same density.
+    /// row. The default, 3, takes 106 x 80 samples from the simulator's
+    /// 320 x 240 depth image (a column every 0.75 degrees, 4 cm apart at
+    /// 3 m, under a map cell); a robot with 640 x 480 depth would use 6 for
+    /// the same density. Measured against 2 on 180 oracle episodes, success
+    /// is the same (0.750 against 0.739) and a step is 1.19x cheaper.
     pub depth_stride: u32,
     /// Frontier clusters smaller than this many cells are ignored (noise).
     pub min_frontier_cells: usize,
@@ -101,7 +103,7 @@ impl Default for AgentConfig {
             agent_radius: 0.18,
             min_obstacle_height: 0.15,
             max_obstacle_height: 0.88,
-            depth_stride: 2,
+            depth_stride: 3,
             min_frontier_cells: 8,
             max_views: 4,
             marker_edge_margin: 24.0,

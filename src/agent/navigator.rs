@@ -258,6 +258,12 @@ impl Agent {
         self.goal
     }
 
+    /// Has the agent settled on an object it is sure is the goal? From then
+    /// on it walks there and stops, asking nothing unless the way fails.
+    pub fn has_target(&self) -> bool {
+        self.target.is_some()
+    }
+
     /// The current robot position (plan point) and heading.
     pub(super) fn here(&self) -> ([f32; 2], f32) {
         self.trajectory.last().map(|t| (t.0, t.1)).unwrap_or(([0.0, 0.0], 0.0))

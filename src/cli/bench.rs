@@ -17,7 +17,9 @@ use crate::server::bench::RewardBenchArgs;
 #[derive(Debug, Subcommand)]
 pub enum BenchCommand {
     /// The renderer: frames per second on one core at 640x480 with RGB,
-    /// depth and instance ids, and depth-only at 160x120.
+    /// depth and instance ids, at 320x240 as the agent perceives (depth,
+    /// ids, stairs), each also without occlusion culling, and depth-only at
+    /// 160x120.
     Render(BenchRenderArgs),
     /// Scenes and ground truth: one distance field over a 1000 x 1000-cell
     /// floor, and generating + validating a 10-room two-floor house with its

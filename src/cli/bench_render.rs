@@ -90,13 +90,52 @@ pub fn run(args: &BenchRenderArgs) -> Result<()> {
     let mut figures = Vec::new();
     let mut counts = Vec::new();
     let mut count_ms = 0.0;
-    for (label, camera, layers, frames, target) in [
+    let perception = Camera {
+        width: 320,
+        height: 240,
+        ..Camera::default()
+    };
+    let sensing = Layers {
+        rgb: false,
+        depth: true,
+        instance: true,
+        stairs: true,
+    };
+    // The perception frame is what the agent gets every step (depth, ids,
+    // stairs at half size); each frame is also timed without occlusion
+    // culling, side by side.
+    for (label, camera, layers, frames, target, occlusion) in [
         (
             "640x480 rgb+depth+instance",
             &full,
             Layers::ALL,
             args.frames as usize,
             250.0,
+            true,
+        ),
+        (
+            "  without occlusion culling",
+            &full,
+            Layers::ALL,
+            args.frames as usize,
+            250.0,
+            false,
+        ),
+        (
+            "320x240 depth+ids+stairs",
+            &perception,
+            sensing,
+            args.depth_frames as usize / 2,
+            1000.0,
+            true,
+        ),
+        (
+            "  without occlusion culling",
+            &perception,
+            sensing,
+            args.depth_frames as usize / 2,
+            1000.0,
+            false,
         ),
         (
             "160x120 depth only",
@@ -104,9 +143,11 @@ pub fn run(args: &BenchRenderArgs) -> Result<()> {
             Layers::DEPTH,
             args.depth_frames as usize,
             2000.0,
+            true,
         ),
     ] {
         let mut renderer = Renderer::new(camera);
+        renderer.set_occlusion_culling(occlusion);
         for pose in &poses {
             renderer.render(&mesh, pose, layers);
         }
@@ -127,7 +168,7 @@ pub fn run(args: &BenchRenderArgs) -> Result<()> {
             cpu,
             target_fps: target,
         });
-        if layers.instance {
+        if layers.rgb && occlusion {
             let frame = renderer.render(&mesh, &poses[0], layers);
             let ids = frame.instance.to_vec();
             let t = Instant::now();

@@ -11,13 +11,14 @@ use std::sync::Arc;
 
 use anyhow::{Context, Result};
 
+use super::job::Keeper;
 use super::label::{DropReason, LabelRules, label};
 use super::plan::SceneJob;
 use crate::agent::prompts::Prompts;
 use crate::agent::{AgentConfig, Decision, Reply, Task};
 use crate::dataset::{EncodedSample, ImageOptions, Recipe, Sample, Split, sample_id};
 use crate::policy::{PolicyKind, Verifier};
-use crate::rollout::{Observer, run_episode};
+use crate::rollout::{Observer, run_for_decisions};
 use crate::scene::Scene;
 use crate::sim::episode::Episode;
 use crate::sim::motion::MotionModel;
@@ -101,8 +102,11 @@ impl LoadedJob {
         })
     }
 
-    /// Run episode `k` of the job; one outcome per decision, in the order asked.
-    pub fn run(&self, k: usize, settings: &RunSettings) -> Result<Vec<Outcome>> {
+    /// Run episode `k` of the job; one outcome per decision, in the order
+    /// asked. The episode stops once the agent has settled on its target
+    /// (no decision comes after that) or once `keeper`, the job's keeper so
+    /// far, would be full with its rows.
+    pub fn run(&self, k: usize, settings: &RunSettings, keeper: &Keeper) -> Result<Vec<Outcome>> {
         let episode = &self.episodes[k];
         let mut env = Env::new(self.scene.clone(), self.truth.clone(), self.mesh.clone(), &settings.env)
             .with_context(|| format!("episode {}", episode.episode_id))?;
@@ -116,8 +120,9 @@ impl LoadedJob {
             scene_key: &self.job.scene.key,
             asked: HashMap::new(),
             outcomes: Vec::new(),
+            keeper: keeper.clone(),
         };
-        run_episode(
+        run_for_decisions(
             &mut env,
             episode,
             &settings.agent,
@@ -148,6 +153,8 @@ struct Labeller<'a> {
     /// Decisions asked so far per (step, task), for unique sample ids.
     asked: HashMap<(u32, Task), u32>,
     outcomes: Vec<Result<Outcome>>,
+    /// The job's keeper as it will be after this episode's rows so far.
+    keeper: Keeper,
 }
 
 impl Observer for Labeller<'_> {
@@ -156,7 +163,15 @@ impl Observer for Labeller<'_> {
         let repeat = *seen;
         *seen += 1;
         let outcome = self.outcome(decision, reply, repeat);
+        if let Ok(Outcome { task, sample: Ok(_) }) = &outcome {
+            // a capped task's row is left out and does not count
+            let _ = self.keeper.take(*task);
+        }
         self.outcomes.push(outcome);
+    }
+
+    fn finished(&self) -> bool {
+        self.keeper.full()
     }
 }
 

@@ -34,6 +34,47 @@ pub struct JobRows {
     pub episodes_run: u64,
 }
 
+/// What a job keeps: rows up to its quota, and of each task up to its cap.
+/// The episode runner holds a copy too, to stop an episode the moment the
+/// job is full (what would come after is thrown away).
+#[derive(Debug, Clone)]
+pub struct Keeper {
+    quota: Option<u64>,
+    caps: HashMap<Task, u64>,
+    kept: u64,
+    per_task: HashMap<Task, u64>,
+}
+
+impl Keeper {
+    pub fn new(job: &SceneJob) -> Keeper {
+        Keeper {
+            quota: job.quota,
+            caps: Task::ALL
+                .into_iter()
+                .filter_map(|t| job.task_cap(t).map(|c| (t, c)))
+                .collect(),
+            kept: 0,
+            per_task: HashMap::new(),
+        }
+    }
+
+    /// Has the job all the rows it writes?
+    pub fn full(&self) -> bool {
+        self.quota.is_some_and(|q| self.kept >= q)
+    }
+
+    /// Keep a row of `task`, or say why not.
+    pub fn take(&mut self, task: Task) -> Result<(), DropReason> {
+        let taken = self.per_task.entry(task).or_insert(0);
+        if self.caps.get(&task).is_some_and(|&cap| *taken >= cap) {
+            return Err(DropReason::TaskCap);
+        }
+        *taken += 1;
+        self.kept += 1;
+        Ok(())
+    }
+}
+
 /// Run job `at` (its position in the plan) until its quota is met or its
 /// episodes are spent. `cancel` stops it between episodes (the result is
 /// then incomplete and must not be written).
@@ -46,33 +87,19 @@ pub fn run_job(
 ) -> Result<JobRows> {
     let loaded = LoadedJob::load(job, recipe, settings)?;
     let mut out = JobRows::default();
-    let mut kept = 0u64;
-    let mut per_task: HashMap<Task, u64> = HashMap::new();
-    let full = |kept: u64| job.quota.is_some_and(|q| kept >= q);
+    let mut keeper = Keeper::new(job);
     for episode in 0..loaded.episodes.len() {
-        if full(kept) || cancel.load(Ordering::Relaxed) {
+        if keeper.full() || cancel.load(Ordering::Relaxed) {
             break;
         }
-        let outcomes = loaded.run(episode, settings)?;
+        let outcomes = loaded.run(episode, settings, &keeper)?;
         out.episodes_run += 1;
         for (decision, outcome) in outcomes.into_iter().enumerate() {
-            if full(kept) {
+            if keeper.full() {
                 break;
             }
             let task = outcome.task;
-            let row = match outcome.sample {
-                Ok(sample) => {
-                    let taken = per_task.entry(task).or_insert(0);
-                    if job.task_cap(task).is_some_and(|cap| *taken >= cap) {
-                        Err(DropReason::TaskCap)
-                    } else {
-                        *taken += 1;
-                        kept += 1;
-                        Ok(sample)
-                    }
-                }
-                Err(reason) => Err(reason),
-            };
+            let row = outcome.sample.and_then(|sample| keeper.take(task).map(|()| sample));
             out.placed.push(Placed {
                 at: Cursor {
                     job: at,

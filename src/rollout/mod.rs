@@ -29,6 +29,11 @@ pub trait Observer {
     fn observation(&mut self, _step: u32, _observation: &Observation) {}
     /// The agent after the step `step` (0-based) that produced `command`.
     fn after_step(&mut self, _agent: &Agent, _step: u32, _command: Command, _decided: bool) {}
+    /// Has the observer all it wants from this episode? [`run_for_decisions`]
+    /// stops there; [`run_episode`] always runs to the end.
+    fn finished(&self) -> bool {
+        false
+    }
 }
 
 /// Watches nothing.
@@ -51,6 +56,20 @@ impl Policy for Watched<'_> {
     }
 }
 
+/// How long to run an episode.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Until {
+    /// STOP or the step limit: what success and SPL are measured on.
+    End,
+    /// The agent has settled on its target or the observer has what it
+    /// wants (or the episode ended first).
+    /// From there it only walks to the object and stops, so no decision
+    /// comes any more unless the approach fails, which is rare (1 decision
+    /// of 702 in 215 collection episodes): for the collector, which keeps
+    /// only the decisions, those steps are a tenth of the work for nothing.
+    Committed,
+}
+
 /// Run one episode to its end (STOP or the step limit).
 pub fn run_episode(
     env: &mut Env,
@@ -60,6 +79,34 @@ pub fn run_episode(
     policy: &mut dyn Policy,
     observer: &mut dyn Observer,
 ) -> Result<EpisodeRecord> {
+    let agent = drive(env, episode, config, prompts, policy, observer, Until::End)?;
+    Ok(EpisodeRecord::new(episode, env, &agent))
+}
+
+/// Run one episode for its decisions: like [`run_episode`], but it stops as
+/// soon as the agent has settled on its target or the observer is
+/// [`Observer::finished`], so it gives no outcome to measure. The
+/// collector's way of running episodes.
+pub fn run_for_decisions(
+    env: &mut Env,
+    episode: &Episode,
+    config: &AgentConfig,
+    prompts: &Prompts,
+    policy: &mut dyn Policy,
+    observer: &mut dyn Observer,
+) -> Result<()> {
+    drive(env, episode, config, prompts, policy, observer, Until::Committed).map(|_| ())
+}
+
+fn drive(
+    env: &mut Env,
+    episode: &Episode,
+    config: &AgentConfig,
+    prompts: &Prompts,
+    policy: &mut dyn Policy,
+    observer: &mut dyn Observer,
+    until: Until,
+) -> Result<Agent> {
     let mut agent = Agent::new(config.clone(), env.body(), episode.goal_category, prompts.clone());
     let mut watched = Watched {
         policy,
@@ -77,6 +124,9 @@ pub fn run_episode(
     loop {
         let decided = std::mem::take(&mut watched.decided);
         watched.observer.after_step(&agent, step, command, decided);
+        if until == Until::Committed && (agent.has_target() || watched.observer.finished()) {
+            break;
+        }
         step += 1;
         env.step(command)
             .with_context(|| format!("episode {} step {step}", episode.episode_id))?;
@@ -98,5 +148,5 @@ pub fn run_episode(
         watched.observer.observation(step, &obs);
         command = agent.act(&obs, &mut watched);
     }
-    Ok(EpisodeRecord::new(episode, env, &agent))
+    Ok(agent)
 }

@@ -9,6 +9,7 @@
 mod camera;
 mod frame;
 mod mesh;
+mod occlusion;
 mod palette;
 pub mod picture;
 mod polygon;

@@ -1,7 +1,8 @@
 //! The scanline z-buffer rasterizer.
 //!
 //! Per frame: cull chunks against the view frustum by their bounding boxes,
-//! move the surviving vertices into camera space, drop back faces using the
+//! draw the rest front to back, skipping those hidden behind what is drawn
+//! already ([`super::occlusion`]), move the surviving vertices into camera space, drop back faces using the
 //! triangle's plane (no vertex work), clip at the near plane, and fill rows of
 //! pixel centres. Depth is tested on 1/z, which is affine in screen space;
 //! each triangle's 1/z plane is taken from its exact camera-space plane, so
@@ -13,6 +14,7 @@ use glam::Vec3;
 use super::camera::{Camera, CameraFrame, Pose};
 use super::frame::{FrameRef, Layers};
 use super::mesh::{SceneMesh, Triangle};
+use super::occlusion::{Footprint, Tiles, View, footprint};
 use super::palette;
 
 /// Renders frames of one camera, keeping its buffers between frames so that a
@@ -36,6 +38,12 @@ pub struct Renderer {
     /// Pixel-centre x coordinates `i + 0.5` of one row, for vectorised spans.
     xs: Vec<f32>,
     cam: Vec<Vec3>,
+    /// Coarse depth per tile, for skipping hidden chunks.
+    tiles: Tiles,
+    /// The frame's chunks in view: nearest depth, index, screen footprint.
+    order: Vec<(f32, u32, Footprint)>,
+    /// Draw front to back and skip hidden chunks (on unless switched off).
+    occlusion: bool,
 }
 
 /// The 1/z plane of a triangle in screen space: `A x + B y + C`.
@@ -64,7 +72,18 @@ impl Renderer {
             visible: vec![0; w * h],
             xs: (0..w).map(|i| i as f32 + 0.5).collect(),
             cam: Vec::new(),
+            tiles: Tiles::new(w, h),
+            order: Vec::new(),
+            occlusion: true,
         }
+    }
+
+    /// Switch occlusion culling off (or on again). Off, every chunk in the
+    /// view frustum is drawn in mesh order: the same depth and nearly the
+    /// same ids (surfaces at exactly equal depth may swap), at about 1.3x
+    /// the cost. For comparing the two, in `pigeon bench render` and tests.
+    pub fn set_occlusion_culling(&mut self, on: bool) {
+        self.occlusion = on;
     }
 
     /// The camera this renderer draws with.
@@ -178,18 +197,53 @@ impl Renderer {
             fr.down + fr.forward * ty,
             -fr.down + fr.forward * ty,
         ];
-        for chunk in &mesh.chunks {
-            if !box_in_view(fr, &sides, chunk.lo, chunk.hi, near, far) {
-                continue;
+        if !self.occlusion {
+            for (k, chunk) in mesh.chunks.iter().enumerate() {
+                if box_in_view(fr, &sides, chunk.lo, chunk.hi, near, far) {
+                    self.chunk::<VIS>(mesh, k, fr, tx, ty);
+                }
             }
-            let (v0, v1) = (chunk.verts.start as usize, chunk.verts.end as usize);
-            for (c, p) in self.cam[v0..v1].iter_mut().zip(&mesh.positions[v0..v1]) {
-                *c = fr.to_camera(*p);
+            return;
+        }
+        let view = View {
+            near,
+            tx,
+            ty,
+            focal: self.focal,
+            w: self.w,
+            h: self.h,
+        };
+        let mut order = std::mem::take(&mut self.order);
+        order.clear();
+        for (k, chunk) in mesh.chunks.iter().enumerate() {
+            if box_in_view(fr, &sides, chunk.lo, chunk.hi, near, far) {
+                let (foot, z_min) = footprint(fr, chunk.lo, chunk.hi, &view);
+                if foot != Footprint::Off {
+                    order.push((z_min, k as u32, foot));
+                }
             }
-            let (t0, t1) = (chunk.tris.start as usize, chunk.tris.end as usize);
-            for (t, tri) in mesh.triangles[t0..t1].iter().enumerate() {
-                self.triangle::<VIS>(fr, tri, (t0 + t) as u32, tx, ty);
+        }
+        order.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        self.tiles.clear();
+        for &(_, k, foot) in &order {
+            if !self.tiles.hidden(foot, &self.inv_z, self.w) {
+                self.chunk::<VIS>(mesh, k as usize, fr, tx, ty);
+                self.tiles.drawn(foot);
             }
+        }
+        self.order = order;
+    }
+
+    /// Draw chunk `k`: its vertices into camera space, then its triangles.
+    fn chunk<const VIS: bool>(&mut self, mesh: &SceneMesh, k: usize, fr: &CameraFrame, tx: f32, ty: f32) {
+        let chunk = &mesh.chunks[k];
+        let (v0, v1) = (chunk.verts.start as usize, chunk.verts.end as usize);
+        for (c, p) in self.cam[v0..v1].iter_mut().zip(&mesh.positions[v0..v1]) {
+            *c = fr.to_camera(*p);
+        }
+        let (t0, t1) = (chunk.tris.start as usize, chunk.tris.end as usize);
+        for (t, tri) in mesh.triangles[t0..t1].iter().enumerate() {
+            self.triangle::<VIS>(fr, tri, (t0 + t) as u32, tx, ty);
         }
     }
 
