@@ -80,11 +80,16 @@ pub fn encode(img: &RgbImage, options: &ImageOptions) -> Result<Vec<u8>, ImageEr
 }
 
 /// `img` as a JPEG file. jpeg-encoder rather than image's own encoder: 3-4x
-/// faster at the same size and quality (research/crates.md). At quality 90
-/// and above it keeps full-resolution chroma (4:4:4), below it 4:2:0.
+/// faster at the same size and quality (research/crates.md). Chroma is
+/// always subsampled 4:2:0, as libjpeg and Pillow do by default: the
+/// encoder would keep full-resolution chroma at quality 90 and above, which
+/// costs twice the blocks for colour detail the flat-shaded renders do not
+/// have (docs/dataset.md, "Images").
 pub fn jpeg(img: &RgbImage, quality: u8) -> Result<Vec<u8>, ImageError> {
     let mut out = Vec::with_capacity(64 * 1024);
-    jpeg_encoder::Encoder::new(&mut out, quality.clamp(1, 100))
+    let mut encoder = jpeg_encoder::Encoder::new(&mut out, quality.clamp(1, 100));
+    encoder.set_sampling_factor(jpeg_encoder::SamplingFactor::F_2_2);
+    encoder
         .encode(
             img.as_raw(),
             side(img.width())?,
