@@ -151,6 +151,9 @@ pub struct Agent {
     /// Plan position, heading, feet height and floor after each observation.
     pub(super) trajectory: Vec<([f32; 2], f32, f32, usize)>,
     pub(super) last_command: Option<Command>,
+    /// The last view after a turn in place was left out of the floor map
+    /// (every other one is: see `perceive`).
+    pub(super) turn_view_skipped: bool,
     /// Confirmations asked (t_con) and active ones (t_acon).
     pub(super) confirmations: u32,
     pub(super) active_confirmations: u32,
@@ -200,6 +203,7 @@ impl Agent {
             step: 0,
             trajectory: Vec::new(),
             last_command: None,
+            turn_view_skipped: false,
             confirmations: 0,
             active_confirmations: 0,
             steps_toward: 0,

@@ -66,10 +66,19 @@ impl Agent {
         let touched = self.objects.integrate(obs, self.step, level);
         self.collect_treads(obs, level);
         self.mark_stairs();
-        // what changed is read back through the map's frontiers and revision
-        self.floors[self.floor]
-            .map
-            .integrate(obs.depth, &obs.intrinsics, &pose, &self.body, &self.config);
+        // Turning in place, every other view goes into the floor map: views
+        // 60 degrees apart still overlap (the field of view is 79), and the
+        // map update is a fifth of a step's work. Objects and stairs take
+        // every view.
+        let turned = matches!(self.last_command, Some(Command::TurnLeft | Command::TurnRight));
+        let skip = turned && !self.turn_view_skipped;
+        self.turn_view_skipped = skip;
+        if !skip {
+            // what changed is read back through the map's frontiers and revision
+            self.floors[self.floor]
+                .map
+                .integrate(obs.depth, &obs.intrinsics, &pose, &self.body, &self.config);
+        }
         self.update_frontier_pois();
         self.update_object_pois(&touched);
         self.update_stair_pois();
