@@ -362,7 +362,7 @@ def recorded(tmp_path_factory):
     lines = []
     # a procedural house whose episode asks decisions; the ProcTHOR fixture
     # houses are small enough that the goal is in sight after the first turn
-    for scenes, name in (("procedural:6", "proc"), (str(thor), "thor")):
+    for scenes, name in (("procedural:10", "proc"), (str(thor), "thor")):
         out = tmp / f"{name}.jsonl"
         subprocess.run([bin_, "episodes", "sample", scenes, "--count", "1", "--seed", "4", "--out", str(out)],
                        check=True, capture_output=True)
