@@ -61,12 +61,12 @@ impl Policy for Watched<'_> {
 enum Until {
     /// STOP or the step limit: what success and SPL are measured on.
     End,
-    /// The agent has settled on its target or the observer has what it
-    /// wants (or the episode ended first).
-    /// From there it only walks to the object and stops, so no decision
-    /// comes any more unless the approach fails, which is rare (1 decision
-    /// of 702 in 215 collection episodes): for the collector, which keeps
-    /// only the decisions, those steps are a tenth of the work for nothing.
+    /// Until the agent has settled on its target or the observer has what
+    /// it wants (or the episode ended first). Once settled, the agent only
+    /// walks to the object and stops: no decision comes unless the approach
+    /// fails, which is rare (1 decision of 702 in 215 collection episodes).
+    /// For the collector, which keeps only the decisions, those steps were
+    /// a tenth of the work for nothing.
     Committed,
 }
 
