@@ -80,10 +80,13 @@ def answer_text(kind, task):
 
 class MockVlm:
     def __init__(self, mode="first", token=None, delay=0.0, script=None, answers=None, die_after=None,
-                 model="qwen2.5-vl-7b-pigeon"):
+                 model="qwen2.5-vl-7b-pigeon", client_timeout=None):
         self.mode = mode
         self.token = token
         self.delay = delay
+        # a "slow" request leaves the flight when the client gives up on it
+        # (its retry takes the slot), not when the mock wakes up
+        self.client_timeout = client_timeout
         self.script = script or ["ok"]
         self.answers = answers or []
         self.die_after = die_after
@@ -234,7 +237,10 @@ class MockVlm:
         if kind == "e429":
             return self._reply(handler, 429, {"error": {"message": "too many requests"}})
         if kind == "slow":
-            time.sleep(self.delay)
+            waited = min(self.delay, self.client_timeout) if self.client_timeout is not None else self.delay
+            time.sleep(waited)
+            self._land(handler)
+            time.sleep(self.delay - waited)
             return None  # the client gave up long ago; its retry gets the answer
         if kind == "drop":
             handler.close_connection = True

@@ -70,7 +70,7 @@ def scripted(episodes, tmp_path_factory):
     tmp = tmp_path_factory.mktemp("eval-scripted")
     config = write_config(tmp / "eval.toml", vlm={"timeout_s": 2.0, "retries": 2, "backoff_ms": 10, "max_in_flight": 4,
                                                   "temperature": 0.25, "max_tokens": 300})
-    with MockVlm("script", script=SCRIPT, delay=3.0) as mock:
+    with MockVlm("script", script=SCRIPT, delay=3.0, client_timeout=2.0) as mock:
         pigeon_eval(episodes, tmp / "out", mock.url, config)
     return tmp / "out", mock
 
