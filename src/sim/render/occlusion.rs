@@ -41,7 +41,6 @@ pub(super) enum Footprint {
 #[derive(Debug, Default)]
 pub(super) struct Tiles {
     cols: usize,
-    rows: usize,
     min_inv_z: Vec<f32>,
     dirty: Vec<bool>,
 }
@@ -52,7 +51,6 @@ impl Tiles {
         let (cols, rows) = (w.div_ceil(TILE), h.div_ceil(TILE));
         Tiles {
             cols,
-            rows,
             min_inv_z: vec![0.0; cols * rows],
             dirty: vec![false; cols * rows],
         }
@@ -100,7 +98,6 @@ impl Tiles {
                 }
             }
         }
-        debug_assert!(self.rows > 0);
         true
     }
 }
