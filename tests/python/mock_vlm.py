@@ -146,6 +146,7 @@ class MockVlm:
                 self.in_flight -= 1
 
     def _handle(self, handler):
+        handler.arrived = time.monotonic()
         with self._lock:
             self.attempts += 1
             self.in_flight += 1
@@ -237,10 +238,7 @@ class MockVlm:
         if kind == "e429":
             return self._reply(handler, 429, {"error": {"message": "too many requests"}})
         if kind == "slow":
-            waited = min(self.delay, self.client_timeout) if self.client_timeout is not None else self.delay
-            time.sleep(waited)
-            self._land(handler)
-            time.sleep(self.delay - waited)
+            self._outwait(handler)
             return None  # the client gave up long ago; its retry gets the answer
         if kind == "drop":
             handler.close_connection = True
@@ -249,6 +247,18 @@ class MockVlm:
         with self._lock:
             entry[2] = text
         return text
+
+    def _outwait(self, handler):
+        """Holds a "slow" request unanswered for `delay` seconds from its
+        arrival. It leaves the flight a quarter second before the client's
+        own deadline, measured from its arrival here: the client's clock
+        started earlier (connecting, sending), so by the deadline as the
+        mock sees it the client may already have sent its next request."""
+        end = handler.arrived + self.delay
+        leave = end if self.client_timeout is None else min(end, handler.arrived + self.client_timeout - 0.25)
+        time.sleep(max(0.0, leave - time.monotonic()))
+        self._land(handler)
+        time.sleep(max(0.0, end - time.monotonic()))
 
     def _answer_text(self, handler, body, text):
         with self._lock:
