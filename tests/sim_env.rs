@@ -92,6 +92,7 @@ mod sim_env {
         let n = (sensor.width * sensor.height) as usize;
         let mut zeros = 0usize;
         let mut readings = 0usize;
+        let mut asked = Vec::new();
         let obs = env.reset(ep).unwrap();
         assert_eq!(obs.depth.len(), n);
         let k = obs.intrinsics;
@@ -144,12 +145,21 @@ mod sim_env {
             }
             // the colour view drawn on request is the full-size render of the
             // pose, to the byte (every few steps: it is the slow part)
-            if step % 10 == 0 {
+            if step % 5 == 0 {
                 let colour = full.render(&h.mesh, &pose, Layers::ALL);
                 assert_eq!(obs.rgb.pixels(&obs.pose), colour.rgb, "step {step}");
+                asked.push((obs.pose, pose));
             }
         }
         assert!(zeros > 0 && readings > 0, "{zeros} zeros, {readings} readings");
+        // asked again, newest first: the source's recent images, then older
+        // ones it has let go of, are still the renders of their poses
+        assert!(asked.len() > 10, "{} views asked", asked.len());
+        let obs = env.observation();
+        for (k, (camera_pose, pose)) in asked.iter().rev().enumerate() {
+            let colour = full.render(&h.mesh, pose, Layers::ALL);
+            assert_eq!(obs.rgb.pixels(camera_pose), colour.rgb, "view {k} from the newest");
+        }
     }
 
     #[test]

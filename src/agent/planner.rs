@@ -480,22 +480,24 @@ impl Search {
         let slack = first
             .around
             .map_or(0, |r| (STEP_COST[0][1] as f32 * (r / g.cell + 1.0)).ceil() as u32);
-        let h = |i: usize| -> u32 {
+        // of a cell's column and row (the successors know them: no division)
+        let h = |c: usize, r: usize| -> u32 {
             if !astar {
                 return 0;
             }
-            let dc = ((i % width) as i64 - gc).unsigned_abs() as u32;
-            let dr = ((i / width) as i64 - gr).unsigned_abs() as u32;
+            let dc = (c as i64 - gc).unsigned_abs() as u32;
+            let dr = (r as i64 - gr).unsigned_abs() as u32;
             let (lo, hi) = (dc.min(dr), dc.max(dr));
             (STEP_COST[0][0] * (hi - lo) + STEP_COST[0][1] * lo).saturating_sub(slack)
         };
+        let h_start = h(start % width, start / width);
         self.nodes[start] = Node {
             g: 0,
             parent: start as u32,
             stamp: epoch,
         };
-        self.open.reset(h(start));
-        self.open.push(h(start), 0, start as u32);
+        self.open.reset(h_start);
+        self.open.push(h_start, 0, start as u32);
         let mut left = goals.len();
         while let Some((gn, n)) = self.open.pop() {
             let n = n as usize;
@@ -519,7 +521,7 @@ impl Search {
                     break;
                 }
             }
-            for_successors(map, n, start, |j, cost| {
+            for_successors(map, n, start, |j, cost, (c, r)| {
                 let ng = gn + cost;
                 let node = &mut self.nodes[j];
                 if node.stamp != epoch || ng < node.g {
@@ -528,7 +530,7 @@ impl Search {
                         parent: n as u32,
                         stamp: epoch,
                     };
-                    self.open.push(ng + h(j), ng, j as u32);
+                    self.open.push(ng + h(c, r), ng, j as u32);
                 }
             });
         }
@@ -621,10 +623,10 @@ impl Buckets {
     }
 }
 
-/// Call `f(neighbour, step cost)` for every cell the robot may step to from
+/// Call `f(neighbour, step cost, (its column, its row))` for every cell the robot may step to from
 /// `n` (the search started at `start`).
 #[inline]
-fn for_successors(map: &FloorMap, n: usize, start: usize, mut f: impl FnMut(usize, u32)) {
+fn for_successors(map: &FloorMap, n: usize, start: usize, mut f: impl FnMut(usize, u32, (usize, usize))) {
     let g = map.geometry();
     let (w, h) = (g.width, g.height);
     let (c, r) = (n % w, n / w);
@@ -647,7 +649,7 @@ fn for_successors(map: &FloorMap, n: usize, start: usize, mut f: impl FnMut(usiz
             Traversal::Unknown => 1,
             Traversal::Restricted => 2,
         };
-        f(j, STEP_COST[class][usize::from(diagonal)]);
+        f(j, STEP_COST[class][usize::from(diagonal)], (nc as usize, nr as usize));
     }
 }
 
@@ -664,7 +666,7 @@ pub fn pathfinding_astar(map: &FloorMap, from: [f32; 2], goal: [f32; 2]) -> Opti
         &start,
         |&n| {
             let mut succ = Vec::with_capacity(8);
-            for_successors(map, n, start, |j, c| succ.push((j, c)));
+            for_successors(map, n, start, |j, c, _| succ.push((j, c)));
             succ
         },
         |&i| {

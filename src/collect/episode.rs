@@ -16,7 +16,7 @@ use super::label::{DropReason, LabelRules, label};
 use super::plan::SceneJob;
 use crate::agent::prompts::Prompts;
 use crate::agent::{AgentConfig, Decision, Reply, Task};
-use crate::dataset::{EncodedSample, ImageOptions, Recipe, Sample, Split, sample_id};
+use crate::dataset::{EncodedSample, ImageOptions, RecentImages, Recipe, Sample, Split, sample_id};
 use crate::policy::{PolicyKind, Verifier};
 use crate::rollout::{Observer, run_for_decisions};
 use crate::scene::Scene;
@@ -121,6 +121,7 @@ impl LoadedJob {
             asked: HashMap::new(),
             outcomes: Vec::new(),
             keeper: keeper.clone(),
+            recent: RecentImages::new(),
         };
         run_for_decisions(
             &mut env,
@@ -155,6 +156,8 @@ struct Labeller<'a> {
     outcomes: Vec<Result<Outcome>>,
     /// The job's keeper as it will be after this episode's rows so far.
     keeper: Keeper,
+    /// The episode's last encoded images, for decisions showing them again.
+    recent: RecentImages,
 }
 
 impl Observer for Labeller<'_> {
@@ -176,7 +179,7 @@ impl Observer for Labeller<'_> {
 }
 
 impl Labeller<'_> {
-    fn outcome(&self, decision: &Decision, reply: &Reply, repeat: u32) -> Result<Outcome> {
+    fn outcome(&mut self, decision: &Decision, reply: &Reply, repeat: u32) -> Result<Outcome> {
         let task = decision.task;
         if !self.settings.keep.contains(&task) {
             return Ok(Outcome {
@@ -211,7 +214,7 @@ impl Labeller<'_> {
             split: self.split,
         };
         let encoded = sample
-            .encode(&self.settings.images)
+            .encode_with(&self.settings.images, &mut self.recent)
             .with_context(|| format!("episode {episode_id} step {}", decision.step))?;
         Ok(Outcome {
             task,

@@ -31,7 +31,7 @@ pub mod stats;
 pub mod validate;
 
 pub use error::DatasetError;
-pub use images::{EncodedImage, ImageEncoding, ImageOptions};
+pub use images::{EncodedImage, ImageEncoding, ImageOptions, RecentImages};
 pub use layout::Layout;
 pub use manifest::{MANIFEST_FILE, Manifest};
 pub use read::{ShardReader, ShardRow, shard_stats};

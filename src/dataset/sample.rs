@@ -10,7 +10,7 @@ use image::RgbImage;
 use serde::{Deserialize, Serialize};
 
 use super::error::DatasetError;
-use super::images::{EncodedImage, ImageOptions, image_path};
+use super::images::{EncodedImage, ImageOptions, RecentImages, image_path};
 use crate::reward::answer::{Answer, Task, parse_answer};
 
 /// The placeholder EasyR1 and verl replace by one image each, in order.
@@ -170,14 +170,21 @@ impl Sample {
     /// Check the sample and compress its images; pure, so it can run on any
     /// thread, and deterministic (same sample, same bytes).
     pub fn encode(self, options: &ImageOptions) -> Result<EncodedSample, DatasetError> {
+        self.encode_with(options, &mut RecentImages::new())
+    }
+
+    /// [`Sample::encode`], reusing the bytes of images `recent` encoded
+    /// already (the same bytes a fresh encoding gives).
+    pub fn encode_with(self, options: &ImageOptions, recent: &mut RecentImages) -> Result<EncodedSample, DatasetError> {
         let target = self.check()?;
         let images = self
             .images
             .iter()
             .enumerate()
             .map(|(k, img)| {
-                let bytes = crate::codec::encode(img, options)
-                    .map_err(|e| DatasetError::sample(&self.sample_id, format!("images[{k}]"), e.to_string()))?;
+                let bytes = recent
+                    .encode(img, options)
+                    .map_err(|e| DatasetError::sample(&self.sample_id, format!("images[{k}]"), e))?;
                 Ok(EncodedImage {
                     bytes,
                     path: image_path(&self.sample_id, k, options.encoding),

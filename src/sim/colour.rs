@@ -7,7 +7,13 @@
 //! drawing it when a decision asks for it gives the same pixels, since the
 //! scene does not change and the view is drawn from the pose the
 //! observation reported.
+//!
+//! A decision often shows a view an earlier one showed (the best views of a
+//! frontier stay the best for a while): of 640 views drawn in a collection
+//! piece, 181 had been drawn before, 170 of them within the last 8 draws.
+//! The source keeps its last [`RECENT`] images, so those cost a copy.
 
+use std::collections::VecDeque;
 use std::sync::{Arc, Mutex, PoisonError};
 
 use glam::Vec3;
@@ -15,13 +21,20 @@ use glam::Vec3;
 use crate::agent::{CameraPose, ColourSource, Intrinsics};
 use crate::sim::render::{Camera, CameraFrame, Layers, Renderer, SceneMesh};
 
+/// Images a [`SceneColour`] keeps (0.92 MB each at 640 x 480).
+const RECENT: usize = 8;
+
+/// A drawn view: its pose as bits (the same pose gives the same pixels).
+type Drawn = ([u32; 5], Arc<[u8]>);
+
 /// Draws a scene's colour images from observation poses, one at a time.
 pub struct SceneColour {
     mesh: Arc<SceneMesh>,
     camera: Camera,
     intrinsics: Intrinsics,
-    /// Made on the first request, then reused.
-    renderer: Mutex<Option<Renderer>>,
+    /// Made on the first request, then reused, with the last images drawn
+    /// (newest last).
+    renderer: Mutex<(Option<Renderer>, VecDeque<Drawn>)>,
 }
 
 impl std::fmt::Debug for SceneColour {
@@ -41,7 +54,7 @@ impl SceneColour {
             mesh,
             intrinsics: Intrinsics::from_hfov(c.width, c.height, c.hfov_deg, c.depth_min, c.depth_max),
             camera: camera.clone(),
-            renderer: Mutex::new(None),
+            renderer: Mutex::new((None, VecDeque::with_capacity(RECENT))),
         }
     }
 }
@@ -59,11 +72,25 @@ impl ColourSource for SceneColour {
     }
 
     fn render(&self, pose: &CameraPose) -> Vec<u8> {
+        let [x, y, z] = pose.position.map(f32::to_bits);
+        let key = [x, y, z, pose.yaw.to_bits(), pose.pitch.to_bits()];
         let mut slot = self.renderer.lock().unwrap_or_else(PoisonError::into_inner);
-        let renderer = slot.get_or_insert_with(|| Renderer::new(&self.camera));
-        renderer
+        let (renderer, recent) = &mut *slot;
+        if let Some(k) = recent.iter().position(|(pose, _)| *pose == key) {
+            let drawn = recent.remove(k).expect("found above");
+            let pixels = drawn.1.to_vec();
+            recent.push_back(drawn);
+            return pixels;
+        }
+        let renderer = renderer.get_or_insert_with(|| Renderer::new(&self.camera));
+        let pixels: Arc<[u8]> = renderer
             .render_from(&self.mesh, &frame_of(pose), Layers::RGB)
             .rgb
-            .to_vec()
+            .into();
+        if recent.len() == RECENT {
+            recent.pop_front();
+        }
+        recent.push_back((key, pixels.clone()));
+        pixels.to_vec()
     }
 }
