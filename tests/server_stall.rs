@@ -411,16 +411,20 @@ fn server_stalled_and_half_open_clients_do_not_stall_the_trainers() {
     // connection's deadline (a second or more); the machine's noise moves a
     // p99 of 160 batches by 2x on its own (seen in CI: 131.6 against 55.6 ms,
     // 43.7 against 40.8 ms at the median). So: the bulk of the batches no
-    // slower than twice unloaded, and none near a deadline.
+    // slower than twice unloaded, and none near a deadline: waiting one out
+    // adds a whole deadline to a batch, so the p99 stays under the unloaded
+    // p99 plus half of one (the unloaded p99 itself reached 1.4 s on a
+    // machine busy compiling, where a fixed 500 ms ceiling failed).
     let unloaded_p90 = p90(&before).max(p90(&after));
+    let unloaded_p99 = p99(&before).max(p99(&after));
     assert!(
         p90(&loaded) <= 2.0 * unloaded_p90,
         "p90 under stalled clients {:.1} ms > 2 x unloaded {unloaded_p90:.1} ms",
         p90(&loaded)
     );
     assert!(
-        p99(&loaded) < 500.0 * HEADER_SECS,
-        "p99 under stalled clients {:.1} ms: trainers waited on a stalled connection's deadline",
+        p99(&loaded) < unloaded_p99 + 500.0 * HEADER_SECS,
+        "p99 under stalled clients {:.1} ms (unloaded {unloaded_p99:.1} ms): trainers waited on a stalled connection's deadline",
         p99(&loaded)
     );
     assert!(metric(&metrics, "pigeon_timeouts_total{kind=\"body\"}") >= UPLOADERS as f64);

@@ -106,13 +106,16 @@ impl Tiles {
 fn tile_min(inv_z: &[f32], w: usize, tx: usize, ty: usize) -> f32 {
     let h = inv_z.len() / w;
     let (c0, c1) = (tx * TILE, ((tx + 1) * TILE).min(w));
-    let mut m = f32::INFINITY;
+    // a plain compare (1/z is never NaN) rather than `f32::min`, whose NaN
+    // rule keeps the loop from vectorising
+    let mut m = [f32::INFINITY; TILE];
     for r in ty * TILE..((ty + 1) * TILE).min(h) {
-        for &z in &inv_z[r * w + c0..r * w + c1] {
-            m = m.min(z);
+        for (k, &z) in inv_z[r * w + c0..r * w + c1].iter().enumerate() {
+            let slot = &mut m[k % TILE];
+            *slot = if z < *slot { z } else { *slot };
         }
     }
-    m
+    m.into_iter().fold(f32::INFINITY, |a, b| if b < a { b } else { a })
 }
 
 /// The view volume in camera space: the near plane and the four sides
