@@ -25,7 +25,7 @@ use crate::sim::render::{Camera, CameraFrame, Layers, Renderer, SceneMesh};
 const RECENT: usize = 8;
 
 /// A drawn view: its pose as bits (the same pose gives the same pixels).
-type Drawn = ([u32; 5], Arc<[u8]>);
+type Drawn = ([u32; 5], Vec<u8>);
 
 /// Draws a scene's colour images from observation poses, one at a time.
 pub struct SceneColour {
@@ -78,19 +78,19 @@ impl ColourSource for SceneColour {
         let (renderer, recent) = &mut *slot;
         if let Some(k) = recent.iter().position(|(pose, _)| *pose == key) {
             let drawn = recent.remove(k).expect("found above");
-            let pixels = drawn.1.to_vec();
+            let pixels = drawn.1.clone();
             recent.push_back(drawn);
             return pixels;
         }
         let renderer = renderer.get_or_insert_with(|| Renderer::new(&self.camera));
-        let pixels: Arc<[u8]> = renderer
+        let pixels = renderer
             .render_from(&self.mesh, &frame_of(pose), Layers::RGB)
             .rgb
-            .into();
+            .to_vec();
         if recent.len() == RECENT {
             recent.pop_front();
         }
         recent.push_back((key, pixels.clone()));
-        pixels.to_vec()
+        pixels
     }
 }
