@@ -25,8 +25,9 @@ const FORBIDDEN: &[&str] = &[
     "Verifier",
 ];
 
-/// The one thing of `scene` the agent may name: the category table.
-const ALLOWED_SCENE_USE: &str = "crate::scene::Category";
+/// The things of `scene` the agent may name: the category table and the
+/// look-alike table (data a robot holds as well, not the world).
+const ALLOWED_SCENE_USE: &[&str] = &["crate::scene::Category", "crate::scene::lookalikes::"];
 
 fn code_of(source: &str) -> String {
     source
@@ -47,7 +48,8 @@ fn violations(source: &str) -> Vec<String> {
         .map(|w| w.to_string())
         .collect();
     for (i, _) in code.match_indices("scene::") {
-        if !code[i.saturating_sub(7)..].starts_with(ALLOWED_SCENE_USE) {
+        let from = &code[i.saturating_sub(7)..];
+        if !ALLOWED_SCENE_USE.iter().any(|a| from.starts_with(a)) {
             found.push(format!("scene:: at byte {i}"));
         }
     }

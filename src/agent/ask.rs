@@ -6,10 +6,8 @@ use image::RgbImage;
 use super::decision::{Candidate, Choice, Confirm, Decision, ImageSource, PoiKind, Policy, Reply, Task};
 use super::markers;
 use super::navigator::Agent;
-use super::poi::{Poi, dist};
-
-/// Cells around a PoI that a stagnation review's views should cover, metres.
-const REVIEW_RADIUS: f32 = 1.5;
+use super::poi::Poi;
+use super::stagnation::{Picture, Review};
 
 /// Explored cells are sampled every this many cells (each way) when a floor
 /// summary asks which views cover the floor.
@@ -26,15 +24,18 @@ impl Agent {
         self.select(Task::StairSelect, PoiKind::Stair, policy)
     }
 
-    /// Offer the n_prox nearest PoIs of `kind` as numbered markers in the
-    /// views that show them; a lone candidate is taken without asking.
+    /// Offer PoIs of `kind` as numbered markers in the views that show them
+    /// (see [`markers::choose_views_for_markers`]): every unbanned PoI of
+    /// this floor is a candidate; those no view shows away from the image
+    /// edge and those the agent's planner finds no path to on its own map
+    /// are dropped first, then the n_prox nearest by the planner's path cost
+    /// are offered. A lone candidate is taken without asking.
     fn select(&mut self, task: Task, kind: PoiKind, policy: &mut dyn Policy) -> Option<u32> {
         let (here, _) = self.here();
-        let level = self.map().level_z();
-        let map = self.map();
+        let map = &self.floors[self.floor].map;
+        let level = map.level_z();
         let mut pois: Vec<Poi> = self.pois.nearest(kind, self.floor, here, usize::MAX);
         pois.retain(|p| !map.is_banned(p.point));
-        pois.truncate(self.config.n_prox);
         match pois.len() {
             0 => return None,
             1 => return Some(pois[0].id),
@@ -43,8 +44,23 @@ impl Agent {
         let points: Vec<[f32; 3]> = pois.iter().map(|p| markers::marker_point(p.point, level)).collect();
         let g = *map.geometry();
         let is_obstacle = |i: usize| map.is_obstacle(i);
-        let layout =
-            markers::choose_views_for_markers(&self.memory, &g, &is_obstacle, &points, here, level, &self.config);
+        let planner = &mut self.planner;
+        let mut nearest = |goals: &[[f32; 2]], n: usize| -> Vec<usize> {
+            planner
+                .nearest_reachable(map, here, goals, n)
+                .into_iter()
+                .map(|(k, _)| k)
+                .collect()
+        };
+        let layout = markers::choose_views_for_markers(
+            &self.memory,
+            &g,
+            &is_obstacle,
+            &points,
+            level,
+            &self.config,
+            &mut nearest,
+        );
         let numbered = layout.numbered();
         if numbered.len() < 2 {
             return Some(numbered.first().map_or(pois[0].id, |&(i, _)| pois[i].id));
@@ -117,6 +133,7 @@ impl Agent {
         self.confirmations += 1;
         if active {
             self.active_confirmations += 1;
+            self.stats.active_confirmations += 1;
         }
         let images = views.iter().map(|&v| self.view_image(v)).collect();
         let sources = views.iter().map(|&v| self.view_source(v)).collect();
@@ -136,55 +153,101 @@ impl Agent {
         };
         self.objects.apply_confirmation(object, self.goal, answer, &self.config);
         self.reviewed.insert(object);
-        if self.objects.is_target(object, self.goal, self.config.tau_target) {
-            self.target = Some(object);
+        self.after_confirmation(object);
+    }
+
+    /// Passive confirmation: the objects of the current view whose goal
+    /// confidence lies in [tau_sus, tau_target) (`passive_due`, gathered by
+    /// `perceive`) are put to the policy in one question about this view,
+    /// and each one's confidence is scaled by the answer's coefficient. At
+    /// most one passive question per object; all questions count in t_con.
+    pub(super) fn ask_passive_confirm(&mut self, policy: &mut dyn Policy) {
+        let due = std::mem::take(&mut self.passive_due);
+        if self.confirmations >= self.config.t_con {
+            return;
+        }
+        let Some(view) = self.memory.len().checked_sub(1) else {
+            return;
+        };
+        let objects: Vec<u32> = due.into_iter().filter(|&o| self.passively_checked.insert(o)).collect();
+        let Some(&first) = objects.first() else { return };
+        let center = self.objects.get(first).map(|o| o.center());
+        self.confirmations += 1;
+        self.stats.passive_confirmations += 1;
+        let (here, _) = self.here();
+        let spot = Candidate {
+            marker: 1,
+            kind: PoiKind::SuspectObject,
+            point: here,
+            floor_z: self.map().level_z(),
+            stair_direction: 0,
+        };
+        let images = vec![self.view_image(view)];
+        let sources = vec![self.view_source(view)];
+        let reply = self.ask(Task::ObjectConfirm, images, sources, vec![spot], center, policy);
+        let answer = match reply.choice {
+            Choice::Confirm(c) => c,
+            _ => Confirm::Unconfirmed,
+        };
+        for object in objects {
+            self.objects.apply_confirmation(object, self.goal, answer, &self.config);
+            self.after_confirmation(object);
         }
     }
 
-    /// `stagnation_ban`: the walk to `poi` has stalled; ban it and its
-    /// surroundings? Returns whether it was banned.
-    pub(super) fn ask_stagnation_ban(&mut self, poi: &Poi, policy: &mut dyn Policy) -> bool {
-        let level = self.map().level_z();
-        let (here, _) = self.here();
-        let other = self
-            .pois
-            .iter()
-            .filter(|p| p.floor == self.floor && p.id != poi.id && p.kind != PoiKind::Stair)
-            .filter(|p| dist(p.point, poi.point) > self.config.r_ban)
-            .min_by(|a, b| dist(a.point, here).total_cmp(&dist(b.point, here)))
-            .cloned();
-        let mut candidates = vec![candidate(poi, 1, level)];
-        if let Some(o) = &other {
-            candidates.push(candidate(o, 2, level));
-        }
-        let g = *self.map().geometry();
-        let cells = super::memory::disk_cells(&g, poi.point, REVIEW_RADIUS);
-        let views = self.cover(&cells, self.config.max_views.saturating_sub(1).max(1));
-        let mut images = vec![self.map_picture(Some(poi.point), 480)];
-        let mut sources = vec![ImageSource::Map];
-        let target = [poi.point[0], poi.point[1], level];
-        for v in views {
-            let mut img = self.view_image(v);
-            let map = self.map();
-            let is_obstacle = |i: usize| map.is_obstacle(i);
-            let view = &self.memory.views()[v];
-            if let Some(at) = markers::shows(view, &g, &is_obstacle, target, self.config.marker_edge_margin) {
-                markers::draw_markers(&mut img, &[(1, at)]);
+    /// After an answer about `object`: it may now be the target, or no
+    /// longer be it (and a rejected one needs no visit).
+    fn after_confirmation(&mut self, object: u32) {
+        if self.objects.is_target(object, self.goal, self.config.tau_target) {
+            if self
+                .target
+                .is_none_or(|t| !self.objects.is_target(t, self.goal, self.config.tau_target))
+            {
+                self.target = Some(object);
             }
-            images.push(img);
-            sources.push(self.view_source(v));
+            return;
         }
+        if self.target == Some(object) {
+            self.target = None;
+        }
+        let rejected = self
+            .objects
+            .get(object)
+            .is_some_and(|o| o.state() == super::objects::ObjectState::Rejected);
+        if rejected && let Some(poi) = self.pois.for_object(PoiKind::SuspectObject, object).map(|p| p.id) {
+            self.pois.remove(poi);
+        }
+    }
+
+    /// `stagnation_ban`: the walk to `poi` has gone on past `t_stuck`; ban
+    /// it and its surroundings? Fewer than two views ever reached its cell:
+    /// banned without asking (`auto_bans`). Otherwise the policy gets the
+    /// map and the reference views (`stagnation.rs`). Returns whether it
+    /// was banned.
+    pub(super) fn ask_stagnation_ban(&mut self, poi: &Poi, policy: &mut dyn Policy) -> bool {
+        let (pois, pictures) = match self.stagnation_review(poi) {
+            Review::Stuck { references } => {
+                tracing::debug!(
+                    step = self.step,
+                    poi = poi.id,
+                    references,
+                    "stuck: PoI banned without asking"
+                );
+                self.ban(poi);
+                self.stats.auto_bans += 1;
+                return true;
+            }
+            Review::Ask { pois, pictures } => (pois, pictures),
+        };
+        let level = self.map().level_z();
+        let candidates = pois.iter().map(|(n, p)| candidate(p, *n, level)).collect();
+        let sources = pictures.iter().map(|p| p.source).collect();
+        let images = pictures.into_iter().map(Picture::drawn).collect();
         let reply = self.ask(Task::StagnationBan, images, sources, candidates, None, policy);
         if !matches!(reply.choice, Choice::YesNo(true)) {
             return false;
         }
-        let floor = self.floor;
-        let r = self.config.r_ban;
-        self.floors[floor].map.ban_disk(poi.point, r);
-        self.pois
-            .retain(|p| p.floor != floor || p.id == poi.id || dist(p.point, poi.point) > r);
-        self.pois.remove(poi.id);
-        self.stats.bans += 1;
+        self.ban(poi);
         true
     }
 

@@ -73,10 +73,23 @@ pub struct AgentConfig {
     pub reach_radius: f32,
     /// The agent stops when this close to a confirmed target's goal point, metres.
     pub stop_radius: f32,
-    /// Factor applied to an object's confidence on a `True` confirmation
-    /// (it is raised at least to tau_target) and on `False` (dropped).
+    /// The coefficient an object's goal confidence is multiplied by, per
+    /// confirmation answer. `True` (`confirm_gain`) also raises it at least
+    /// to tau_target and confirms the object; `False` (`reject_factor`) and
+    /// `Outdoor` (`outdoor_factor`) reject it; `Unconfirmed`
+    /// (`unsure_factor`) leaves it a candidate. The paper multiplies by a
+    /// coefficient per answer without giving values; these are ours.
     pub confirm_gain: f32,
     pub reject_factor: f32,
+    pub unsure_factor: f32,
+    pub outdoor_factor: f32,
+    /// Passive confirmation: when objects seen in the current view have a
+    /// goal confidence in [tau_sus, tau_target), ask about that view once,
+    /// for all of them together (at most once per object, within t_con).
+    pub passive_confirmation: bool,
+    /// The look-alike table the confirmation prompt names look-alikes from
+    /// (schemas/lookalikes.schema.json); unset: the built-in one.
+    pub lookalikes_file: Option<PathBuf>,
     /// Directory with prompt template files overriding the built-in ones
     /// (`frontier_select.txt`, ...); unset: the built-in templates.
     pub prompts_dir: Option<PathBuf>,
@@ -111,6 +124,10 @@ impl Default for AgentConfig {
             stop_radius: 0.45,
             confirm_gain: 2.0,
             reject_factor: 0.2,
+            unsure_factor: 1.0,
+            outdoor_factor: 0.2,
+            passive_confirmation: true,
+            lookalikes_file: None,
             prompts_dir: None,
         }
     }
@@ -202,6 +219,15 @@ impl AgentConfig {
         }
         if self.confirm_gain < 1.0 {
             return bad("confirm_gain", "must be at least 1");
+        }
+        if !(self.unsure_factor.is_finite() && (0.0..=1.0).contains(&self.unsure_factor)) {
+            return bad(
+                "unsure_factor",
+                "must be in 0..=1 (an unsure answer never raises confidence)",
+            );
+        }
+        if !(self.outdoor_factor.is_finite() && (0.0..1.0).contains(&self.outdoor_factor)) {
+            return bad("outdoor_factor", "must be in 0..1 (it lowers an object seen outdoors)");
         }
         let counts = [
             ("n_floor", self.n_floor),

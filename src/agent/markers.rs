@@ -192,8 +192,9 @@ pub struct MarkedView {
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct MarkerLayout {
     /// Per candidate (same order as given): its marker number, or `None`
-    /// when it is dropped from the decision (not among the `n_prox` nearest,
-    /// or shown by no chosen view).
+    /// when it is dropped from the decision (shown by no view away from the
+    /// image edge, unreachable on the agent's map, not among the `n_prox`
+    /// nearest of the rest, or shown by no chosen view).
     pub numbers: Vec<Option<u32>>,
     /// The chosen views, in pick order, each with its markers.
     pub views: Vec<MarkedView>,
@@ -225,63 +226,108 @@ impl MarkerLayout {
     }
 }
 
-/// Choose the views of a selection decision. The `config.n_prox`
-/// candidates (world points, see [`marker_point`]) nearest to the agent's
-/// plan position `agent` are offered; every memory view on floor `level_z`
-/// is asked which of them it [`shows`]; a greedy maximum coverage over
-/// "candidates shown" picks up to `config.max_views` views (newest first on
-/// a tie) so that each offered candidate appears at least once where
-/// possible. Candidates no chosen view shows are dropped. The kept ones are
-/// numbered 1, 2, ... nearest first, and every chosen view carries the
-/// markers of all kept candidates it shows, so a number means the same
-/// candidate in every image.
+/// The planner's answer to "which of these goals are reachable, nearest
+/// first, at most n of them" (indices into the goals).
+pub type NearestReachable<'a> = dyn FnMut(&[[f32; 2]], usize) -> Vec<usize> + 'a;
+
+/// Choose the candidates and views of a selection decision, in the order
+/// the paper's selection filters them:
+///
+/// 1. every memory view on floor `level_z` near the candidates (world
+///    points, see [`marker_point`]) is asked which of them it [`shows`];
+///    a candidate no view shows, or shows only within
+///    `config.marker_edge_margin` pixels of the border, is dropped;
+/// 2. `nearest(points, n)` is asked for the `config.n_prox` nearest of the
+///    rest (their plan points): the agent passes its own planner on its
+///    own map ([`super::planner::Planner::nearest_reachable`]), so a
+///    candidate with no path is dropped and "nearest" is the planner's path
+///    cost, never ground truth;
+/// 3. a greedy maximum coverage over "offered candidates shown" picks up to
+///    `config.max_views` views (newest first on a tie) so that each offered
+///    candidate appears at least once where possible; one no chosen view
+///    shows is dropped.
+///
+/// Filtering before taking the nearest means an unseen or unreachable
+/// candidate never takes the place of a farther one that could be offered.
+/// The kept ones are numbered 1, 2, ... nearest first, and every chosen
+/// view carries the markers of all kept candidates it shows, so a number
+/// means the same candidate in every image.
 pub fn choose_views_for_markers(
     memory: &Memory,
     geometry: &GridGeometry,
     is_obstacle: &dyn Fn(usize) -> bool,
     candidates: &[[f32; 3]],
-    agent: [f32; 2],
     level_z: f32,
     config: &AgentConfig,
+    nearest: &mut NearestReachable<'_>,
 ) -> MarkerLayout {
-    let mut order: Vec<usize> = (0..candidates.len()).collect();
-    let dist = |i: usize| (candidates[i][0] - agent[0]).hypot(candidates[i][1] - agent[1]);
-    order.sort_by(|&a, &b| dist(a).total_cmp(&dist(b)).then(a.cmp(&b)));
-    order.truncate(config.n_prox);
     let mut numbers = vec![None; candidates.len()];
-    if order.is_empty() {
+    if candidates.is_empty() || config.n_prox == 0 {
         return MarkerLayout { numbers, views: vec![] };
     }
-
     let (mut min, mut max) = ([f32::INFINITY; 2], [f32::NEG_INFINITY; 2]);
-    for &i in &order {
+    for c in candidates {
         for k in 0..2 {
-            min[k] = min[k].min(candidates[i][k]);
-            max[k] = max[k].max(candidates[i][k]);
+            min[k] = min[k].min(c[k]);
+            max[k] = max[k].max(c[k]);
         }
     }
     let nearby = memory.views_near(level_z, min, max);
-    // Per nearby view: (offered slot, pixel) of each offered candidate it shows.
-    let seen: Vec<Vec<(u32, (f32, f32))>> = nearby
+    // Per nearby view: (candidate, pixel) of each candidate it shows.
+    let seen: Vec<Vec<(usize, (f32, f32))>> = nearby
         .iter()
         .map(|&vi| {
             let v = &memory.views()[vi];
-            order
+            candidates
                 .iter()
                 .enumerate()
-                .filter_map(|(slot, &ci)| {
-                    shows(v, geometry, is_obstacle, candidates[ci], config.marker_edge_margin)
-                        .map(|px| (slot as u32, px))
-                })
+                .filter_map(|(ci, &c)| shows(v, geometry, is_obstacle, c, config.marker_edge_margin).map(|px| (ci, px)))
                 .collect()
         })
         .collect();
-    let sets: Vec<Vec<u32>> = seen.iter().map(|s| s.iter().map(|&(slot, _)| slot).collect()).collect();
+    let mut shown = vec![false; candidates.len()];
+    for &(ci, _) in seen.iter().flatten() {
+        shown[ci] = true;
+    }
+    let visible: Vec<usize> = (0..candidates.len()).filter(|&ci| shown[ci]).collect();
+    let points: Vec<[f32; 2]> = visible
+        .iter()
+        .map(|&ci| [candidates[ci][0], candidates[ci][1]])
+        .collect();
+    let mut order: Vec<usize> = Vec::with_capacity(config.n_prox);
+    for k in nearest(&points, config.n_prox) {
+        if let Some(&ci) = visible.get(k)
+            && !order.contains(&ci)
+            && order.len() < config.n_prox
+        {
+            order.push(ci);
+        }
+    }
+    if order.is_empty() {
+        return MarkerLayout { numbers, views: vec![] };
+    }
+    let mut slot_of = vec![None; candidates.len()];
+    for (slot, &ci) in order.iter().enumerate() {
+        slot_of[ci] = Some(slot as u32);
+    }
+    // Per nearby view: (offered slot, pixel) of each offered candidate it shows.
+    let offered: Vec<Vec<(u32, (f32, f32))>> = seen
+        .iter()
+        .map(|s| {
+            s.iter()
+                .filter_map(|&(ci, px)| slot_of[ci].map(|slot| (slot, px)))
+                .collect()
+        })
+        .collect();
+    let sets: Vec<Vec<u32>> = offered
+        .iter()
+        .map(|s| s.iter().map(|&(slot, _)| slot).collect())
+        .collect();
     let picks = greedy_max_coverage(&sets, config.max_views);
 
     let mut kept = vec![false; order.len()];
     for &p in &picks {
-        for &(slot, _) in &seen[p] {
+        for &(slot, _) in &offered[p] {
             kept[slot as usize] = true;
         }
     }
@@ -298,10 +344,14 @@ pub fn choose_views_for_markers(
         .iter()
         .map(|&p| MarkedView {
             view: nearby[p],
-            markers: seen[p]
-                .iter()
-                .map(|&(slot, px)| (slot_number[slot as usize], px))
-                .collect(),
+            markers: {
+                let mut m: Vec<(u32, (f32, f32))> = offered[p]
+                    .iter()
+                    .map(|&(slot, px)| (slot_number[slot as usize], px))
+                    .collect();
+                m.sort_by_key(|&(number, _)| number);
+                m
+            },
         })
         .collect();
     MarkerLayout { numbers, views }
@@ -310,7 +360,9 @@ pub fn choose_views_for_markers(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::agent::map::FloorMap;
     use crate::agent::observation::{Colour, Observation};
+    use crate::agent::planner::Planner;
 
     fn k() -> Intrinsics {
         Intrinsics::from_hfov(640, 480, 79.0, 0.5, 5.0)
@@ -422,8 +474,13 @@ mod tests {
         zoom.save(dir.join("agent_markers_example_zoom.png")).unwrap();
     }
 
-    fn grid() -> GridGeometry {
-        GridGeometry::covering([0.0, 0.0], [10.0, 10.0], 0.05, 0.0)
+    fn config(n_prox: usize) -> AgentConfig {
+        AgentConfig {
+            map_size: 10.0,
+            n_prox,
+            marker_edge_margin: 2.0,
+            ..AgentConfig::default()
+        }
     }
 
     fn record(memory: &mut Memory, p: CameraPose, step: u32) {
@@ -443,40 +500,104 @@ mod tests {
         memory.record(&obs, step, 0.0);
     }
 
+    /// The layout the agent would offer from `agent` on `map`: its own
+    /// planner decides what is reachable and what is near.
+    fn layout(
+        memory: &Memory,
+        map: &FloorMap,
+        cands: &[[f32; 3]],
+        agent: [f32; 2],
+        config: &AgentConfig,
+    ) -> MarkerLayout {
+        let g = *map.geometry();
+        let mut planner = Planner::new();
+        let mut nearest = |points: &[[f32; 2]], n: usize| -> Vec<usize> {
+            planner
+                .nearest_reachable(map, agent, points, n)
+                .into_iter()
+                .map(|(k, _)| k)
+                .collect()
+        };
+        choose_views_for_markers(memory, &g, &|i| map.is_obstacle(i), cands, 0.0, config, &mut nearest)
+    }
+
     #[test]
     fn agent_markers_views_cover_every_candidate_with_one_number_each() {
-        let g = grid();
+        let config = config(3);
+        let mut map = FloorMap::new(0.0, [5.0, 5.0], &config);
+        let g = *map.geometry();
+        // A wall at x in [6.0, 6.05) across the map, with a 20 cm window at
+        // y = 5: the camera sees through it, the robot (0.18 m radius) cannot pass.
+        map.test_mark_obstacles((0..g.len()).filter(|&i| {
+            let c = g.center_of_index(i);
+            (6.0..6.05).contains(&c[0]) && !(4.9..5.1).contains(&c[1])
+        }));
         let mut memory = Memory::new();
         record(&mut memory, pose(2.0, 5.0, 0.0), 0); // east
         record(&mut memory, pose(2.0, 5.0, std::f32::consts::PI), 1); // west
         record(&mut memory, pose(2.0, 5.0, std::f32::consts::FRAC_PI_2), 2); // north
-        // A wall at x in [6.0, 6.05) hides anything beyond it from the east view.
-        let wall = |i: usize| (6.0..6.05).contains(&g.center_of_index(i)[0]);
-        let config = AgentConfig {
-            n_prox: 4,
-            marker_edge_margin: 2.0,
-            ..AgentConfig::default()
-        };
         let cands = [
             marker_point([5.0, 5.0], 0.0), // east, 3 m
-            marker_point([7.0, 5.0], 0.0), // behind the wall: never shown
-            marker_point([2.0, 8.0], 0.0), // north, 3 m
-            marker_point([9.5, 9.5], 0.0), // fifth nearest: not offered
+            marker_point([6.8, 5.0], 0.0), // seen through the window, no path
+            marker_point([2.0, 8.3], 0.0), // north, 3.3 m
+            marker_point([9.5, 9.5], 0.0), // beyond the wall and the depth range: unseen
             marker_point([4.5, 5.5], 0.0), // east, nearest
+            marker_point([2.0, 9.0], 0.0), // north, 4 m: fourth of the seen and reachable
         ];
-        let layout = choose_views_for_markers(&memory, &g, &wall, &cands, [2.0, 5.0], 0.0, &config);
-        assert_eq!(layout.numbers, vec![Some(2), None, Some(3), None, Some(1)]);
+        let is_obstacle = |i: usize| map.is_obstacle(i);
+        let seen_through = shows(
+            &memory.views()[0],
+            &g,
+            &is_obstacle,
+            cands[1],
+            config.marker_edge_margin,
+        );
+        assert!(
+            seen_through.is_some(),
+            "the east view sees candidate 1 through the window"
+        );
+        let layout = layout(&memory, &map, &cands, [2.0, 5.0], &config);
+        assert_eq!(layout.numbers, vec![Some(2), None, Some(3), None, Some(1), None]);
         assert_eq!(layout.views.len(), 2);
         assert_eq!(layout.views[0].view, 0, "the east view shows two");
         assert_eq!(layout.views[1].view, 2);
         let nums: Vec<u32> = layout.views[0].markers.iter().map(|m| m.0).collect();
-        assert_eq!(nums, vec![1, 2]);
+        assert_eq!(nums, vec![1, 2], "the window candidate is not drawn");
         assert_eq!(layout.numbered(), vec![(4, 1), (0, 2), (2, 3)]);
         let imgs = layout.draw(&memory);
         assert_eq!(imgs.len(), 2);
         assert_ne!(imgs[0], memory.views()[0].image(), "markers drawn");
         // No candidates: nothing offered.
-        let empty = choose_views_for_markers(&memory, &g, &wall, &[], [2.0, 5.0], 0.0, &config);
+        let empty = choose_views_for_markers(
+            &memory,
+            &g,
+            &is_obstacle,
+            &[],
+            0.0,
+            &config,
+            &mut |_: &[[f32; 2]], _: usize| -> Vec<usize> { panic!("nothing to order") },
+        );
         assert!(empty.views.is_empty() && empty.numbers.is_empty());
+    }
+
+    #[test]
+    fn agent_markers_an_unseen_near_candidate_leaves_room_for_a_seen_far_one() {
+        let config = config(2);
+        let map = FloorMap::new(0.0, [5.0, 5.0], &config);
+        let mut memory = Memory::new();
+        record(&mut memory, pose(2.0, 5.0, 0.0), 0); // the only view, east
+        let cands = [
+            marker_point([2.0, 3.8], 0.0), // 1.2 m south: in no view
+            marker_point([1.0, 5.0], 0.0), // 1 m behind: in no view
+            marker_point([5.5, 5.0], 0.0), // 3.5 m east
+            marker_point([4.0, 5.5], 0.0), // 2.1 m east
+            marker_point([6.5, 4.5], 0.0), // 4.5 m east: third of the seen
+        ];
+        // Taking the two nearest first would offer only the two unseen ones,
+        // and then nothing at all.
+        let layout = layout(&memory, &map, &cands, [2.0, 5.0], &config);
+        assert_eq!(layout.numbers, vec![None, None, Some(2), Some(1), None]);
+        assert_eq!(layout.views.len(), 1);
+        assert_eq!(layout.views[0].markers.len(), 2);
     }
 }

@@ -179,8 +179,28 @@ impl Memory {
         k: usize,
         level_z: f32,
     ) -> Vec<usize> {
-        if targets.is_empty() || k == 0 {
+        if k == 0 {
             return Vec::new();
+        }
+        let (views, sets) = self.coverage(geometry, is_obstacle, targets, level_z);
+        greedy_max_coverage(&sets, k).into_iter().map(|ci| views[ci]).collect()
+    }
+
+    /// What each view that might see `targets` covers of them: the views
+    /// (those [`Memory::cover`] chooses from, newest first) and, for each,
+    /// the targets its frustum reaches as target numbers, `targets[i]`'s
+    /// number being how many distinct cells come before its first
+    /// appearance (so `targets[0]` is 0). For a caller that must know which
+    /// views see one particular cell before it picks among them.
+    pub fn coverage(
+        &self,
+        geometry: &GridGeometry,
+        is_obstacle: &dyn Fn(usize) -> bool,
+        targets: &[usize],
+        level_z: f32,
+    ) -> (Vec<usize>, Vec<Vec<u32>>) {
+        if targets.is_empty() {
+            return (Vec::new(), Vec::new());
         }
         let lookup = TargetLookup::new(geometry, targets);
         let (min, max) = lookup.plan_box(geometry);
@@ -212,10 +232,7 @@ impl Memory {
                 set
             })
             .collect();
-        greedy_max_coverage(&sets, k)
-            .into_iter()
-            .map(|ci| candidates[ci])
-            .collect()
+        (candidates, sets)
     }
 }
 

@@ -21,6 +21,7 @@ mod picture;
 pub mod planner;
 mod poi;
 pub mod prompts;
+mod stagnation;
 mod stairs;
 mod view;
 

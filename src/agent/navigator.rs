@@ -126,8 +126,15 @@ pub struct AgentStats {
     pub blocked_moves: u32,
     /// Floors the agent has stood on.
     pub floors_visited: u32,
-    /// PoIs banned by a stagnation review.
+    /// PoIs banned by a stagnation review, asked or not.
     pub bans: u32,
+    /// Of `bans`, those made without asking: fewer than two views had ever
+    /// reached the PoI's cell, so the robot was taken to be stuck.
+    pub auto_bans: u32,
+    /// Confirmations asked about the current view (passive), and after
+    /// walking up to a suspect or an unconfirmed target (active).
+    pub passive_confirmations: u32,
+    pub active_confirmations: u32,
     pub frontier_pois_made: u32,
     pub suspect_pois_made: u32,
     pub stair_pois_made: u32,
@@ -165,8 +172,12 @@ pub struct Agent {
     pub(super) end: Option<AgentEnd>,
     /// The plan point of the PoI last walked to (for pictures).
     pub(super) waypoint: Option<[f32; 2]>,
-    /// Objects already put to the policy (never asked about twice).
+    /// Objects already put to the policy actively (never asked about twice).
     pub(super) reviewed: HashSet<u32>,
+    /// Objects already in a passive confirmation (at most one each).
+    pub(super) passively_checked: HashSet<u32>,
+    /// Objects of the current view due for a passive confirmation.
+    pub(super) passive_due: Vec<u32>,
     /// Targets the map found no way to (never chosen again).
     pub(super) unreachable: HashSet<u32>,
     /// 3D points seen on each stair (by fused object id).
@@ -213,6 +224,8 @@ impl Agent {
             end: None,
             waypoint: None,
             reviewed: HashSet::new(),
+            passively_checked: HashSet::new(),
+            passive_due: Vec::new(),
             unreachable: HashSet::new(),
             treads: std::collections::HashMap::new(),
             blocked_streak: 0,
@@ -227,6 +240,9 @@ impl Agent {
     /// decision is due. After the agent has stopped it keeps answering STOP.
     pub fn act(&mut self, obs: &Observation, policy: &mut dyn Policy) -> Command {
         self.perceive(obs);
+        if !self.passive_due.is_empty() {
+            self.ask_passive_confirm(policy);
+        }
         let command = self.next_command(policy);
         let (here, yaw) = self.here();
         tracing::debug!(
@@ -264,6 +280,13 @@ impl Agent {
 
     /// Has the agent settled on an object it is sure is the goal? From then
     /// on it walks there and stops, asking nothing unless the way fails.
+    /// The objects the agent has fused from its detections, with their
+    /// scores and confirmation states: its beliefs, for tools that compare
+    /// them with ground truth.
+    pub fn objects(&self) -> &ObjectMap {
+        &self.objects
+    }
+
     pub fn has_target(&self) -> bool {
         self.target.is_some()
     }
@@ -405,7 +428,7 @@ impl Agent {
     }
 
     /// Walk toward a PoI; `None` hands over to the next mode.
-    fn go_to(&mut self, id: u32, policy: &mut dyn Policy) -> Option<Command> {
+    pub(super) fn go_to(&mut self, id: u32, policy: &mut dyn Policy) -> Option<Command> {
         if self.target.is_some() {
             self.mode = Mode::Choose;
             return None;
@@ -450,7 +473,7 @@ impl Agent {
             }
             PlanStep::Command(c) => {
                 self.steps_toward += 1;
-                if self.steps_toward >= self.config.t_stuck * (self.reviews + 1) {
+                if self.review_due() {
                     self.reviews += 1;
                     if self.ask_stagnation_ban(&poi, policy) {
                         self.mode = Mode::Choose;
@@ -532,6 +555,9 @@ impl Agent {
             .min_by(|a, b| dist(*a, here).total_cmp(&dist(*b, here)))
             .unwrap_or([obj.center()[0], obj.center()[1]]);
         if dist(nearest, here) <= self.config.stop_radius {
+            if self.confirm_on_arrival(object) {
+                return None;
+            }
             self.end = Some(AgentEnd::ReachedTarget);
             return Some(Command::Stop);
         }
@@ -541,6 +567,8 @@ impl Agent {
         let map = &self.floors[self.floor].map;
         match self.planner.next(map, here, yaw, nearest, reach) {
             PlanStep::Command(c) => Some(c),
+            PlanStep::Reached if self.confirm_on_arrival(object) => None,
+            PlanStep::Unreachable if close && self.confirm_on_arrival(object) => None,
             PlanStep::Reached => {
                 self.end = Some(AgentEnd::ReachedTarget);
                 Some(Command::Stop)
@@ -558,6 +586,23 @@ impl Agent {
                 None
             }
         }
+    }
+
+    /// At a target the detector alone made (never confirmed): turn to it
+    /// and confirm before stopping, while the t_con and t_acon budgets last.
+    /// A look-alike can score above tau_target; the paper's agent would stop
+    /// at it, ours looks first. True when a confirmation is under way.
+    fn confirm_on_arrival(&mut self, object: u32) -> bool {
+        let unconfirmed = self
+            .objects
+            .get(object)
+            .is_some_and(|o| o.state() != super::objects::ObjectState::Confirmed);
+        let budget = self.confirmations < self.config.t_con && self.active_confirmations < self.config.t_acon;
+        if !unconfirmed || !budget || self.reviewed.contains(&object) {
+            return false;
+        }
+        self.mode = Mode::Face { object, turns_left: 6 };
+        true
     }
 
     /// Walk onto the stair and along it until the feet settle on another level.

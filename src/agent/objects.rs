@@ -516,13 +516,13 @@ impl ObjectMap {
         })
     }
 
-    /// Apply the policy's answer about whether object `id` is a `goal`.
-    /// `True`: the goal label's factor is multiplied by `confirm_gain` and
-    /// its confidence raised to at least `tau_target`; the object is
-    /// confirmed. `False`: the factor is multiplied by `reject_factor`, any
-    /// earlier floor removed, and the object rejected. `Unconfirmed` and
-    /// `Outdoor` change no score. Every answer counts in `confirm_count`.
-    /// Returns false (and does nothing) for an unknown id.
+    /// Apply the policy's answer about whether object `id` is a `goal`: the
+    /// goal label's factor is multiplied by the answer's coefficient
+    /// ([`AgentConfig::confirm_gain`] and the three after it). `True` also
+    /// raises its confidence to at least `tau_target` and confirms the
+    /// object. `False` and `Outdoor` remove any earlier floor and reject it.
+    /// `Unconfirmed` leaves its state. Every answer counts in
+    /// `confirm_count`. Returns false (and does nothing) for an unknown id.
     pub fn apply_confirmation(&mut self, id: u32, goal: Category, answer: Confirm, config: &AgentConfig) -> bool {
         let Some(o) = self.get_mut(id) else {
             return false;
@@ -543,12 +543,16 @@ impl ObjectMap {
                 score.floor = score.floor.max(config.tau_target);
                 o.state = ObjectState::Confirmed;
             }
-            Confirm::False => {
-                score.factor *= config.reject_factor;
+            Confirm::False | Confirm::Outdoor => {
+                score.factor *= if answer == Confirm::False {
+                    config.reject_factor
+                } else {
+                    config.outdoor_factor
+                };
                 score.floor = 0.0;
                 o.state = ObjectState::Rejected;
             }
-            Confirm::Unconfirmed | Confirm::Outdoor => {}
+            Confirm::Unconfirmed => score.factor *= config.unsure_factor,
         }
         true
     }
@@ -848,6 +852,25 @@ pub(crate) mod tests {
         assert!((map.confidence(far, CHAIR) - 0.9 * cfg.reject_factor).abs() < 1e-6);
         assert_eq!(map.get(far).unwrap().state(), ObjectState::Rejected);
         assert!(!map.apply_confirmation(99, Category::Chair, Confirm::True, &cfg));
+    }
+
+    #[test]
+    fn agent_objects_every_answer_applies_its_configured_coefficient() {
+        let cfg = AgentConfig {
+            unsure_factor: 0.5,
+            outdoor_factor: 0.1,
+            ..AgentConfig::default()
+        };
+        let mut map = ObjectMap::new();
+        let p = pose(0.0, 0.0, 0.0);
+        let a = see(&mut map, p, [2.0, -0.25, 0.0], [2.5, 0.25, 0.9], CHAIR, 0.4, 0)[0];
+        let b = see(&mut map, p, [3.0, 1.5, 0.0], [3.5, 2.0, 0.9], CHAIR, 0.4, 0)[0];
+        map.apply_confirmation(a, Category::Chair, Confirm::Unconfirmed, &cfg);
+        assert!((map.confidence(a, CHAIR) - 0.2).abs() < 1e-6);
+        assert_eq!(map.get(a).unwrap().state(), ObjectState::Candidate);
+        map.apply_confirmation(b, Category::Chair, Confirm::Outdoor, &cfg);
+        assert!((map.confidence(b, CHAIR) - 0.04).abs() < 1e-6);
+        assert_eq!(map.get(b).unwrap().state(), ObjectState::Rejected);
     }
 
     #[test]

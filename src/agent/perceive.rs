@@ -3,7 +3,7 @@
 
 use super::decision::PoiKind;
 use super::navigator::{Agent, Mode};
-use super::objects::{lift, viewpoint};
+use super::objects::{ObjectState, lift, viewpoint};
 use super::observation::Label;
 use super::observation::{Command, Observation};
 use super::poi::{Poi, dist};
@@ -32,6 +32,7 @@ const VIEWPOINT_DISTANCE: f32 = 1.0;
 
 impl Agent {
     pub(super) fn perceive(&mut self, obs: &Observation) {
+        self.passive_due.clear();
         let pose = obs.pose;
         let here = [pose.position[0], pose.position[1]];
         let feet = pose.position[2] - self.body.camera_height;
@@ -191,6 +192,8 @@ impl Agent {
 
     /// Objects that may be the goal get a viewpoint PoI; one that is the
     /// goal beyond doubt becomes the target.
+    /// A suspect in view that has not had its passive question is due one
+    /// (`ask_passive_confirm`, right after this observation).
     fn update_object_pois(&mut self, touched: &[u32]) {
         let goal = self.goal;
         for &id in touched {
@@ -202,6 +205,17 @@ impl Agent {
                     self.target = Some(id);
                 }
                 continue;
+            }
+            if self.config.passive_confirmation
+                && self.objects.is_suspect(id, goal, self.config.tau_sus)
+                && self
+                    .objects
+                    .get(id)
+                    .is_some_and(|o| o.state() == ObjectState::Candidate)
+                && !self.passively_checked.contains(&id)
+                && !self.passive_due.contains(&id)
+            {
+                self.passive_due.push(id);
             }
             let can_confirm = self.confirmations < self.config.t_con;
             if !can_confirm

@@ -325,6 +325,40 @@ impl Planner {
         }
     }
 
+    /// Up to `n` of `goals` that the robot at `from` can reach on `map`,
+    /// nearest first by path cost (the planner's own: unknown cells cost
+    /// 1.5 a cell, free ones 1), as `(index into goals, path cost in
+    /// metres)`; goals with no path never appear. One Dijkstra search that
+    /// stops as soon as `n` goals are reached, so its cost is the area
+    /// within the `n`-th nearest goal's cost; only when fewer than `n` are
+    /// reachable does it search everything the robot can reach. Equal costs
+    /// go by goal order. Does not touch the path being followed.
+    pub fn nearest_reachable(
+        &mut self,
+        map: &FloorMap,
+        from: [f32; 2],
+        goals: &[[f32; 2]],
+        n: usize,
+    ) -> Vec<(usize, f32)> {
+        let Some(start) = map.cell_of(from) else {
+            return Vec::new();
+        };
+        let resolved: Vec<(usize, Goal)> = goals
+            .iter()
+            .enumerate()
+            .filter_map(|(k, &g)| self.goal(map, g).map(|goal| (k, goal)))
+            .collect();
+        if resolved.is_empty() || n == 0 {
+            return Vec::new();
+        }
+        let per_unit = map.geometry().cell / STEP_COST[0][0] as f32;
+        self.search
+            .run_nearest(map, start, &resolved, n)
+            .into_iter()
+            .map(|(k, cost)| (k, cost as f32 * per_unit))
+            .collect()
+    }
+
     /// Plan from `position` to `goal`; false if unreachable.
     fn plan(&mut self, map: &FloorMap, position: [f32; 2], goal: [f32; 2]) -> bool {
         self.path.clear();
@@ -535,6 +569,64 @@ impl Search {
             });
         }
         self.reached[0].map(|n| (self.nodes[n].g, n))
+    }
+
+    /// Dijkstra from `start` over `goals` (`(caller's index, goal)`) until
+    /// `n` of them are reached, and the goals tied with the `n`-th: the `n`
+    /// cheapest as `(caller's index, cost x100)`, by cost, then index.
+    fn run_nearest(&mut self, map: &FloorMap, start: usize, goals: &[(usize, Goal)], n: usize) -> Vec<(usize, u32)> {
+        self.prepare(map.geometry().len());
+        self.expanded = 0;
+        let epoch = self.epoch;
+        self.nodes[start] = Node {
+            g: 0,
+            parent: start as u32,
+            stamp: epoch,
+        };
+        self.open.reset(0);
+        self.open.push(0, 0, start as u32);
+        let mut done = vec![false; goals.len()];
+        let mut out = Vec::with_capacity(goals.len().min(n + 2));
+        // The n-th goal's cost, once reached: cells costing more are not needed.
+        let mut cutoff = None;
+        while let Some((gn, c)) = self.open.pop() {
+            let c = c as usize;
+            if gn > self.nodes[c].g {
+                continue;
+            }
+            if cutoff.is_some_and(|cut| gn > cut) {
+                break;
+            }
+            self.expanded += 1;
+            for (slot, &(k, goal)) in goals.iter().enumerate() {
+                if !done[slot] && goal.accepts(map, c) {
+                    done[slot] = true;
+                    out.push((k, gn));
+                }
+            }
+            if out.len() == goals.len() {
+                break;
+            }
+            if out.len() >= n {
+                cutoff.get_or_insert(gn);
+                continue;
+            }
+            for_successors(map, c, start, |j, cost, _| {
+                let ng = gn + cost;
+                let node = &mut self.nodes[j];
+                if node.stamp != epoch || ng < node.g {
+                    *node = Node {
+                        g: ng,
+                        parent: c as u32,
+                        stamp: epoch,
+                    };
+                    self.open.push(ng, ng, j as u32);
+                }
+            });
+        }
+        out.sort_unstable_by_key(|&(k, cost)| (cost, k));
+        out.truncate(n);
+        out
     }
 
     /// Cells from `start` to `end` into `cells`.
@@ -862,6 +954,57 @@ mod tests {
             }
         }
         assert!(out.iter().all(Option::is_some));
+    }
+
+    #[test]
+    fn agent_planner_nearest_reachable_orders_by_path_and_skips_the_walled_off() {
+        // A wall at x = 5 with a door at y in [8, 9]; a closed box round (2, 8).
+        let mut m = walled(|y| (8.0..9.0).contains(&y));
+        let g = *m.geometry();
+        let boxed: Vec<usize> = (0..g.len())
+            .filter(|&i| {
+                let c = g.center_of_index(i);
+                let (dx, dy) = ((c[0] - 2.0).abs(), (c[1] - 8.0).abs());
+                dx.max(dy) >= 0.6 && dx.max(dy) < 0.7
+            })
+            .collect();
+        m.test_mark_obstacles(boxed);
+        let mut planner = Planner::new();
+        let from = [3.0, 2.0];
+        let goals = [
+            [6.0, 2.0], // 3 m in a straight line, ~14 m through the door
+            [2.0, 8.0], // inside the box: no path
+            [3.0, 5.0], // 3 m, straight
+            [0.5, 2.0], // 2.5 m
+            [8.0, 8.5], // beyond the door, ~11 m
+        ];
+        let all = planner.nearest_reachable(&m, from, &goals, 10);
+        let everything = planner.last_expanded();
+        let order: Vec<usize> = all.iter().map(|&(k, _)| k).collect();
+        assert_eq!(order, vec![3, 2, 4, 0]);
+        assert!(all.windows(2).all(|w| w[0].1 <= w[1].1), "{all:?}");
+        // On explored-free cells the cost is the path length.
+        let mut lengths = Vec::new();
+        planner.path_lengths(&m, from, &goals, &mut lengths);
+        assert_eq!(lengths[1], None);
+        // Unknown cells cost 1.5: the cost is at least the length, at most 1.5 x.
+        for &(k, cost) in &all {
+            let len = lengths[k].unwrap();
+            assert!(cost >= len - 0.1 && cost <= 1.5 * len + 0.1, "{k}: {cost} vs {len}");
+        }
+        // Asking for two stops after two.
+        let two = planner.nearest_reachable(&m, from, &goals, 2);
+        assert_eq!(two, all[..2].to_vec());
+        // ... and searches less than half of what the full search did
+        // (which had to exhaust every reachable cell for the boxed goal).
+        assert!(everything > g.len() / 2, "{everything}");
+        assert!(
+            planner.last_expanded() < everything / 2,
+            "{} vs {everything}",
+            planner.last_expanded()
+        );
+        assert!(planner.nearest_reachable(&m, from, &goals, 0).is_empty());
+        assert!(planner.nearest_reachable(&m, [-50.0, 0.0], &goals, 3).is_empty());
     }
 
     #[test]

@@ -7,7 +7,10 @@
 //! - `{review_marker}`: the first marker (the PoI under review in
 //!   `stagnation_ban`), "none" if none;
 //! - `{images}`: one line per image, its label then an `<image>` tag, in
-//!   order, so the prompt holds exactly one tag per image.
+//!   order, so the prompt holds exactly one tag per image;
+//! - `{lookalikes}`: what a detector may mistake for the goal, from the
+//!   look-alike table ("a stool, a seating or a sofa"), so a confirmation
+//!   can name what to rule out; "nothing in particular" without a row.
 //!
 //! `{{` and `}}` stand for literal braces. A template is checked when it is
 //! loaded: an unknown placeholder, an unclosed brace, or a missing `{images}`
@@ -18,6 +21,7 @@ use std::path::{Path, PathBuf};
 use super::config::AgentConfig;
 use super::decision::Task;
 use crate::scene::Category;
+use crate::scene::lookalikes::Lookalikes;
 
 /// The tag a VLM's image placeholder uses; one per image, in order.
 pub const IMAGE_TAG: &str = "<image>";
@@ -37,14 +41,16 @@ enum Slot {
     Markers,
     ReviewMarker,
     Images,
+    Lookalikes,
 }
 
 impl Slot {
-    const ALL: [(&'static str, Slot); 4] = [
+    const ALL: [(&'static str, Slot); 5] = [
         ("goal", Slot::Goal),
         ("markers", Slot::Markers),
         ("review_marker", Slot::ReviewMarker),
         ("images", Slot::Images),
+        ("lookalikes", Slot::Lookalikes),
     ];
 
     fn name(self) -> &'static str {
@@ -168,11 +174,23 @@ fn parse(task: Task, file: &Path, text: &str) -> Result<Template, PromptError> {
     Ok(Template { pieces })
 }
 
-/// The five templates in use.
+/// The five templates in use, and the look-alike table `{lookalikes}`
+/// reads.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Prompts {
     /// In the order of [`Task::ALL`].
     templates: Vec<Template>,
+    lookalikes: Lookalikes,
+}
+
+/// "a stool, a seating or a sofa": the look-alikes in words.
+pub fn lookalike_words(table: &Lookalikes, goal: Category) -> String {
+    let words: Vec<String> = table.of(goal).iter().map(|&c| format!("a {}", goal_words(c))).collect();
+    match words.as_slice() {
+        [] => "nothing in particular".to_string(),
+        [one] => one.clone(),
+        [rest @ .., last] => format!("{} or {last}", rest.join(", ")),
+    }
 }
 
 impl Prompts {
@@ -185,7 +203,18 @@ impl Prompts {
                 parse(t, &file, builtin_text(t)).expect("the built-in prompt templates are valid")
             })
             .collect();
-        Prompts { templates }
+        Prompts {
+            templates,
+            lookalikes: Lookalikes::builtin().clone(),
+        }
+    }
+
+    /// The same templates naming look-alikes from `table`.
+    pub fn with_lookalikes(self, table: Lookalikes) -> Prompts {
+        Prompts {
+            lookalikes: table,
+            ..self
+        }
     }
 
     /// The built-in templates, each replaced by `<dir>/<task>.txt` when that
@@ -231,11 +260,21 @@ impl Prompts {
     }
 
     /// The templates an agent config asks for: its `prompts_dir` if set,
-    /// else the built-in ones.
+    /// else the built-in ones, with its `lookalikes_file` if set.
     pub fn for_config(config: &AgentConfig) -> Result<Prompts, PromptError> {
-        match &config.prompts_dir {
-            Some(dir) => Prompts::from_dir(dir),
-            None => Ok(Prompts::builtin()),
+        let prompts = match &config.prompts_dir {
+            Some(dir) => Prompts::from_dir(dir)?,
+            None => Prompts::builtin(),
+        };
+        match &config.lookalikes_file {
+            Some(file) => {
+                let table = Lookalikes::from_file(file).map_err(|e| PromptError {
+                    file: file.clone(),
+                    reason: e.to_string(),
+                })?;
+                Ok(prompts.with_lookalikes(table))
+            }
+            None => Ok(prompts),
         }
     }
 
@@ -253,6 +292,7 @@ impl Prompts {
             match piece {
                 Piece::Text(t) => out.push_str(t),
                 Piece::Slot(Slot::Goal) => out.push_str(&goal_words(goal)),
+                Piece::Slot(Slot::Lookalikes) => out.push_str(&lookalike_words(&self.lookalikes, goal)),
                 Piece::Slot(Slot::Markers) => {
                     if markers.is_empty() {
                         out.push_str("none");
@@ -297,6 +337,38 @@ mod tests {
     }
 
     #[test]
+    fn agent_prompts_confirmation_names_the_goals_lookalikes() {
+        let table = Lookalikes::builtin();
+        let p = Prompts::builtin();
+        for goal in [Category::Bed, Category::Chair, Category::Plant] {
+            let text = p.render(Task::ObjectConfirm, goal, &[], &["View 1"]);
+            let words = lookalike_words(table, goal);
+            assert!(text.contains(&words), "{goal:?}: {text}");
+            for &l in table.of(goal) {
+                assert!(words.contains(&goal_words(l)), "{words}");
+            }
+        }
+        assert_eq!(
+            lookalike_words(table, Category::Bed),
+            "a sofa, a seating, a cushion or a bathtub"
+        );
+        // a user's table replaces the built-in one
+        let mine = Lookalikes::parse(
+            r#"{"format_version": 1, "categories": {"bed": {"lookalikes": ["sofa"], "threshold": 0.5}}}"#,
+            "t",
+        )
+        .unwrap();
+        let text = p
+            .with_lookalikes(mine)
+            .render(Task::ObjectConfirm, Category::Bed, &[], &["View 1"]);
+        assert!(text.contains("taken for a bed are a sofa."), "{text}");
+        let text = Prompts::builtin()
+            .with_lookalikes(Lookalikes::parse(r#"{"format_version": 1, "categories": {}}"#, "t").unwrap())
+            .render(Task::ObjectConfirm, Category::Bed, &[], &["View 1"]);
+        assert!(text.contains("nothing in particular"), "{text}");
+    }
+
+    #[test]
     fn agent_prompts_render_every_task_with_one_tag_per_image() {
         let p = Prompts::builtin();
         for &task in &Task::ALL {
@@ -322,8 +394,10 @@ mod tests {
                         assert!(text.contains("1, 2, 3") && text.contains("or 0"), "{task:?}")
                     }
                     Task::StagnationBan => {
-                        assert!(text.contains("marker 1") && text.contains("1, 2"));
-                        assert!(text.contains("1 or 0") && text.contains("blue") && text.contains("red point"));
+                        assert!(text.contains("marker 1.") && text.contains("Markers drawn: 1, 2."));
+                        assert!(text.contains("1 or 0") && text.contains("path") && text.contains("Red circles"));
+                        // tests/python/mock_vlm.py tells the task by this phrase
+                        assert!(text.contains("walking toward one place for a long time"));
                     }
                     Task::ObjectConfirm => {
                         for word in ["True", "False", "Unconfirmed", "Outdoor"] {

@@ -109,10 +109,7 @@ fn run_agent(args: &RunArgs) -> Result<()> {
         Some(p) => AgentConfig::from_toml_file(p)?,
         None => AgentConfig::default(),
     };
-    let prompts = match &config.prompts_dir {
-        Some(dir) => Prompts::from_dir(dir)?,
-        None => Prompts::builtin(),
-    };
+    let prompts = Prompts::for_config(&config)?;
     let env_config = match &args.env {
         Some(p) => EnvConfig::from_toml_file(p)?,
         None => EnvConfig::default(),
@@ -300,7 +297,7 @@ impl Observer for Pictures<'_> {
         if self.error.is_some() {
             return;
         }
-        let mine = agent.map_picture(None, 600);
+        let mine = agent.map_picture(600);
         let truth = crate::truth::bev::render(
             &self.loaded.scene,
             &self.loaded.truth,

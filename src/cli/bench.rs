@@ -5,7 +5,9 @@ use clap::Subcommand;
 
 use super::bench_agent::AgentBenchArgs;
 use super::bench_collect::CollectBenchArgs;
+use super::bench_confirm::ConfirmBenchArgs;
 use super::bench_deploy::DeployBenchArgs;
+use super::bench_detector::DetectorBenchArgs;
 use super::bench_eval::EvalBenchArgs;
 use super::bench_procthor::ProcthorBenchArgs;
 use super::bench_render::BenchRenderArgs;
@@ -52,6 +54,14 @@ pub enum BenchCommand {
     /// maps, PoIs, planning) over HTTP at 640x480, one session back to back
     /// and 8 sessions at once, each paced like a robot.
     Deploy(DeployBenchArgs),
+    /// The simulated detector: goal confidences of real goals and of
+    /// look-alikes over greedy walks through procedural houses, and its time
+    /// per sensor-size view (one thread).
+    Detector(DetectorBenchArgs),
+    /// The confirmation loop: oracle episodes in procedural houses, the
+    /// share of object_confirm rows that are present, and how often a real
+    /// goal the detector scored below tau_target got confirmed.
+    Confirm(ConfirmBenchArgs),
 }
 
 /// Run one benchmark.
@@ -66,5 +76,7 @@ pub fn run(command: BenchCommand) -> anyhow::Result<()> {
         BenchCommand::Collect(args) => super::bench_collect::run(&args),
         BenchCommand::Eval(args) => super::bench_eval::run(&args),
         BenchCommand::Deploy(args) => super::bench_deploy::run(&args),
+        BenchCommand::Detector(args) => super::bench_detector::run(&args),
+        BenchCommand::Confirm(args) => super::bench_confirm::run(&args),
     }
 }

@@ -148,10 +148,7 @@ fn run_eval(args: RunArgs) -> Result<()> {
         Some(p) => AgentConfig::from_toml_file(p)?,
         None => AgentConfig::default(),
     };
-    let prompts = match &agent.prompts_dir {
-        Some(dir) => Prompts::from_dir(dir)?,
-        None => Prompts::builtin(),
-    };
+    let prompts = Prompts::for_config(&agent)?;
     let env = match &args.env {
         Some(p) => EnvConfig::from_toml_file(p)?,
         None => EnvConfig::default(),

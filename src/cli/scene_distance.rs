@@ -6,13 +6,15 @@ use clap::Args;
 use serde::Serialize;
 
 use crate::scene::Category;
+use crate::sim::Judge;
 use crate::truth::{GroundTruth, TruthConfig};
 
 #[derive(Debug, Args)]
 #[command(
     after_help = "The distance is the shortest walkable path (5 cm grid, agent radius 0.18 m, across floors \
 through stairs, slope length on stairs) to the nearest goal region of the category: the navigable cells within 1 m \
-of an instance's footprint that see it. A start just off the walkable floor snaps to it within 0.1 m. \
+of an instance's footprint that see it. A start off the walkable floor snaps to the nearest walkable cell \
+within 0.5 m and the snap is added: the labeller's rule, so the answer equals the corpus's stored distances. \
 Output fields: scene, category, from {x, y, floor}, navigable, distance (metres or null), floor (of the nearest \
 instance, or null), object (its id, or null), goal_on_floor, goal_floors. Schema: schemas/distance-query.schema.json."
 )]
@@ -34,7 +36,8 @@ pub struct DistanceAnswer {
     pub scene: String,
     pub category: Category,
     pub from: QueryPoint,
-    /// Is the start point on (or within the snap radius of) navigable floor?
+    /// Is the start point on (or within the snap radius, 0.5 m, of)
+    /// navigable floor?
     pub navigable: bool,
     /// Geodesic metres to the nearest instance's goal region; null when no
     /// instance can be reached.
@@ -100,22 +103,112 @@ pub fn run(args: DistanceArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// Answer one query against built ground truth.
+/// Answer one query against built ground truth, snapping the start as the
+/// labeller's judge does ([`Judge::snap`], [`Judge::truth_distance`]), so a
+/// label and this answer cannot differ.
 pub fn query(scene: &crate::scene::Scene, gt: &GroundTruth, category: Category, from: QueryPoint) -> DistanceAnswer {
     let p = [from.x, from.y];
     let field = gt.distance_field(category);
-    let distance = gt.distance_to(category, from.floor, p);
-    let object = gt.nearest_object(category, from.floor, p);
+    let snapped = Judge::snap(gt, from.floor, p);
+    let distance = Judge::truth_distance(gt, category, from.floor, p);
+    let object = snapped.and_then(|(index, _)| field.nearest_object(from.floor, index));
     let objects: Vec<_> = scene.objects().collect();
     DistanceAnswer {
         scene: scene.id.clone(),
         category,
-        navigable: gt.nearest_navigable(from.floor, p).is_some(),
+        navigable: snapped.is_some(),
         distance,
-        floor: gt.nearest_goal_floor(category, from.floor, p),
+        floor: snapped.and_then(|(index, _)| field.nearest_goal_floor(from.floor, index)),
         object: object.and_then(|k| objects.get(k)).map(|(_, o)| o.id.clone()),
         goal_on_floor: field.goal_on_floor(from.floor),
         goal_floors: (0..gt.floor_count()).filter(|&f| field.goal_on_floor(f)).collect(),
         from,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use std::path::Path;
+    use std::sync::Arc;
+
+    use super::*;
+    use crate::scene::procedural::{ProceduralConfig, generate};
+    use crate::scene::procthor::{self, AssetDb};
+    use crate::sim::render::{Camera, SceneMesh};
+
+    /// Every point of a 0.17 m lattice over each floor (walls, furniture
+    /// and the margins beside them included) for each goal category the
+    /// scene holds: the labeller's judged distance and this command's
+    /// answer are the same number, or both unreachable; and a point off
+    /// the eroded floor but within the snap radius still gets an answer.
+    fn labeller_and_command_agree(scene: &crate::scene::Scene) {
+        let truth = Arc::new(GroundTruth::build(scene, &TruthConfig::default()).unwrap());
+        let judge = Judge::new(
+            scene,
+            truth.clone(),
+            Arc::new(SceneMesh::build(scene)),
+            &Camera::default(),
+        );
+        let categories: std::collections::BTreeSet<Category> = scene
+            .objects()
+            .map(|(_, o)| o.category)
+            .filter(|c| crate::scene::HM3D_GOALS.contains(c))
+            .collect();
+        assert!(!categories.is_empty(), "{}", scene.id);
+        let (mut compared, mut snapped) = (0, 0);
+        for (floor, f) in scene.floors.iter().enumerate() {
+            let corners = f.rooms.iter().flat_map(|r| r.polygon.iter());
+            let (lo, hi) = corners.fold(([f32::MAX; 2], [f32::MIN; 2]), |(lo, hi), q| {
+                ([lo[0].min(q[0]), lo[1].min(q[1])], [hi[0].max(q[0]), hi[1].max(q[1])])
+            });
+            let (nx, ny) = (((hi[0] - lo[0]) / 0.17) as usize, ((hi[1] - lo[1]) / 0.17) as usize);
+            for i in 0..=nx {
+                for j in 0..=ny {
+                    let p = [lo[0] + i as f32 * 0.17, lo[1] + j as f32 * 0.17];
+                    for &cat in &categories {
+                        let label = judge.distance_to(cat, p, f.elevation);
+                        let answer = query(
+                            scene,
+                            &truth,
+                            cat,
+                            QueryPoint {
+                                x: p[0],
+                                y: p[1],
+                                floor,
+                            },
+                        );
+                        assert_eq!(
+                            label.map(f32::to_bits),
+                            answer.distance.map(f32::to_bits),
+                            "{} {cat:?} at {p:?} floor {floor}: label {label:?}, command {:?}",
+                            scene.id,
+                            answer.distance
+                        );
+                        assert_eq!(answer.navigable, Judge::snap(&truth, floor, p).is_some());
+                        compared += 1;
+                        snapped += usize::from(answer.navigable && !truth.is_navigable(floor, p));
+                    }
+                }
+            }
+        }
+        assert!(compared > 500, "{compared} points");
+        assert!(snapped > 20, "{}: {snapped} points answered through the snap", scene.id);
+    }
+
+    #[test]
+    fn scene_distance_agrees_with_the_labeller_on_procedural_houses() {
+        for seed in [3u64, 11] {
+            labeller_and_command_agree(&generate(seed, &ProceduralConfig::default()));
+        }
+    }
+
+    #[test]
+    fn scene_distance_agrees_with_the_labeller_on_procthor_houses() {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("datasets/procthor-fixtures");
+        let assets = AssetDb::load(&dir.join("test-asset-database.json")).unwrap();
+        for name in ["four_rooms.json", "l_room.json"] {
+            let scene = procthor::import_file(&dir.join(name), &assets).unwrap().remove(0);
+            labeller_and_command_agree(&scene);
+        }
     }
 }

@@ -17,6 +17,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result, bail};
 use serde::{Deserialize, Serialize};
 
+use crate::dataset::stats::CandidateCounts;
 use crate::dataset::{CorpusOutput, CorpusStats, Recipe, RewardSpread, ShardInfo, Split};
 
 /// File name of the checkpoint at the corpus root.
@@ -42,6 +43,10 @@ pub struct Checkpoint {
     pub shards: Vec<ShardInfo>,
     pub counts: BTreeMap<Split, BTreeMap<String, u64>>,
     pub reward_spread: BTreeMap<Split, RewardSpread>,
+    /// Selection task -> candidates a row offers -> rows (for the manifest).
+    pub candidate_counts: CandidateCounts,
+    /// Task -> the most images a row of it carries (for the manifest).
+    pub max_images: BTreeMap<String, u64>,
     pub dropped: BTreeMap<String, u64>,
     pub cursor: Cursor,
     /// Seconds spent before the interruption.
@@ -56,6 +61,8 @@ impl Checkpoint {
             stats: CorpusStats {
                 counts: self.counts.clone(),
                 reward_spread: self.reward_spread.clone(),
+                candidate_counts: self.candidate_counts.clone(),
+                max_images: self.max_images.clone(),
             },
         }
     }

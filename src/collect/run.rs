@@ -363,6 +363,8 @@ impl Driver<'_> {
             shards: self.writer.shards().to_vec(),
             counts: stats.counts.clone(),
             reward_spread: stats.reward_spread.clone(),
+            candidate_counts: stats.candidate_counts.clone(),
+            max_images: stats.max_images.clone(),
             dropped: self.state.dropped.clone(),
             cursor: self.state.cursor,
             wall_time_s: self.wall_time(),

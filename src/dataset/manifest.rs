@@ -1,8 +1,13 @@
 //! The corpus manifest, `DIR/manifest.json` (`schemas/manifest.schema.json`):
 //! who made the corpus and how (generator, resolved recipe, seed, layout),
 //! every shard with its rows and SHA-256, what it holds (rows per split and
-//! task, the reward spread of selection samples), what was left out and
+//! task, the reward spread of selection samples, the candidate counts of
+//! selection rows, the most images a row carries), what was left out and
 //! why, and how long it took.
+//!
+//! Version 2 added `candidate_counts`, `max_images_per_task` and
+//! `max_images`; a version 1 manifest still reads (they come out empty and
+//! 0, and the checks that need them are skipped).
 //!
 //! The shards are deterministic; the manifest is too except for
 //! `wall_time_s`. Pieces of a partitioned run (`--shard-index I
@@ -18,14 +23,17 @@ use super::error::DatasetError;
 use super::layout::Layout;
 use super::recipe::Recipe;
 use super::shards::{CorpusOutput, ShardInfo};
-use super::stats::{CorpusStats, RewardSpread};
+use super::stats::{CandidateCounts, CorpusStats, RewardSpread, SELECTION_TASKS};
 use crate::reward::answer::Task;
 
 /// File name of the manifest at the corpus root.
 pub const MANIFEST_FILE: &str = "manifest.json";
 
-/// Manifest format version this build writes and reads.
-pub const MANIFEST_VERSION: u32 = 1;
+/// Manifest format version this build writes (and the newest it reads).
+pub const MANIFEST_VERSION: u32 = 2;
+
+/// The first version that records candidate counts and image maxima.
+pub const IMAGES_VERSION: u32 = 2;
 
 /// Name of the program that wrote a corpus.
 pub const GENERATOR_NAME: &str = "pigeon";
@@ -70,6 +78,18 @@ pub struct Manifest {
     pub counts: BTreeMap<super::sample::Split, BTreeMap<String, u64>>,
     /// Split -> variance histogram of the selection samples' soft rewards.
     pub reward_spread: BTreeMap<super::sample::Split, RewardSpread>,
+    /// Selection task -> candidates a row offers -> rows, both splits
+    /// together (version 2 on).
+    #[serde(default)]
+    pub candidate_counts: CandidateCounts,
+    /// Task -> the most images one row of it carries, both splits together
+    /// (version 2 on).
+    #[serde(default)]
+    pub max_images_per_task: BTreeMap<String, u64>,
+    /// The most images any row carries: the least `limit_images` a trainer
+    /// can set (version 2 on; 0 in older manifests).
+    #[serde(default)]
+    pub max_images: u64,
     /// Reason -> decisions not written (ambiguous confirmations, task caps, ...).
     pub dropped: BTreeMap<String, u64>,
     /// Seconds the run took (for merged pieces, the sum of theirs).
@@ -100,8 +120,11 @@ impl Manifest {
             partition_count: count.max(1),
             partitions: vec![index],
             shards: output.shards,
+            max_images: output.stats.corpus_max_images(),
             counts: output.stats.counts,
             reward_spread: output.stats.reward_spread,
+            candidate_counts: output.stats.candidate_counts,
+            max_images_per_task: output.stats.max_images,
             dropped,
             wall_time_s,
         }
@@ -112,7 +135,15 @@ impl Manifest {
         CorpusStats {
             counts: self.counts.clone(),
             reward_spread: self.reward_spread.clone(),
+            candidate_counts: self.candidate_counts.clone(),
+            max_images: self.max_images_per_task.clone(),
         }
+    }
+
+    /// Whether the manifest records candidate counts and image maxima
+    /// (version 2 on).
+    pub fn has_image_stats(&self) -> bool {
+        self.format_version >= IMAGES_VERSION
     }
 
     /// Whether every piece of a partitioned run is here.
@@ -165,11 +196,12 @@ impl Manifest {
     /// The rules a manifest meets beyond its shape: a version this build
     /// reads, a valid recipe that agrees with `seed` and `layout`, sane
     /// partitions, unique shard files inside their split folder, counts that
-    /// add up to the shards' rows.
+    /// add up to the shards' rows, and (version 2 on) candidate histograms
+    /// that add up to their task's rows and image maxima that agree.
     pub fn check(&self) -> Result<(), String> {
         if self.format_version == 0 || self.format_version > MANIFEST_VERSION {
             return Err(format!(
-                "field `format_version`: {} is not a version this build reads ({MANIFEST_VERSION})",
+                "field `format_version`: {} is not a version this build reads (1 to {MANIFEST_VERSION})",
                 self.format_version
             ));
         }
@@ -252,16 +284,79 @@ impl Manifest {
                 return Err(format!("field `reward_spread.{split}`: counts do not add up"));
             }
         }
+        if self.has_image_stats() {
+            self.check_image_stats()?;
+        }
         if !(self.wall_time_s.is_finite() && self.wall_time_s >= 0.0) {
             return Err("field `wall_time_s`: must be a non-negative number of seconds".into());
         }
         Ok(())
     }
 
+    /// Candidate histograms add up to their task's rows (both splits), and
+    /// the image maxima are a task's at least one exactly when it has rows,
+    /// with `max_images` the largest.
+    fn check_image_stats(&self) -> Result<(), String> {
+        let stats = self.stats();
+        for (task, histogram) in &self.candidate_counts {
+            let Some(t) = Task::from_name(task).filter(|t| SELECTION_TASKS.contains(t)) else {
+                return Err(format!("field `candidate_counts.{task}`: not a selection task"));
+            };
+            if histogram.contains_key(&0) {
+                return Err(format!(
+                    "field `candidate_counts.{task}.0`: a selection row offers candidates"
+                ));
+            }
+            let (sum, rows) = (histogram.values().sum::<u64>(), stats.task_rows_all(t));
+            if sum != rows {
+                return Err(format!(
+                    "field `candidate_counts.{task}`: adds up to {sum} rows but counts say {task} has {rows}"
+                ));
+            }
+        }
+        for t in SELECTION_TASKS {
+            let rows = stats.task_rows_all(t);
+            if rows > 0 && !self.candidate_counts.contains_key(t.as_str()) {
+                return Err(format!(
+                    "field `candidate_counts`: {t} has {rows} rows but no histogram"
+                ));
+            }
+        }
+        for (task, &most) in &self.max_images_per_task {
+            let Some(t) = Task::from_name(task) else {
+                return Err(format!("field `max_images_per_task.{task}`: not a task"));
+            };
+            let rows = stats.task_rows_all(t);
+            if (rows > 0) != (most > 0) {
+                return Err(format!(
+                    "field `max_images_per_task.{task}`: is {most} but {task} has {rows} rows \
+                     (a row carries at least one image)"
+                ));
+            }
+        }
+        for t in Task::ALL {
+            let rows = stats.task_rows_all(t);
+            if rows > 0 && !self.max_images_per_task.contains_key(t.as_str()) {
+                return Err(format!(
+                    "field `max_images_per_task`: {t} has {rows} rows but no maximum"
+                ));
+            }
+        }
+        let most = stats.corpus_max_images();
+        if self.max_images != most {
+            return Err(format!(
+                "field `max_images`: is {} but the largest of max_images_per_task is {most}",
+                self.max_images
+            ));
+        }
+        Ok(())
+    }
+
     /// Join the manifests of pieces of one partitioned run: same generator,
     /// recipe (seed and layout included) and partition count, no piece or
-    /// shard file twice. Shards, counts, spreads and drops add up; wall
-    /// times are summed (machine-seconds).
+    /// shard file twice. Shards, counts, spreads, candidate histograms and
+    /// drops add up, image maxima take the largest; wall times are summed
+    /// (machine-seconds).
     pub fn merge(manifests: &[Manifest]) -> Result<Manifest, DatasetError> {
         let merr = |m: String| DatasetError::Merge(m);
         let (first, rest) = manifests
@@ -274,6 +369,12 @@ impl Manifest {
                 return Err(merr(format!(
                     "manifest {which} was written by {} {}, manifest 1 by {} {}",
                     m.generator.name, m.generator.version, first.generator.name, first.generator.version
+                )));
+            }
+            if m.format_version != first.format_version {
+                return Err(merr(format!(
+                    "manifest {which} has format version {}, manifest 1 has {}",
+                    m.format_version, first.format_version
                 )));
             }
             if m.layout != first.layout {
@@ -307,8 +408,11 @@ impl Manifest {
             merged.shards.extend(m.shards.iter().cloned());
             let mut stats = merged.stats();
             stats.merge(&m.stats());
+            merged.max_images = stats.corpus_max_images();
             merged.counts = stats.counts;
             merged.reward_spread = stats.reward_spread;
+            merged.candidate_counts = stats.candidate_counts;
+            merged.max_images_per_task = stats.max_images;
             for (reason, n) in &m.dropped {
                 *merged.dropped.entry(reason.clone()).or_insert(0) += n;
             }

@@ -109,7 +109,7 @@ pub fn shard_stats(path: &Path, layout: Layout, split: Split) -> Result<CorpusSt
     let mut stats = CorpusStats::default();
     let mut bad = None;
     ShardReader::open(path, layout)?.for_each_row(|i, row| match row.answer.as_deref().map(parse_answer) {
-        Some(Ok(answer)) => stats.record(split, &answer),
+        Some(Ok(answer)) => stats.record(split, &answer, row.images.as_ref().map_or(0, Vec::len)),
         _ if bad.is_none() => bad = Some(i),
         _ => {}
     })?;

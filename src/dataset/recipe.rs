@@ -664,7 +664,7 @@ val = 4
     #[test]
     fn dataset_recipe_shipped_recipes_load() {
         let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("datasets/recipes");
-        for (name, train) in [("smoke", 200), ("pigeon-30k", 30_000)] {
+        for (name, train) in [("smoke", 200), ("pigeon-30k", 30_000), ("pigeon-paper", 30_000)] {
             let r = Recipe::load(&dir.join(format!("{name}.toml"))).unwrap();
             assert_eq!(r.name, name);
             assert_eq!(r.target_samples.train, Some(train));
@@ -688,6 +688,10 @@ val = 4
             let expected = (r.val_fraction * keys.len() as f64).round() as usize;
             assert_eq!(val, expected, "{name}: {val} validation scenes of {}", keys.len());
         }
+        // the paper's corpus: selections and confirmations only
+        let paper = Recipe::load(&dir.join("pigeon-paper.toml")).unwrap();
+        let kept: Vec<Task> = Task::ALL.into_iter().filter(|&t| paper.keeps(t)).collect();
+        assert_eq!(kept, [Task::FrontierSelect, Task::StairSelect, Task::ObjectConfirm]);
     }
 
     #[test]

@@ -354,7 +354,7 @@ impl CorpusWriter {
             .map_err(|e| DatasetError::parquet(&active.tmp_path, e))?;
         active.rows += n;
         for row in &rows {
-            active.stats.record(split, &row.target);
+            active.stats.record(split, &row.target, row.images.len());
         }
         if active.rows == rows_per_shard {
             self.close_shard(split)?;

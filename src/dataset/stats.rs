@@ -1,5 +1,10 @@
-//! What a corpus holds, for its manifest: rows per split and task, and the
-//! reward spread of the selection samples.
+//! What a corpus holds, for its manifest: rows per split and task, the
+//! reward spread of the selection samples, how many candidates the
+//! selection rows offer, and the most images a row of each task carries.
+//!
+//! The image maximum is what a trainer's `limit_images` (vLLM's
+//! `limit_mm_per_prompt`) must be at least: vLLM refuses a prompt with more
+//! images than that, so a limit set lower fails those rows mid-training.
 //!
 //! The spread matters for GRPO: a group's advantage is its rewards minus
 //! their mean, so a selection sample whose candidates all earn the same
@@ -114,11 +119,24 @@ pub fn variance(values: &[f64]) -> f64 {
     values.iter().map(|v| (v - mean) * (v - mean)).sum::<f64>() / n
 }
 
+/// Every task's name, each with 0.
+fn all_tasks() -> BTreeMap<String, u64> {
+    Task::ALL.iter().map(|t| (t.as_str().to_string(), 0)).collect()
+}
+
 fn all_alike(values: &[f64]) -> bool {
     values.windows(2).all(|w| w[0] == w[1])
 }
 
-/// Rows per split and task, and the reward spread per split.
+/// Task name -> number of candidates a selection row offers -> rows.
+pub type CandidateCounts = BTreeMap<String, BTreeMap<usize, u64>>;
+
+/// The selection tasks, whose rows offer numbered candidates.
+pub const SELECTION_TASKS: [Task; 2] = [Task::FrontierSelect, Task::StairSelect];
+
+/// Rows per split and task, the reward spread per split, and (over both
+/// splits) the candidate counts of the selection rows and the most images a
+/// row of each task carries.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct CorpusStats {
@@ -126,20 +144,45 @@ pub struct CorpusStats {
     pub counts: BTreeMap<Split, BTreeMap<String, u64>>,
     /// Split -> variance histogram of its selection samples.
     pub reward_spread: BTreeMap<Split, RewardSpread>,
+    /// Selection task -> candidates a row offers -> rows, both splits
+    /// together; both selection tasks are listed once any row is counted.
+    #[serde(default)]
+    pub candidate_counts: CandidateCounts,
+    /// Task -> the most images one row of it carries, both splits together
+    /// (0 for a task without rows); every task is listed once any row is
+    /// counted.
+    #[serde(default)]
+    pub max_images: BTreeMap<String, u64>,
 }
 
 impl CorpusStats {
-    /// Count one written row.
-    pub fn record(&mut self, split: Split, answer: &Answer) {
-        let counts = self
-            .counts
-            .entry(split)
-            .or_insert_with(|| Task::ALL.iter().map(|t| (t.as_str().to_string(), 0)).collect());
-        *counts.entry(answer.task().as_str().to_string()).or_insert(0) += 1;
+    /// Count one written row, which carries `images` images.
+    pub fn record(&mut self, split: Split, answer: &Answer, images: usize) {
+        let task = answer.task().as_str();
+        let counts = self.counts.entry(split).or_insert_with(all_tasks);
+        *counts.entry(task.to_string()).or_insert(0) += 1;
+        if self.max_images.is_empty() {
+            self.max_images = all_tasks();
+        }
+        let most = self.max_images.entry(task.to_string()).or_insert(0);
+        *most = (*most).max(images as u64);
+        if self.candidate_counts.is_empty() {
+            self.candidate_counts = SELECTION_TASKS
+                .iter()
+                .map(|t| (t.as_str().to_string(), BTreeMap::new()))
+                .collect();
+        }
         let spread = self.reward_spread.entry(split).or_default();
         if let Target::FrontierSelect(s) | Target::StairSelect(s) = &answer.target {
             spread.record(&s.distances);
+            let histogram = self.candidate_counts.entry(task.to_string()).or_default();
+            *histogram.entry(s.candidates.len()).or_insert(0) += 1;
         }
+    }
+
+    /// The most images any row carries (0 without rows).
+    pub fn corpus_max_images(&self) -> u64 {
+        self.max_images.values().copied().max().unwrap_or(0)
     }
 
     /// Add another corpus piece's statistics.
@@ -153,11 +196,26 @@ impl CorpusStats {
         for (split, spread) in &other.reward_spread {
             self.reward_spread.entry(*split).or_default().merge(spread);
         }
+        for (task, histogram) in &other.candidate_counts {
+            let mine = self.candidate_counts.entry(task.clone()).or_default();
+            for (candidates, n) in histogram {
+                *mine.entry(*candidates).or_insert(0) += n;
+            }
+        }
+        for (task, n) in &other.max_images {
+            let mine = self.max_images.entry(task.clone()).or_insert(0);
+            *mine = (*mine).max(*n);
+        }
     }
 
     /// Rows of a split.
     pub fn rows(&self, split: Split) -> u64 {
         self.counts.get(&split).map_or(0, |c| c.values().sum())
+    }
+
+    /// Rows of one task in both splits.
+    pub fn task_rows_all(&self, task: Task) -> u64 {
+        Split::ALL.iter().map(|&split| self.task_rows(split, task)).sum()
     }
 
     /// Rows of one task in a split.
@@ -205,18 +263,31 @@ mod tests {
             distances: vec![Some(1.0), Some(2.0)],
         }));
         let ban = Answer::new(Target::StagnationBan { should_ban: true });
+        let three = Answer::new(Target::FrontierSelect(Selection {
+            candidates: vec![1, 2, 3],
+            distances: vec![Some(1.0), Some(2.0), None],
+        }));
         let mut a = CorpusStats::default();
-        a.record(Split::Train, &sel);
-        a.record(Split::Train, &ban);
+        a.record(Split::Train, &sel, 2);
+        a.record(Split::Train, &ban, 4);
         let mut b = CorpusStats::default();
-        b.record(Split::Val, &ban);
-        b.record(Split::Train, &sel);
+        b.record(Split::Val, &ban, 1);
+        b.record(Split::Train, &sel, 3);
+        b.record(Split::Val, &three, 1);
         a.merge(&b);
         assert_eq!(a.rows(Split::Train), 3);
-        assert_eq!(a.rows(Split::Val), 1);
+        assert_eq!(a.rows(Split::Val), 2);
         assert_eq!(a.task_rows(Split::Train, Task::StairSelect), 2);
         assert_eq!(a.counts[&Split::Val].len(), Task::ALL.len());
         assert_eq!(a.reward_spread[&Split::Train].selection_samples, 2);
-        assert_eq!(a.reward_spread[&Split::Val].selection_samples, 0);
+        assert_eq!(a.reward_spread[&Split::Val].selection_samples, 1);
+        assert_eq!(a.candidate_counts["stair_select"], BTreeMap::from([(2, 2)]));
+        assert_eq!(a.candidate_counts["frontier_select"], BTreeMap::from([(3, 1)]));
+        assert_eq!(a.max_images["stair_select"], 3);
+        assert_eq!(a.max_images["stagnation_ban"], 4);
+        assert_eq!(a.max_images["frontier_select"], 1);
+        assert_eq!(a.max_images["object_confirm"], 0);
+        assert_eq!(a.corpus_max_images(), 4);
+        assert_eq!(a.task_rows_all(Task::StagnationBan), 2);
     }
 }

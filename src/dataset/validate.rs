@@ -6,9 +6,17 @@
 //! Arrow schema with the Hugging Face features, and row groups no larger
 //! than the recipe's; every row must have a parsing, valid answer of its
 //! task, images that decode, as many prompt image slots as images, a JSON
-//! object `meta`, a unique `sample_id`; no scene may appear in both splits;
-//! and the counts the manifest claims must be what the rows hold. Each
-//! problem names the file, row and field.
+//! object `meta`, a unique `sample_id`; a selection row whose `meta.greedy`
+//! is true must have chosen a candidate at exactly the row's minimum label
+//! distance ([`crate::policy::rules::is_greedy`], the definition the
+//! collection policy wrote it with); no scene may appear in both splits;
+//! and the counts the manifest claims (rows, reward spread, candidate
+//! histograms, image maxima) must be what the rows hold. Each problem names
+//! the file, row and field.
+//!
+//! The report also keeps how many images the rows of each task carry, so
+//! `pigeon validate --limit-images N` can warn about the rows a trainer
+//! whose `limit_images` is N would refuse ([`ValidationReport::image_limit_warnings`]).
 
 use std::collections::{BTreeMap, BTreeSet, HashMap};
 use std::path::Path;
@@ -22,7 +30,11 @@ use super::read::{ShardReader, ShardRow};
 use super::sample::Split;
 use super::shards::{ShardInfo, file_sha256};
 use super::stats::CorpusStats;
-use crate::reward::answer::parse_answer;
+use crate::policy::rules::is_greedy;
+use crate::reward::answer::{Selection, Target, parse_answer};
+
+/// Task name -> images a row carries -> rows.
+pub type ImageCounts = BTreeMap<String, BTreeMap<usize, u64>>;
 
 /// One thing wrong with a corpus.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -57,6 +69,9 @@ pub struct ValidationReport {
     pub shards_checked: usize,
     pub rows_checked: u64,
     pub images_checked: u64,
+    /// Task -> images a row carries -> rows, over every row read whose
+    /// answer parses.
+    pub image_counts: ImageCounts,
     pub problems: Vec<Problem>,
 }
 
@@ -64,6 +79,64 @@ impl ValidationReport {
     /// True when nothing is wrong.
     pub fn is_ok(&self) -> bool {
         self.problems.is_empty()
+    }
+
+    /// Task -> rows carrying more than `limit` images, for the tasks that
+    /// have any.
+    pub fn rows_over_image_limit(&self, limit: usize) -> BTreeMap<String, u64> {
+        self.image_counts
+            .iter()
+            .map(|(task, h)| (task.clone(), h.range(limit + 1..).map(|(_, n)| n).sum::<u64>()))
+            .filter(|&(_, n)| n > 0)
+            .collect()
+    }
+
+    /// The least `limit_images` that admits every row: the manifest's
+    /// `max_images` when it records one (version 2 on), else the most
+    /// images the rows read carry.
+    pub fn needed_image_limit(&self) -> u64 {
+        let rows = self
+            .image_counts
+            .values()
+            .filter_map(|h| h.keys().next_back())
+            .max()
+            .map_or(0, |&n| n as u64);
+        match &self.manifest {
+            Some(m) if m.has_image_stats() => m.max_images,
+            _ => rows,
+        }
+    }
+
+    /// One line per task with rows carrying more than `limit` images, then
+    /// the limit that would admit them all; empty when every row fits.
+    /// vLLM (which EasyR1 and verl roll out with) refuses a prompt with more
+    /// images than its `limit_mm_per_prompt`, so those rows would fail in
+    /// training, not here.
+    pub fn image_limit_warnings(&self, limit: usize) -> Vec<String> {
+        let over = self.rows_over_image_limit(limit);
+        if over.is_empty() {
+            return Vec::new();
+        }
+        let mut lines: Vec<String> = over
+            .iter()
+            .map(|(task, n)| {
+                let rows: u64 = self.image_counts[task].values().sum();
+                let most = self.image_counts[task].keys().next_back().copied().unwrap_or(0);
+                format!(
+                    "{n} of {rows} {task} rows carry more than {limit} images (up to {most}); \
+                     a trainer with limit_images={limit} refuses their prompts"
+                )
+            })
+            .collect();
+        let from = match &self.manifest {
+            Some(m) if m.has_image_stats() => "manifest.json `max_images`",
+            _ => "the rows; this manifest predates `max_images`",
+        };
+        lines.push(format!(
+            "set limit_images to at least {} ({from})",
+            self.needed_image_limit()
+        ));
+        lines
     }
 }
 
@@ -77,6 +150,7 @@ struct ShardFindings {
     ids: Vec<(String, u64)>,
     scenes: BTreeSet<String>,
     stats: CorpusStats,
+    image_counts: ImageCounts,
 }
 
 /// Check the corpus in `dir`.
@@ -121,6 +195,12 @@ pub fn validate_corpus(dir: &Path) -> ValidationReport {
         report.images_checked += found.images;
         report.problems.extend(found.problems);
         stats.merge(&found.stats);
+        for (task, h) in found.image_counts {
+            let mine = report.image_counts.entry(task).or_default();
+            for (images, n) in h {
+                *mine.entry(images).or_insert(0) += n;
+            }
+        }
         for (id, row) in found.ids {
             if let Some((file, first)) = ids.get(&id) {
                 report.problems.push(Problem {
@@ -304,10 +384,14 @@ fn check_row(i: u64, row: &ShardRow, split: Split, found: &mut ShardFindings, ou
     if row.step.is_none_or(|s| s < 0) {
         bad("step", "must be a non-negative integer".into());
     }
-    match row.meta.as_deref().map(serde_json::from_str::<serde_json::Value>) {
-        Some(Ok(v)) if v.is_object() => {}
-        _ => bad("meta", "must be a JSON object".into()),
-    }
+    let meta = match row.meta.as_deref().map(serde_json::from_str::<serde_json::Value>) {
+        Some(Ok(v)) if v.is_object() => Some(v),
+        _ => {
+            bad("meta", "must be a JSON object".into());
+            None
+        }
+    };
+    let images = row.images.as_ref().map_or(0, Vec::len);
     match row.answer.as_deref().map(parse_answer) {
         None => bad("answer", "is missing".into()),
         Some(Err(e)) => bad("answer", e.to_string()),
@@ -323,7 +407,12 @@ fn check_row(i: u64, row: &ShardRow, split: Split, found: &mut ShardFindings, ou
             {
                 bad("goal", format!("is `{row_goal}` but the answer names `{goal}`"));
             }
-            found.stats.record(split, &answer);
+            found.stats.record(split, &answer, images);
+            let task = answer.task().as_str().to_string();
+            *found.image_counts.entry(task).or_default().entry(images).or_insert(0) += 1;
+            if let (Target::FrontierSelect(s) | Target::StairSelect(s), Some(meta)) = (&answer.target, &meta) {
+                check_greedy(s, meta, &mut bad);
+            }
         }
     }
     match &row.images {
@@ -350,6 +439,43 @@ fn check_row(i: u64, row: &ShardRow, split: Split, found: &mut ShardFindings, ou
                 }
             }
         }
+    }
+}
+
+/// A selection row marked `meta.greedy: true` must have chosen (`meta.chosen`,
+/// a marker) a candidate whose label distance is exactly the row's minimum:
+/// the policy decided "greedy" from the same distances with the same rule.
+fn check_greedy(selection: &Selection, meta: &serde_json::Value, bad: &mut impl FnMut(&str, String)) {
+    if meta.get("greedy") != Some(&serde_json::Value::Bool(true)) {
+        return;
+    }
+    let chosen = meta.get("chosen");
+    let Some(pick) = chosen
+        .and_then(serde_json::Value::as_u64)
+        .and_then(|m| selection.candidates.iter().position(|&c| u64::from(c) == m))
+    else {
+        bad(
+            "meta.chosen",
+            format!(
+                "is {} but a greedy selection names one of the candidates {:?}",
+                chosen.map_or("missing".to_string(), |c| c.to_string()),
+                selection.candidates
+            ),
+        );
+        return;
+    };
+    if !is_greedy(&selection.distances, pick) {
+        let show = |d: Option<f64>| d.map_or("unreachable".to_string(), |d| format!("{d} m"));
+        let best = selection.distances.iter().flatten().copied().reduce(f64::min);
+        bad(
+            "meta.greedy",
+            format!(
+                "is true but marker {} is at {} while the row's minimum label distance is {}",
+                selection.candidates[pick],
+                show(selection.distances[pick]),
+                show(best)
+            ),
+        );
     }
 }
 
@@ -388,5 +514,49 @@ fn check_counts(manifest: &Manifest, stats: &CorpusStats, problems: &mut Vec<Pro
                 "differs from the spread of the shards' selection answers".into(),
             );
         }
+    }
+    if !manifest.has_image_stats() {
+        return;
+    }
+    let tasks: BTreeSet<&String> = manifest
+        .candidate_counts
+        .keys()
+        .chain(stats.candidate_counts.keys())
+        .collect();
+    for task in tasks {
+        let empty = BTreeMap::new();
+        let claimed = manifest.candidate_counts.get(task).unwrap_or(&empty);
+        let found = stats.candidate_counts.get(task).unwrap_or(&empty);
+        if claimed != found {
+            bad(
+                format!("candidate_counts.{task}"),
+                format!("says {claimed:?} (candidates: rows) but the shards hold {found:?}"),
+            );
+        }
+    }
+    let tasks: BTreeSet<&String> = manifest
+        .max_images_per_task
+        .keys()
+        .chain(stats.max_images.keys())
+        .collect();
+    for task in tasks {
+        let c = manifest.max_images_per_task.get(task).copied().unwrap_or(0);
+        let f = stats.max_images.get(task).copied().unwrap_or(0);
+        if c != f {
+            bad(
+                format!("max_images_per_task.{task}"),
+                format!("says {c} but the most images a {task} row carries is {f}"),
+            );
+        }
+    }
+    if manifest.max_images != stats.corpus_max_images() {
+        bad(
+            "max_images".into(),
+            format!(
+                "says {} but the most images a row carries is {}",
+                manifest.max_images,
+                stats.corpus_max_images()
+            ),
+        );
     }
 }

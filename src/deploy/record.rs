@@ -77,6 +77,7 @@ impl SessionRecorder {
             attempts: 0,
             latency: None,
             completion_tokens: None,
+            entropy: None,
             read: None,
             error: None,
             unreachable: false,

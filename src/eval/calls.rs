@@ -1,6 +1,7 @@
-//! One episode's VLM figures: what its decisions cost and what came back.
-//! Kept per episode (in `DIR/episodes.jsonl`), so a resumed run's report
-//! counts the episodes of every invocation alike.
+//! One episode's VLM figures: what its decisions cost and what came back
+//! (#Out=0, #Unconf., response length, token entropy). Kept per episode
+//! (in `DIR/episodes.jsonl`), so a resumed run's report counts the
+//! episodes of every invocation alike.
 
 use std::collections::BTreeMap;
 
@@ -42,6 +43,17 @@ pub struct EpisodeCalls {
     pub answer_chars: u64,
     /// Sum of the answered attempts' latencies, milliseconds.
     pub latency_ms: f64,
+    /// Answers that came with per-token logprobs, and the sum of their mean
+    /// token entropies (nats; each answer's mean over its tokens).
+    #[serde(default)]
+    pub answers_with_logprobs: u32,
+    #[serde(default)]
+    pub entropy_sum: f64,
+    /// Those answers' tokens, and the sum of the tokens' entropies (nats).
+    #[serde(default)]
+    pub entropy_tokens: u64,
+    #[serde(default)]
+    pub token_entropy_sum: f64,
 }
 
 impl EpisodeCalls {
@@ -57,6 +69,12 @@ impl EpisodeCalls {
                 if let Some(tokens) = outcome.completion_tokens {
                     self.completion_tokens += tokens;
                     self.answers_with_usage += 1;
+                }
+                if let Some(e) = outcome.entropy {
+                    self.answers_with_logprobs += 1;
+                    self.entropy_sum += e.mean();
+                    self.entropy_tokens += e.tokens;
+                    self.token_entropy_sum += e.sum;
                 }
             }
             None => self.failed += 1,
@@ -103,5 +121,9 @@ impl EpisodeCalls {
         self.answers_with_usage += other.answers_with_usage;
         self.answer_chars += other.answer_chars;
         self.latency_ms += other.latency_ms;
+        self.answers_with_logprobs += other.answers_with_logprobs;
+        self.entropy_sum += other.entropy_sum;
+        self.entropy_tokens += other.entropy_tokens;
+        self.token_entropy_sum += other.token_entropy_sum;
     }
 }

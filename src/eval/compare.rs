@@ -59,6 +59,7 @@ pub fn load(dir: &Path, resamples: u32, seed: u64) -> Result<Report> {
         endpoint: None,
         episodes_file: None,
         seed: run_seed,
+        top_logprobs: None,
     };
     Ok(Report::build(info, &records, resamples, seed, None))
 }
@@ -114,6 +115,9 @@ pub fn table(runs: &[(String, Report)]) -> String {
     });
     row("mean response tokens", &|r| {
         maybe(r.calls.as_ref().and_then(|c| c.mean_completion_tokens), 1)
+    });
+    row("mean token entropy (nats)", &|r| {
+        maybe(r.calls.as_ref().and_then(|c| c.mean_token_entropy), 4)
     });
     row("mean response chars", &|r| {
         maybe(r.calls.as_ref().and_then(|c| c.mean_answer_chars), 1)

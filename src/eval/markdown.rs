@@ -91,6 +91,10 @@ pub fn render(report: &Report) -> String {
         let _ = writeln!(md, "\n## The model's replies\n");
         let _ = writeln!(md, "| figure | value |");
         let _ = writeln!(md, "| --- | ---: |");
+        let entropy_label = match report.run.top_logprobs {
+            Some(k) => format!("mean token entropy (nats; top {k} + the rest)"),
+            None => "mean token entropy (nats)".to_string(),
+        };
         let rows = [
             ("calls", c.calls.to_string()),
             ("answered", c.answered.to_string()),
@@ -106,6 +110,18 @@ pub fn render(report: &Report) -> String {
                 format!("{} of {}", c.answered_unconfirmed, c.confirmations),
             ),
             ("mean response tokens (`usage`)", maybe(c.mean_completion_tokens, 1)),
+            (
+                entropy_label.as_str(),
+                format!(
+                    "{} ({} answers)",
+                    maybe(c.mean_token_entropy, 4),
+                    c.answers_with_logprobs
+                ),
+            ),
+            (
+                "token entropy, all tokens pooled (nats)",
+                maybe(c.pooled_token_entropy, 4),
+            ),
             ("mean response characters", maybe(c.mean_answer_chars, 1)),
             ("mean latency per call (ms)", maybe(c.mean_latency_ms, 1)),
         ];

@@ -1,9 +1,9 @@
 //! `DIR/report.json` (`schemas/eval-report.schema.json`): SR, SPL, SoftSPL
 //! and distance to goal with 95 % intervals, overall, per goal category and
 //! by floor kind; calls per episode by task; the VLM's figures (#Out=0,
-//! #Unconf., unreadable replies, response length, latency); timing. Built
-//! from episode records alone, so `pigeon eval compare` builds the same
-//! report for a `pigeon agent run` directory.
+//! #Unconf., unreadable replies, response length, token entropy, latency);
+//! timing. Built from episode records alone, so `pigeon eval compare`
+//! builds the same report for a `pigeon agent run` directory.
 
 use std::collections::BTreeMap;
 
@@ -13,8 +13,10 @@ use super::calls::EpisodeCalls;
 use super::record::EvalEpisode;
 use super::stats::{Interval, bootstrap_mean, wilson};
 
-/// Version written in every report; readers refuse newer.
-pub const REPORT_FORMAT_VERSION: u32 = 1;
+/// Version written in every report; readers refuse newer. 2 added the
+/// token entropy (`calls.mean_token_entropy` and its companions,
+/// `top_logprobs`); version 1 reports still read, without them.
+pub const REPORT_FORMAT_VERSION: u32 = 2;
 
 /// How the intervals were drawn.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -74,6 +76,18 @@ pub struct CallFigures {
     pub mean_answer_chars: Option<f64>,
     /// Mean time of an answered attempt, milliseconds.
     pub mean_latency_ms: Option<f64>,
+    /// Mean token entropy, nats, over the answers that came with logprobs:
+    /// each answer's mean over its tokens, then the mean over answers. Each
+    /// token's entropy is over its top `top_logprobs` alternatives and the
+    /// probability they leave over as one more outcome: a lower bound of the
+    /// full-vocabulary entropy (`crate::policy::vlm` entropy module).
+    #[serde(default)]
+    pub mean_token_entropy: Option<f64>,
+    /// The same over all those answers' tokens pooled (long answers weigh more).
+    #[serde(default)]
+    pub pooled_token_entropy: Option<f64>,
+    #[serde(default)]
+    pub answers_with_logprobs: u64,
 }
 
 /// Wall-clock figures (the part of a report that differs between two runs
@@ -107,6 +121,11 @@ pub struct RunInfo {
     pub endpoint: Option<String>,
     pub episodes_file: Option<String>,
     pub seed: u64,
+    /// Alternatives per token the requests asked for (`[vlm] top_logprobs`),
+    /// which bounds the entropy (at most ln(k + 1) a token); `null` when no
+    /// logprobs were asked for or no model was served.
+    #[serde(default)]
+    pub top_logprobs: Option<u32>,
 }
 
 /// The whole report.
@@ -230,6 +249,9 @@ fn figures(c: &EpisodeCalls) -> CallFigures {
         answers_with_usage: c.answers_with_usage.into(),
         mean_answer_chars: mean(c.answer_chars as f64, c.answered),
         mean_latency_ms: mean(c.latency_ms, c.answered),
+        mean_token_entropy: mean(c.entropy_sum, c.answers_with_logprobs),
+        pooled_token_entropy: (c.entropy_tokens > 0).then(|| c.token_entropy_sum / c.entropy_tokens as f64),
+        answers_with_logprobs: c.answers_with_logprobs.into(),
     }
 }
 
@@ -244,4 +266,63 @@ pub fn episode_set<'a>(ids: impl Iterator<Item = &'a str>) -> String {
         h.update(b"\n");
     }
     h.finalize().iter().take(8).map(|b| format!("{b:02x}")).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn entropy_is_averaged_per_answer_and_pooled_over_tokens() {
+        // two answers: 2 tokens of mean 0.5 nats, 6 tokens of mean 1.5 nats
+        let a = EpisodeCalls {
+            calls: 1,
+            answered: 1,
+            answers_with_logprobs: 1,
+            entropy_sum: 0.5,
+            entropy_tokens: 2,
+            token_entropy_sum: 1.0,
+            ..EpisodeCalls::default()
+        };
+        let b = EpisodeCalls {
+            answers_with_logprobs: 1,
+            entropy_sum: 1.5,
+            entropy_tokens: 6,
+            token_entropy_sum: 9.0,
+            ..a.clone()
+        };
+        let mut sum = EpisodeCalls::default();
+        sum.add(&a);
+        sum.add(&b);
+        let f = figures(&sum);
+        assert_eq!(f.answers_with_logprobs, 2);
+        assert!((f.mean_token_entropy.unwrap() - 1.0).abs() < 1e-12);
+        assert!((f.pooled_token_entropy.unwrap() - 10.0 / 8.0).abs() < 1e-12);
+        // no logprobs at all: absent, not 0
+        let none = figures(&EpisodeCalls {
+            calls: 3,
+            answered: 3,
+            ..EpisodeCalls::default()
+        });
+        assert_eq!((none.mean_token_entropy, none.pooled_token_entropy), (None, None));
+    }
+
+    #[test]
+    fn records_and_reports_from_before_the_entropy_still_read() {
+        // an episode's `vlm` figures as a resumed run's earlier invocation wrote them
+        let old = r#"{"calls": 2, "answered": 2, "failed": 0, "retries": 0, "unreadable": 0,
+            "unreadable_by_task": {}, "selections": 2, "answered_zero": 0, "confirmations": 0,
+            "answered_unconfirmed": 0, "completion_tokens": 10, "answers_with_usage": 2,
+            "answer_chars": 40, "latency_ms": 3.0}"#;
+        let calls: EpisodeCalls = serde_json::from_str(old).unwrap();
+        assert_eq!((calls.answers_with_logprobs, calls.entropy_tokens), (0, 0));
+        let figures = figures(&calls);
+        assert_eq!(figures.mean_token_entropy, None);
+        let mut v = serde_json::to_value(&figures).unwrap();
+        for key in ["mean_token_entropy", "pooled_token_entropy", "answers_with_logprobs"] {
+            v.as_object_mut().unwrap().remove(key);
+        }
+        let back: CallFigures = serde_json::from_value(v).unwrap();
+        assert_eq!(back, figures);
+    }
 }

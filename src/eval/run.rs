@@ -277,6 +277,7 @@ pub fn run(req: EvalRequest) -> Result<EvalOutcome> {
         endpoint: Some(req.config.vlm.endpoint.clone()),
         episodes_file: Some(req.episodes_path.display().to_string()),
         seed: req.seed,
+        top_logprobs: req.config.vlm.logprobs.then_some(req.config.vlm.top_logprobs),
     };
     let e = &req.config.eval;
     let report = Report::build(info, &records, e.bootstrap_resamples, e.bootstrap_seed, Some(timing));

@@ -24,9 +24,11 @@ pub fn greedy_probability(d_goal: Option<f32>) -> f32 {
     }
 }
 
-/// Selections: with probability `p` a minimum-distance candidate (ties
-/// uniform), otherwise a uniform pick among the other `n - 1`; one
-/// candidate is taken as it is. Other decisions as `oracle`.
+/// Selections: with probability `p` a minimum-distance candidate (exact
+/// ties uniform), otherwise a uniform pick among the other `n - 1`; one
+/// candidate is taken as it is. `greedy` in the reply is
+/// [`rules::is_greedy`] of the pick: its distance is exactly the minimum.
+/// Other decisions as `oracle`.
 pub struct EpsilonPolicy<V> {
     verifier: V,
     rng: ChaCha8Rng,
@@ -56,16 +58,18 @@ impl<V: Verifier> Policy for EpsilonPolicy<V> {
                 ..Reply::of(Choice::Select(0))
             };
         } else if n == 1 {
-            (0, !best.is_empty())
+            (0, rules::is_greedy(&distances, 0))
         } else if !best.is_empty() && self.rng.random::<f32>() < p {
-            (best[self.rng.random_range(0..best.len())], true)
+            let i = best[self.rng.random_range(0..best.len())];
+            (i, rules::is_greedy(&distances, i))
         } else {
             // uniform among the n - 1 others than one greedy pick (all n when
-            // nothing is reachable, since there is no greedy pick to avoid)
+            // nothing is reachable, since there is no greedy pick to avoid);
+            // another candidate exactly tied with the minimum is greedy too
             let avoid = (!best.is_empty()).then(|| best[self.rng.random_range(0..best.len())]);
             let others: Vec<usize> = (0..n).filter(|&i| Some(i) != avoid).collect();
             let i = others[self.rng.random_range(0..others.len())];
-            (i, best.contains(&i))
+            (i, rules::is_greedy(&distances, i))
         };
         Reply {
             choice: Choice::Select(decision.candidates[pick].marker),

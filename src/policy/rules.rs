@@ -14,19 +14,34 @@ pub fn candidate_distances(verifier: &dyn Verifier, candidates: &[Candidate]) ->
         .collect()
 }
 
-/// Positions (indices into `distances`) of the minimum finite distance; ties
-/// within 1 cm count as equal. Empty when every candidate is unreachable.
-pub fn nearest_indices(distances: &[Option<f32>]) -> Vec<usize> {
-    let best = distances.iter().flatten().copied().fold(f32::INFINITY, f32::min);
-    if !best.is_finite() {
+/// Positions (indices into `distances`) of the minimum finite distance,
+/// compared exactly: a candidate is among them only if its distance equals
+/// the minimum, so "greedy" means the chosen candidate's label distance is
+/// the row's minimum label distance, and a checker reading the written
+/// labels gets the same answer as the policy that chose. Generic over the
+/// float width because the policy holds the verifier's `f32` distances and
+/// a checker the answer's `f64` copies of them; widening `f32` to `f64` is
+/// exact, so both compare the same numbers. Empty when every candidate is
+/// unreachable.
+pub fn nearest_indices<D: Copy + Into<f64>>(distances: &[Option<D>]) -> Vec<usize> {
+    let finite = |d: &Option<D>| d.map(Into::into).filter(|d: &f64| d.is_finite());
+    let Some(best) = distances.iter().filter_map(finite).reduce(f64::min) else {
         return Vec::new();
-    }
+    };
     distances
         .iter()
         .enumerate()
-        .filter(|(_, d)| d.is_some_and(|d| d <= best + 0.01))
+        .filter(|(_, d)| finite(d) == Some(best))
         .map(|(i, _)| i)
         .collect()
+}
+
+/// Is `pick` (an index into `distances`) a greedy choice: reachable and at
+/// exactly the minimum distance ([`nearest_indices`])? The one definition
+/// the `epsilon` policy writes into `meta.greedy` and `pigeon validate`
+/// checks it against.
+pub fn is_greedy<D: Copy + Into<f64>>(distances: &[Option<D>], pick: usize) -> bool {
+    nearest_indices(distances).contains(&pick)
 }
 
 /// The goal category's pixel count over a decision's views: the largest per
@@ -63,9 +78,11 @@ pub fn should_switch(verifier: &dyn Verifier, decision: &Decision) -> bool {
     !verifier.goal_reachable_on_floor(decision.agent_point, decision.floor_z)
 }
 
-/// `stagnation_ban`'s target (SPEC §7): ban when the PoI under review
-/// (candidate 0) is unreachable, or worse than the best other PoI by more
-/// than 1 m.
+/// `stagnation_ban`'s target: ban when the PoI under review (candidate 0,
+/// marker 1) is unreachable, or farther from the goal than the best other
+/// candidate by more than 1 m. The other candidates are the alternatives the
+/// review draws and names (marker 2, when there is one); with none, only an
+/// unreachable PoI is banned.
 pub fn should_ban(verifier: &dyn Verifier, decision: &Decision) -> bool {
     let Some((under_review, others)) = decision.candidates.split_first() else {
         return false;

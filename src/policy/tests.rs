@@ -214,3 +214,37 @@ fn policy_oracle_switches_floor_only_without_a_goal_here() {
         assert_eq!(OraclePolicy::new(&t, 0).decide(&d).choice, Choice::YesNo(want));
     }
 }
+
+#[test]
+fn policy_greedy_means_exactly_the_minimum_distance() {
+    // 5.005 m is within a centimetre of 5.0 m but is not the minimum.
+    let near_tie = [Some(5.0f32), Some(5.005), None, Some(9.0)];
+    assert_eq!(rules::nearest_indices(&near_tie), vec![0]);
+    assert!(rules::is_greedy(&near_tie, 0));
+    assert!(!rules::is_greedy(&near_tie, 1));
+    assert!(!rules::is_greedy(&near_tie, 2), "unreachable is never greedy");
+    assert_eq!(rules::nearest_indices(&[Some(2.5f32), Some(2.5)]), vec![0, 1]);
+    assert!(rules::nearest_indices::<f32>(&[None, None]).is_empty());
+    // The labels carry the same distances widened to f64: the same answer.
+    let widened: Vec<Option<f64>> = near_tie.iter().map(|d| d.map(f64::from)).collect();
+    for i in 0..near_tie.len() {
+        assert_eq!(rules::is_greedy(&widened, i), rules::is_greedy(&near_tie, i), "{i}");
+    }
+
+    // The policy marks only picks at the exact minimum as greedy; the
+    // near-tie is a non-greedy pick like any other.
+    let d = selection(4);
+    let t = table(Some(4.0), &near_tie);
+    let mut policy = EpsilonPolicy::new(&t, 5);
+    let mut seen = HashMap::new();
+    for _ in 0..2000 {
+        let r = policy.decide(&d);
+        let Choice::Select(m) = r.choice else { panic!() };
+        assert_eq!(r.greedy, Some(m == 1), "marker {m}");
+        *seen.entry(m).or_insert(0) += 1;
+    }
+    assert!(seen[&1] > 1000 && seen[&2] > 100, "{seen:?}");
+    // The oracle takes the exact minimum, never the near-tie.
+    let counts = picks(&mut OraclePolicy::new(&t, 7), &d, 200);
+    assert_eq!(counts.keys().copied().collect::<Vec<_>>(), vec![1]);
+}

@@ -39,7 +39,17 @@ pub struct EpisodeRecord {
     pub unreadable_replies: u32,
     pub blocked_moves: u32,
     pub floors_visited: u32,
+    /// PoIs banned by stagnation reviews, and of them those banned without
+    /// asking (too few views of the PoI: stuck).
     pub bans: u32,
+    #[serde(default)]
+    pub auto_bans: u32,
+    /// Confirmations asked about the current view, and after walking up to
+    /// an object.
+    #[serde(default)]
+    pub passive_confirmations: u32,
+    #[serde(default)]
+    pub active_confirmations: u32,
 }
 
 impl EpisodeRecord {
@@ -62,6 +72,9 @@ impl EpisodeRecord {
             blocked_moves: stats.blocked_moves,
             floors_visited: stats.floors_visited,
             bans: stats.bans,
+            auto_bans: stats.auto_bans,
+            passive_confirmations: stats.passive_confirmations,
+            active_confirmations: stats.active_confirmations,
         }
     }
 }

@@ -8,6 +8,7 @@
 pub mod category;
 pub mod error;
 pub mod geometry;
+pub mod lookalikes;
 pub mod model;
 pub mod native;
 pub mod procedural;
@@ -17,6 +18,7 @@ pub mod validate;
 
 pub use category::{Category, HM3D_GOALS, RoomType};
 pub use error::{Issue, SceneError, ValidationError};
+pub use lookalikes::Lookalikes;
 pub use model::{
     Floor, Object, Opening, OpeningKind, Room, SCENE_FORMAT_VERSION, Scene, SceneSource, ShapeKind, Stair, Wall,
 };

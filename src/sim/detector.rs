@@ -2,39 +2,55 @@
 //! would report in a rendered view, made from the view's instance and stair
 //! ids, with the failure modes an agent has to live with.
 //!
-//! Per visible object instance (and per visible stair) with at least
-//! `min_pixels` pixels it reports one [`Detection`]: the instance's pixels
-//! as the mask, and a confidence
+//! Real detectors are distorted: a real goal seen from the doorway often
+//! scores between the agent's `tau_sus` and `tau_target`, and something that
+//! only resembles the goal sometimes scores above `tau_target`. That is why
+//! the agent confirms with the policy, and this model makes both happen at
+//! calibrated rates (docs/detector.md, `pigeon bench detector`).
+//!
+//! Per visible object instance with at least `min_pixels` pixels it reports
+//! one [`Detection`] (the instance's pixels as the mask) with one label, the
+//! higher scoring of two:
 //!
 //! ```text
-//! conf = base_confidence * area_term * distance_term + noise
-//! area_term     = small_area_factor + (1 - small_area_factor) * s,
-//!                 s = ln(area / min_pixels) / ln(full_area_pixels / min_pixels), clamped to [0, 1]
-//! distance_term = 1 up to near_distance, falling linearly to far_factor at
-//!                 far_distance, far_factor beyond (distance: the median depth
-//!                 of the instance's pixels)
-//! noise         = uniform in [-noise, noise]
+//! own      = peak(category) * hardness_i * view * occlusion + noise
+//! confused = peak(G) * strength_i * similarity(rank) * view * occlusion + noise   (look-alike instances only)
+//! peak(c)  = min(1, threshold(c) + peak_offset)          threshold: the look-alike table
+//! view     = area_term * distance_term                    ([`DetectorConfig::view_term`])
+//! occlusion = (1 - occlusion_weight * occluded) * (truncation_factor if the box touches the image border)
 //! ```
 //!
-//! clamped to `[0, 1]`. With the defaults a clearly visible object 1-3 m
-//! away (a few thousand pixels) scores 0.75-0.95, a small one far away
-//! (a hundred pixels at 6-8 m) 0.2-0.45. An object whose category has a
-//! look-alike in the confusion table is reported as the look-alike with
-//! `confusion_probability`, its confidence times `confusion_factor`. With
-//! `false_positive_rate` per view it also reports something that is not
-//! there: a random category of `false_positive_categories` on a random box
-//! of structure pixels, confidence uniform in `false_positive_confidence`.
+//! `hardness_i` is drawn per instance and episode in `hardness`: some chairs
+//! are easy, some are not, and looking again does not change that (fusion
+//! keeps the maximum). An instance whose category is a look-alike of a
+//! category G in the table (docs/lookalikes.md) is, with `lookalike_rate`
+//! per episode, one the detector confuses with G: it draws one G (weighted
+//! by `similarity(rank) = 1 - rank_falloff * rank`, the rank of its category
+//! in G's list) and a `strength_i` in `lookalike_strength`. Each view it is
+//! reported as whichever of its own category and G scores higher, so a
+//! strongly confused sofa is a "bed" most of the time. `occluded` is the
+//! share of the instance's box covered by something nearer (pixels of
+//! another id at least `OCCLUDER_GAP` in front of the instance's median
+//! depth). Stairs score `stair_confidence * view * occlusion + noise`.
+//! With `false_positive_rate` per view it also reports something that is not
+//! there: a random category of `false_positive_categories` on a random box of
+//! structure pixels, confidence uniform in `false_positive_confidence`.
+//! Everything is clamped to `[0, 1]`; less than `min_confidence` is dropped.
 //!
 //! Every random draw comes from a ChaCha8 stream seeded by
-//! [`Detector::reset`] (the episode's seed), in a fixed order (objects by
-//! id, then stairs by id, then the false positive), so an episode replays
-//! exactly.
+//! [`Detector::reset`] (the episode's seed): first four draws per instance
+//! (hardness, confusion, which look-alike, strength), then per view in a
+//! fixed order (objects by id, then stairs by id, then the false positive),
+//! so an episode replays exactly.
+
+use std::path::PathBuf;
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use crate::agent::{Detection, Label, Mask};
+use crate::scene::lookalikes::{LookalikeError, Lookalikes};
 use crate::scene::{Category, HM3D_GOALS, Scene};
 use crate::sim::render::FrameRef;
 
@@ -62,13 +78,9 @@ fn for_set_pixels<T: Copy + Into<u32>>(ids: &[T], w: usize, mut f: impl FnMut(u3
 /// other stream seeded from the same episode.
 const STREAM: u64 = 0x6465_7465_6374_6f72; // "detector"
 
-/// One row of the confusion table: `seen` may be reported as `reported`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Confusion {
-    pub seen: Category,
-    pub reported: Category,
-}
+/// A pixel of the instance's box counts as occluding it when its depth is
+/// at least this many metres in front of the instance's median depth.
+pub const OCCLUDER_GAP: f32 = 0.1;
 
 /// Every number of the detector model (see the module docs), loadable from TOML.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -76,8 +88,12 @@ pub struct Confusion {
 pub struct DetectorConfig {
     /// Fewest visible pixels an instance needs to be detected at all.
     pub min_pixels: u32,
-    /// Confidence of a large, near, unconfused detection (before noise).
-    pub base_confidence: f32,
+    /// A category's confidence when large, near, easy and unoccluded is its
+    /// table threshold plus this (at most 1): small-object categories,
+    /// whose thresholds are low, are never detected with certainty.
+    pub peak_offset: f32,
+    /// The per-instance, per-episode factor `[lo, hi]` on the own label.
+    pub hardness: [f32; 2],
     /// Visible area (pixels) from which the area term is 1.
     pub full_area_pixels: u32,
     /// The area term at `min_pixels`.
@@ -88,14 +104,21 @@ pub struct DetectorConfig {
     pub far_distance: f32,
     /// The distance term at and beyond `far_distance`.
     pub far_factor: f32,
+    /// How much a fully occluded box lowers confidence (0: not at all).
+    pub occlusion_weight: f32,
+    /// Confidence factor of an instance cut by the image border.
+    pub truncation_factor: f32,
     /// Half-width of the uniform noise added to every confidence.
     pub noise: f32,
-    /// Chance that an object with a look-alike is reported as the look-alike.
-    pub confusion_probability: f32,
-    /// A confused detection's confidence is multiplied by this.
-    pub confusion_factor: f32,
-    /// Look-alikes: the first row whose `seen` is the object's category applies.
-    pub confusions: Vec<Confusion>,
+    /// Chance per episode that an instance whose category is some
+    /// category's look-alike is confused with it.
+    pub lookalike_rate: f32,
+    /// Range `[lo, hi]` of a confused instance's strength.
+    pub lookalike_strength: [f32; 2],
+    /// Similarity lost per rank down a category's look-alike list.
+    pub rank_falloff: f32,
+    /// Confidence of large, near, unoccluded stairs.
+    pub stair_confidence: f32,
     /// Chance per view of one detection of something that is not there.
     pub false_positive_rate: f32,
     /// Confidence range `[lo, hi]` of a false positive.
@@ -106,38 +129,35 @@ pub struct DetectorConfig {
     pub false_positive_categories: Vec<Category>,
     /// Detections below this confidence are not reported.
     pub min_confidence: f32,
+    /// The look-alike table (schemas/lookalikes.schema.json); unset: the
+    /// built-in `datasets/lookalikes/lookalikes.json`.
+    pub lookalikes_file: Option<PathBuf>,
 }
 
 impl Default for DetectorConfig {
     fn default() -> Self {
-        let pair = |seen, reported| Confusion { seen, reported };
         DetectorConfig {
             min_pixels: 50,
-            base_confidence: 0.9,
+            peak_offset: 0.3,
+            hardness: [0.55, 1.1],
             full_area_pixels: 5000,
             small_area_factor: 0.5,
             near_distance: 3.0,
             far_distance: 8.0,
             far_factor: 0.5,
+            occlusion_weight: 0.5,
+            truncation_factor: 0.85,
             noise: 0.05,
-            confusion_probability: 0.1,
-            confusion_factor: 0.75,
-            confusions: vec![
-                pair(Category::Sofa, Category::Bed),
-                pair(Category::Bed, Category::Sofa),
-                pair(Category::Chair, Category::Sofa),
-                pair(Category::Seating, Category::Chair),
-                pair(Category::Stool, Category::Chair),
-                pair(Category::Counter, Category::Table),
-                pair(Category::Cabinet, Category::Refrigerator),
-                pair(Category::Picture, Category::TvMonitor),
-                pair(Category::Sink, Category::Toilet),
-            ],
-            false_positive_rate: 0.02,
+            lookalike_rate: 0.3,
+            lookalike_strength: [0.6, 1.15],
+            rank_falloff: 0.1,
+            stair_confidence: 0.9,
+            false_positive_rate: 0.03,
             false_positive_confidence: [0.25, 0.5],
             false_positive_size: [16, 64],
             false_positive_categories: HM3D_GOALS.to_vec(),
             min_confidence: 0.05,
+            lookalikes_file: None,
         }
     }
 }
@@ -175,11 +195,16 @@ impl DetectorConfig {
             })
         };
         let unit = |v: f32| v.is_finite() && (0.0..=1.0).contains(&v);
+        let range =
+            |[lo, hi]: [f32; 2], max: f32| lo.is_finite() && hi.is_finite() && 0.0 < lo && lo <= hi && hi <= max;
         if self.min_pixels == 0 {
             return bad("min_pixels", "must be at least 1");
         }
-        if !(unit(self.base_confidence) && self.base_confidence > 0.0) {
-            return bad("base_confidence", "must be in (0, 1]");
+        if !unit(self.peak_offset) {
+            return bad("peak_offset", "must be in [0, 1]");
+        }
+        if !range(self.hardness, 2.0) {
+            return bad("hardness", "must be [lo, hi] with 0 < lo <= hi <= 2");
         }
         if self.full_area_pixels <= self.min_pixels {
             return bad("full_area_pixels", "must be larger than min_pixels");
@@ -196,17 +221,29 @@ impl DetectorConfig {
         if !unit(self.far_factor) {
             return bad("far_factor", "must be in [0, 1]");
         }
+        if !unit(self.occlusion_weight) {
+            return bad("occlusion_weight", "must be in [0, 1]");
+        }
+        if !(unit(self.truncation_factor) && self.truncation_factor > 0.0) {
+            return bad("truncation_factor", "must be in (0, 1]");
+        }
         if !(self.noise.is_finite() && (0.0..=0.5).contains(&self.noise)) {
             return bad("noise", "must be in [0, 0.5]");
         }
-        if !unit(self.confusion_probability) {
-            return bad("confusion_probability", "must be in [0, 1]");
+        if !unit(self.lookalike_rate) {
+            return bad("lookalike_rate", "must be in [0, 1]");
         }
-        if !unit(self.confusion_factor) {
-            return bad("confusion_factor", "must be in [0, 1]");
+        if !range(self.lookalike_strength, 2.0) {
+            return bad("lookalike_strength", "must be [lo, hi] with 0 < lo <= hi <= 2");
         }
-        if self.confusions.iter().any(|c| c.seen == c.reported) {
-            return bad("confusions", "a row confuses a category with itself");
+        if !(self.rank_falloff.is_finite() && (0.0..0.2).contains(&self.rank_falloff)) {
+            return bad(
+                "rank_falloff",
+                "must be in [0, 0.2) (five ranks keep a positive similarity)",
+            );
+        }
+        if !(unit(self.stair_confidence) && self.stair_confidence > 0.0) {
+            return bad("stair_confidence", "must be in (0, 1]");
         }
         if !unit(self.false_positive_rate) {
             return bad("false_positive_rate", "must be in [0, 1]");
@@ -228,9 +265,18 @@ impl DetectorConfig {
         Ok(())
     }
 
-    /// The noise-free confidence of a correct detection of `area` visible
-    /// pixels at median depth `distance` metres (the model of the module docs).
-    pub fn confidence(&self, area: u32, distance: f32) -> f32 {
+    /// The look-alike table this config names (the built-in one if none).
+    pub fn lookalikes(&self) -> Result<Lookalikes, LookalikeError> {
+        match &self.lookalikes_file {
+            Some(path) => Lookalikes::from_file(path),
+            None => Ok(Lookalikes::builtin().clone()),
+        }
+    }
+
+    /// How much the view lowers a detection: the area term times the
+    /// distance term for `area` visible pixels at median depth `distance`
+    /// metres (the model of the module docs), in `(0, 1]`.
+    pub fn view_term(&self, area: u32, distance: f32) -> f32 {
         let lo = self.min_pixels.max(1) as f32;
         let span = (self.full_area_pixels as f32 / lo).ln();
         let s = if span > 0.0 {
@@ -247,13 +293,23 @@ impl DetectorConfig {
             let t = (distance - self.near_distance) / (self.far_distance - self.near_distance);
             1.0 + (self.far_factor - 1.0) * t
         };
-        (self.base_confidence * area_term * distance_term).clamp(0.0, 1.0)
+        area_term * distance_term
     }
 
-    /// The look-alike `seen` may be reported as, if any.
-    pub fn look_alike(&self, seen: Category) -> Option<Category> {
-        self.confusions.iter().find(|c| c.seen == seen).map(|c| c.reported)
+    /// A category's confidence when large, near, easy and unoccluded.
+    pub fn peak(&self, table: &Lookalikes, category: Category) -> f32 {
+        (table.threshold(category) + self.peak_offset).min(1.0)
     }
+}
+
+/// What the detector holds about one instance for an episode.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct InstanceDraw {
+    /// The own label's factor.
+    hardness: f32,
+    /// The category it is confused with and its factor (strength times
+    /// similarity), if it is confused this episode.
+    confused: Option<(Category, f32)>,
 }
 
 /// Pixel count and bounding box of one id in a view.
@@ -292,6 +348,13 @@ pub struct Detector {
     config: DetectorConfig,
     /// Category of each object, by instance id - 1.
     categories: Vec<Category>,
+    /// Each instance's own peak confidence, by instance id - 1.
+    peaks: Vec<f32>,
+    /// Per instance: the categories it may be confused with, each with its
+    /// peak and similarity (table order).
+    confusers: Vec<Vec<(Category, f32, f32)>>,
+    /// This episode's draws, by instance id - 1.
+    draws: Vec<InstanceDraw>,
     rng: ChaCha8Rng,
     objects: Vec<Region>,
     stairs: Vec<Region>,
@@ -300,17 +363,45 @@ pub struct Detector {
 
 impl Detector {
     /// A detector for objects whose categories, in instance id order
-    /// (`categories[id - 1]`), are given; seeded with 0 until [`Detector::reset`].
+    /// (`categories[id - 1]`), are given, with the look-alike table the
+    /// config names; seeded with 0 until [`Detector::reset`].
     pub fn new(config: &DetectorConfig, categories: Vec<Category>) -> Result<Detector, DetectorConfigError> {
         config.validate()?;
-        Ok(Detector {
+        let table = config.lookalikes().map_err(|e| DetectorConfigError {
+            field: "lookalikes_file",
+            reason: e.to_string(),
+        })?;
+        Ok(Detector::with_table(config, &table, categories))
+    }
+
+    /// [`Detector::new`] with a table at hand (the config is valid).
+    fn with_table(config: &DetectorConfig, table: &Lookalikes, categories: Vec<Category>) -> Detector {
+        let peaks = categories.iter().map(|&c| config.peak(table, c)).collect();
+        let confusers = categories
+            .iter()
+            .map(|&seen| {
+                table
+                    .categories()
+                    .filter_map(|g| {
+                        let rank = table.of(g).iter().position(|&l| l == seen)?;
+                        Some((g, config.peak(table, g), 1.0 - config.rank_falloff * rank as f32))
+                    })
+                    .collect()
+            })
+            .collect();
+        let mut detector = Detector {
             config: config.clone(),
             categories,
+            peaks,
+            confusers,
+            draws: Vec::new(),
             rng: ChaCha8Rng::seed_from_u64(STREAM),
             objects: Vec::new(),
             stairs: Vec::new(),
             depths: Vec::new(),
-        })
+        };
+        detector.reset(0);
+        detector
     }
 
     /// A detector for `scene`'s objects (instance ids are 1-based positions
@@ -324,9 +415,39 @@ impl Detector {
         &self.config
     }
 
-    /// Restart the random stream for an episode with this seed.
+    /// Restart the random stream for an episode with this seed, and draw
+    /// every instance's hardness and confusion for it.
     pub fn reset(&mut self, seed: u64) {
         self.rng = ChaCha8Rng::seed_from_u64(seed ^ STREAM);
+        let c = &self.config;
+        self.draws.clear();
+        for confusers in &self.confusers {
+            let hardness = self.rng.random_range(c.hardness[0]..=c.hardness[1]);
+            let u = self.rng.random::<f32>();
+            let pick = self.rng.random::<f32>();
+            let strength = self.rng.random_range(c.lookalike_strength[0]..=c.lookalike_strength[1]);
+            let confused = (u < c.lookalike_rate && !confusers.is_empty()).then(|| {
+                let total: f32 = confusers.iter().map(|k| k.2).sum();
+                let mut left = pick * total;
+                let &(g, _, similarity) = confusers
+                    .iter()
+                    .find(|k| {
+                        left -= k.2;
+                        left < 0.0
+                    })
+                    .unwrap_or(&confusers[confusers.len() - 1]);
+                (g, strength * similarity)
+            });
+            self.draws.push(InstanceDraw { hardness, confused });
+        }
+    }
+
+    /// What an instance (id - 1) is this episode: its own category, its
+    /// hardness and the look-alike confusion drawn, if any. For the
+    /// calibration bench and tests.
+    pub fn instance(&self, index: usize) -> Option<(Category, f32, Option<Category>)> {
+        let d = self.draws.get(index)?;
+        Some((self.categories[index], d.hardness, d.confused.map(|c| c.0)))
     }
 
     /// Detect in a view rendered with instance ids, stair ids and depth
@@ -366,16 +487,17 @@ impl Detector {
                 if region.pixels < self.config.min_pixels {
                     continue;
                 }
-                let (mask, distance) = self.mask_of(region, w, depth, |k| ids[k] == id as u32);
-                let seen = self.categories[id - 1];
-                let mut confidence = self.config.confidence(region.pixels, distance) + self.noise();
-                let mut label = seen;
-                let confuse = self.rng.random::<f32>();
-                if let Some(other) = self.config.look_alike(seen)
-                    && confuse < self.config.confusion_probability
-                {
-                    label = other;
-                    confidence *= self.config.confusion_factor;
+                let (mask, distance, occlusion) = self.mask_of(region, w, h, depth, |k| ids[k] == id as u32);
+                let view = self.config.view_term(region.pixels, distance) * occlusion;
+                let draw = self.draws[id - 1];
+                let mut label = self.categories[id - 1];
+                let mut confidence = self.peaks[id - 1] * draw.hardness * view + self.noise();
+                if let Some((g, factor)) = draw.confused {
+                    let peak = self.confusers[id - 1].iter().find(|k| k.0 == g).map_or(0.0, |k| k.1);
+                    let confused = peak * factor * view + self.noise();
+                    if confused > confidence {
+                        (label, confidence) = (g, confused);
+                    }
                 }
                 self.push(out, Label::Object(label), confidence, mask);
             }
@@ -386,8 +508,10 @@ impl Detector {
                 if region.pixels < self.config.min_pixels {
                     continue;
                 }
-                let (mask, distance) = self.mask_of(region, w, depth, |k| ids[k] == id as u16);
-                let confidence = self.config.confidence(region.pixels, distance) + self.noise();
+                let (mask, distance, occlusion) = self.mask_of(region, w, h, depth, |k| ids[k] == id as u16);
+                let confidence =
+                    self.config.stair_confidence * self.config.view_term(region.pixels, distance) * occlusion
+                        + self.noise();
                 self.push(out, Label::Stairs, confidence, mask);
             }
         }
@@ -412,18 +536,30 @@ impl Detector {
         }
     }
 
-    /// The mask of the pixels of `region`'s box where `hit(k)` holds, and
-    /// their median depth (0 without a depth layer).
-    fn mask_of(&mut self, region: Region, w: u32, depth: Option<&[f32]>, hit: impl Fn(usize) -> bool) -> (Mask, f32) {
+    /// The mask of the pixels of `region`'s box where `hit(k)` holds, their
+    /// median depth (0 without a depth layer), and the occlusion term: the
+    /// share of the box's other pixels that lie [`OCCLUDER_GAP`] or more in
+    /// front of that median, weighed by `occlusion_weight`, times
+    /// `truncation_factor` when the box touches the image border.
+    fn mask_of(
+        &mut self,
+        region: Region,
+        w: u32,
+        h: u32,
+        depth: Option<&[f32]>,
+        hit: impl Fn(usize) -> bool,
+    ) -> (Mask, f32, f32) {
         let (bw, bh) = (region.x1 - region.x0 + 1, region.y1 - region.y0 + 1);
         let mut bits = vec![false; (bw * bh) as usize];
         self.depths.clear();
+        let mut own = 0u32;
         for j in 0..bh {
             let row = ((region.y0 + j) * w + region.x0) as usize;
             for i in 0..bw {
                 let k = row + i as usize;
                 if hit(k) {
                     bits[(j * bw + i) as usize] = true;
+                    own += 1;
                     if let Some(d) = depth
                         && d[k].is_finite()
                     {
@@ -433,6 +569,24 @@ impl Detector {
             }
         }
         let distance = median(&mut self.depths);
+        let mut occluders = 0u32;
+        if let Some(d) = depth
+            && distance > 0.0
+        {
+            let near = distance - OCCLUDER_GAP;
+            for j in 0..bh {
+                let row = ((region.y0 + j) * w + region.x0) as usize;
+                for i in 0..bw {
+                    let k = row + i as usize;
+                    occluders += u32::from(!bits[(j * bw + i) as usize] && d[k] < near);
+                }
+            }
+        }
+        let occluded = occluders as f32 / (occluders + own).max(1) as f32;
+        let mut occlusion = 1.0 - self.config.occlusion_weight * occluded;
+        if region.x0 == 0 || region.y0 == 0 || region.x1 + 1 >= w || region.y1 + 1 >= h {
+            occlusion *= self.config.truncation_factor;
+        }
         let mask = Mask {
             x0: region.x0,
             y0: region.y0,
@@ -440,7 +594,7 @@ impl Detector {
             height: bh,
             bits,
         };
-        (mask, distance)
+        (mask, distance, occlusion)
     }
 
     /// One detection of a random category on a random box of structure
@@ -480,7 +634,7 @@ impl Detector {
                 x1: x0 + side - 1,
                 y1: y0 + side - 1,
             };
-            let (mask, _) = self.mask_of(region, w, None, structure);
+            let (mask, _, _) = self.mask_of(region, w, h, None, structure);
             if mask.area() * 2 >= side * side {
                 out.push(Detection {
                     label: Label::Object(category),
@@ -554,12 +708,23 @@ mod tests {
         }
     }
 
+    /// No randomness but what a test asks for.
+    fn plain() -> DetectorConfig {
+        DetectorConfig {
+            noise: 0.0,
+            false_positive_rate: 0.0,
+            lookalike_rate: 0.0,
+            hardness: [1.0, 1.0],
+            ..small_config()
+        }
+    }
+
     #[test]
     fn detector_replays_exactly_for_a_seed() {
         let (ids, stairs, depth) = view(6.0);
         let config = DetectorConfig {
             false_positive_rate: 0.5,
-            confusion_probability: 0.5,
+            lookalike_rate: 0.5,
             ..small_config()
         };
         let run = |seed: u64| {
@@ -580,11 +745,7 @@ mod tests {
     #[test]
     fn detector_reports_instances_with_their_masks_and_stairs() {
         let (ids, stairs, depth) = view(6.0);
-        let config = DetectorConfig {
-            false_positive_rate: 0.0,
-            confusion_probability: 0.0,
-            ..small_config()
-        };
+        let config = plain();
         let mut d = Detector::new(&config, vec![Category::Sofa, Category::Plant]).unwrap();
         let mut out = Vec::new();
         d.detect(&frame(&ids, &stairs, &depth), &mut out);
@@ -599,9 +760,13 @@ mod tests {
         assert_eq!(out[1].mask.area(), 80);
         assert_eq!(out[2].label, Label::Stairs);
         assert_eq!(out[2].mask.area(), 200);
-        // a near, large sofa is confident; the small far plant much less
+        // a near, large sofa is confident (its table threshold 0.60 + 0.3);
+        // the small far plant much less, and a plant never reaches 0.7
+        let table = Lookalikes::builtin();
+        assert!((out[0].confidence - config.peak(table, Category::Sofa)).abs() < 1e-6);
         assert!(out[0].confidence > 0.8, "{}", out[0].confidence);
-        assert!(out[1].confidence < 0.55, "{}", out[1].confidence);
+        assert!(out[1].confidence < 0.4, "{}", out[1].confidence);
+        assert!(config.peak(table, Category::Plant) < 0.7);
         // below min_pixels nothing is reported
         let strict = DetectorConfig {
             min_pixels: 700,
@@ -614,39 +779,28 @@ mod tests {
     }
 
     #[test]
-    fn detector_confidence_falls_with_distance_and_small_area() {
+    fn detector_confidence_falls_with_distance_small_area_and_occlusion() {
         let c = DetectorConfig::default();
         let mut last = f32::INFINITY;
         for d in [1.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 10.0] {
-            let v = c.confidence(3000, d);
+            let v = c.view_term(3000, d);
             assert!(v <= last, "{d} m: {v} > {last}");
             last = v;
         }
-        assert!(c.confidence(3000, 7.0) < c.confidence(3000, 3.0));
-        assert!(c.confidence(60, 2.0) < c.confidence(3000, 2.0));
-        // the documented ranges, noise included
+        assert!(c.view_term(3000, 7.0) < c.view_term(3000, 3.0));
+        assert!(c.view_term(60, 2.0) < c.view_term(3000, 2.0));
+        // the documented ranges: thousands of pixels near barely lower it,
+        // a hundred pixels at 6-8 m cut it to a third
         for (area, dist) in [(3000, 1.0), (3000, 3.0), (8000, 2.0)] {
-            let v = c.confidence(area, dist);
-            assert!(
-                v - c.noise >= 0.7 && v + c.noise <= 0.95 + 1e-6,
-                "{area} px {dist} m: {v}"
-            );
+            let v = c.view_term(area, dist);
+            assert!((0.8..=1.0).contains(&v), "{area} px {dist} m: {v}");
         }
         for (area, dist) in [(100, 6.0), (100, 8.0), (150, 7.0)] {
-            let v = c.confidence(area, dist);
-            assert!(v - c.noise >= 0.2 && v + c.noise <= 0.5, "{area} px {dist} m: {v}");
+            let v = c.view_term(area, dist);
+            assert!((0.25..=0.45).contains(&v), "{area} px {dist} m: {v}");
         }
         // and the detector reports it so: the same object farther is less sure
-        let mut d = Detector::new(
-            &DetectorConfig {
-                noise: 0.0,
-                false_positive_rate: 0.0,
-                confusion_probability: 0.0,
-                ..small_config()
-            },
-            vec![Category::Sofa, Category::Plant],
-        )
-        .unwrap();
+        let mut d = Detector::new(&plain(), vec![Category::Sofa, Category::Plant]).unwrap();
         let mut confidence_at = |far: f32| {
             let (ids, stairs, depth) = view(far);
             let mut out = Vec::new();
@@ -655,41 +809,108 @@ mod tests {
         };
         assert!(confidence_at(2.0) > confidence_at(5.0));
         assert!(confidence_at(5.0) > confidence_at(9.0));
+        // a wall 1 m away hiding a third of the sofa's box lowers it by
+        // occlusion_weight / 3; the border cuts by truncation_factor
+        let (mut ids, stairs, mut depth) = view(6.0);
+        for y in 2..22 {
+            for x in 12..22 {
+                ids[y * 64 + x] = 0;
+                depth[y * 64 + x] = 1.0;
+            }
+        }
+        let sofa = |config: &DetectorConfig, ids: &[u32], depth: &[f32]| {
+            let mut d = Detector::new(config, vec![Category::Sofa, Category::Plant]).unwrap();
+            let mut out = Vec::new();
+            d.detect(&frame(ids, &stairs, depth), &mut out);
+            out[0].confidence
+        };
+        let open = DetectorConfig {
+            occlusion_weight: 0.0,
+            ..plain()
+        };
+        let ratio = sofa(&plain(), &ids, &depth) / sofa(&open, &ids, &depth);
+        assert!((ratio - (1.0 - 0.5 / 3.0)).abs() < 1e-4, "{ratio}");
+        let (mut ids, _, depth) = view(6.0);
+        for y in 2..22 {
+            for x in 0..2 {
+                ids[y * 64 + x] = 1;
+            }
+        }
+        let cut = sofa(&plain(), &ids, &depth) / config_peak(Category::Sofa);
+        assert!((cut - plain().truncation_factor).abs() < 1e-4, "{cut}");
+    }
+
+    fn config_peak(c: Category) -> f32 {
+        plain().peak(Lookalikes::builtin(), c)
     }
 
     #[test]
-    fn detector_applies_the_confusion_table() {
+    fn detector_confuses_lookalikes_from_the_table() {
         let (ids, stairs, depth) = view(2.0);
+        let table = Lookalikes::builtin();
+        // a sofa may be confused with the categories whose list holds it
+        let may: Vec<Category> = table
+            .categories()
+            .filter(|&g| table.of(g).contains(&Category::Sofa))
+            .collect();
+        assert!(may.contains(&Category::Bed), "{may:?}");
         let config = DetectorConfig {
-            noise: 0.0,
-            false_positive_rate: 0.0,
-            confusion_probability: 1.0,
-            ..small_config()
+            lookalike_rate: 1.0,
+            ..plain()
         };
-        // sofa -> bed by the default table; plant has no look-alike
         let mut d = Detector::new(&config, vec![Category::Sofa, Category::Plant]).unwrap();
         let mut out = Vec::new();
-        d.detect(&frame(&ids, &stairs, &depth), &mut out);
-        assert_eq!(out[0].label, Label::Object(Category::Bed));
-        assert_eq!(out[1].label, Label::Object(Category::Plant));
-        let unconfused = config.confidence(600, 2.0);
-        assert!((out[0].confidence - unconfused * config.confusion_factor).abs() < 1e-6);
-        // about confusion_probability of the time at 0.3
-        let mut d = Detector::new(
-            &DetectorConfig {
-                confusion_probability: 0.3,
-                ..config.clone()
-            },
-            vec![Category::Sofa, Category::Plant],
-        )
-        .unwrap();
-        d.reset(5);
-        let mut beds = 0;
-        for _ in 0..1000 {
+        let (mut as_other, mut above_target) = (0, 0);
+        for seed in 0..200 {
+            d.reset(seed);
+            let (own, hardness, confused) = d.instance(0).unwrap();
+            assert_eq!((own, hardness), (Category::Sofa, 1.0));
+            let g = confused.expect("lookalike_rate 1 confuses every look-alike instance");
+            assert!(may.contains(&g), "{g:?}");
             d.detect(&frame(&ids, &stairs, &depth), &mut out);
-            beds += usize::from(out[0].label == Label::Object(Category::Bed));
+            match out[0].label {
+                Label::Object(Category::Sofa) => {}
+                Label::Object(c) => {
+                    assert_eq!(c, g, "seed {seed}");
+                    as_other += 1;
+                    above_target += usize::from(out[0].confidence >= 0.7);
+                }
+                Label::Stairs => panic!("an object reported as stairs"),
+            }
         }
-        assert!((230..370).contains(&beds), "{beds} of 1000");
+        // strength above the own score's ratio in part of the episodes
+        assert!((20..180).contains(&as_other), "{as_other} of 200");
+        assert!(above_target > 0, "a look-alike sometimes passes tau_target");
+        // with the rate at 0 nothing is confused
+        let mut d = Detector::new(&plain(), vec![Category::Sofa, Category::Plant]).unwrap();
+        for seed in 0..50 {
+            d.reset(seed);
+            assert_eq!(d.instance(0).unwrap().2, None);
+            d.detect(&frame(&ids, &stairs, &depth), &mut out);
+            assert_eq!(out[0].label, Label::Object(Category::Sofa));
+        }
+    }
+
+    #[test]
+    fn detector_defaults_put_many_real_goals_between_tau_sus_and_tau_target() {
+        // The best a goal instance ever scores (large, near, unoccluded,
+        // noise aside) is peak * hardness: over many episodes, what share of
+        // the six goal categories' instances stay below tau_target?
+        let config = DetectorConfig::default();
+        let mut d = Detector::new(&config, HM3D_GOALS.to_vec()).unwrap();
+        let (mut below, mut all) = (0, 0);
+        for seed in 0..500 {
+            d.reset(seed);
+            for (k, &c) in HM3D_GOALS.iter().enumerate() {
+                let (_, hardness, _) = d.instance(k).unwrap();
+                let best = config.peak(Lookalikes::builtin(), c) * hardness;
+                below += usize::from(best < 0.70);
+                all += 1;
+                assert!(best > 0.25, "{c:?} {best}");
+            }
+        }
+        let share = below as f64 / all as f64;
+        assert!((0.3..0.7).contains(&share), "{share}");
     }
 
     #[test]
@@ -751,7 +972,7 @@ mod tests {
         let (ids, stairs, depth) = view(6.0);
         let config = DetectorConfig {
             false_positive_rate: 1.0,
-            confusion_probability: 0.0,
+            lookalike_rate: 0.0,
             ..small_config()
         };
         let mut d = Detector::new(&config, vec![Category::Sofa, Category::Plant]).unwrap();

@@ -9,6 +9,12 @@
 //! floor from the height and, since an agent's map points often sit next to
 //! walls, snaps a point off the eroded navigable grid to the nearest
 //! navigable cell within [`Judge::SNAP_RADIUS`].
+//!
+//! That snap is the one rule for judged distances: [`Judge::snap`] and
+//! [`Judge::truth_distance`] take ground truth and a floor index, so
+//! `pigeon scene distance` answers through the very same functions and
+//! agrees with every label to the bit (an unreachable label there is an
+//! unreachable label here).
 
 use std::sync::{Arc, Mutex, PoisonError};
 
@@ -48,7 +54,11 @@ impl std::fmt::Debug for Judge {
 
 impl Judge {
     /// A map point off the navigable grid snaps to the nearest navigable
-    /// cell within this many metres.
+    /// cell within this many metres. Half a metre, not the walking agent's
+    /// 0.1 m (`TruthConfig::snap_radius`): a frontier or stair marker is
+    /// drawn where the agent's own map ends, often just inside a wall's
+    /// eroded margin (the agent radius plus half the wall), and should
+    /// still be judged from the floor beside it.
     pub const SNAP_RADIUS: f32 = 0.5;
     /// A floor height resolves to the floor whose elevation is nearest, if
     /// within this many metres.
@@ -91,13 +101,29 @@ impl Judge {
             .map(|(i, _)| i)
     }
 
+    /// The one snap rule of judged points: the navigable cell (flat index)
+    /// `point` stands on on `floor`, else the nearest one within
+    /// [`Judge::SNAP_RADIUS`], with the plan distance to its centre (0 on
+    /// the cell itself); `None` when there is none that near.
+    pub fn snap(truth: &GroundTruth, floor: usize, point: [f32; 2]) -> Option<(usize, f32)> {
+        truth.nearest_navigable_within(floor, point, Self::SNAP_RADIUS)
+    }
+
+    /// The judged geodesic distance from `point` on floor index `floor` to
+    /// the nearest goal region of `category`: the point snapped by
+    /// [`Judge::snap`], the field read there (interpolated on the navigable
+    /// area, else the snapped cell's value plus the snap length). What
+    /// [`Judge::distance_to`] answers once the floor is resolved, and what
+    /// `pigeon scene distance` prints.
+    pub fn truth_distance(truth: &GroundTruth, category: Category, floor: usize, point: [f32; 2]) -> Option<f32> {
+        let (index, extra) = Self::snap(truth, floor, point)?;
+        truth.distance_field(category).at_snapped(floor, point, index, extra)
+    }
+
     /// The navigable cell a point stands on (or snaps to) and the snap length.
     fn cell(&self, point: [f32; 2], floor_z: f32) -> Option<(usize, usize, f32)> {
         let floor = self.floor_of(floor_z)?;
-        let (index, extra) = self
-            .shared
-            .truth
-            .nearest_navigable_within(floor, point, Self::SNAP_RADIUS)?;
+        let (index, extra) = Self::snap(&self.shared.truth, floor, point)?;
         Some((floor, index, extra))
     }
 
@@ -111,9 +137,8 @@ impl Judge {
 
     /// [`Judge::distance`] to any category's goal region.
     pub fn distance_to(&self, category: Category, point: [f32; 2], floor_z: f32) -> Option<f32> {
-        let (floor, index, extra) = self.cell(point, floor_z)?;
-        let field = self.shared.truth.distance_field(category);
-        field.at_snapped(floor, point, index, extra)
+        let floor = self.floor_of(floor_z)?;
+        Self::truth_distance(&self.shared.truth, category, floor, point)
     }
 
     /// Can a goal cell of the goal category be reached from `point` without

@@ -32,6 +32,7 @@ import base64
 import hashlib
 import io
 import json
+import math
 import pathlib
 import threading
 import time
@@ -51,7 +52,7 @@ TASK_OF_PROMPT = [
     ("about to take the stairs", "stair_select"),
     ("You check object sightings", "object_confirm"),
     ("stop searching this floor", "floor_switch"),
-    ("heading for the same goal point", "stagnation_ban"),
+    ("walking toward one place for a long time", "stagnation_ban"),
 ]
 
 SELECTIONS = ("frontier_select", "stair_select")
@@ -277,14 +278,37 @@ class MockVlm:
         self.server.server_close()
 
     def _completion(self, body, text):
+        choice = {"index": 0, "message": {"role": "assistant", "content": text}, "finish_reason": "stop"}
+        if body.get("logprobs"):
+            k = body["top_logprobs"]
+            alternatives = [{"token": f"t{j}", "logprob": math.log(p), "bytes": None}
+                            for j, p in enumerate(token_probabilities(k))]
+            chunks = [text[i:i + 4] for i in range(0, len(text), 4)] or [""]
+            choice["logprobs"] = {"content": [
+                {"token": chunk, "logprob": alternatives[0]["logprob"], "bytes": None, "top_logprobs": alternatives}
+                for chunk in chunks]}
         return {
             "id": f"chatcmpl-{len(self.requests)}",
             "object": "chat.completion",
             "created": 0,
             "model": body["model"],
-            "choices": [{"index": 0, "message": {"role": "assistant", "content": text}, "finish_reason": "stop"}],
+            "choices": [choice],
             "usage": {"prompt_tokens": 100, "completion_tokens": tokens_of(text), "total_tokens": 100 + tokens_of(text)},
         }
+
+
+def token_probabilities(k):
+    """The top-k probabilities the mock gives every token when logprobs are
+    asked for: 0.5, then halving, so some mass is always left over."""
+    return [0.5 ** (j + 1) for j in range(k)]
+
+
+def token_entropy(k):
+    """The entropy pigeon should compute for each of the mock's tokens: the
+    top k as they are, the mass they leave over as one more outcome."""
+    ps = token_probabilities(k)
+    rest = 1.0 - sum(ps)
+    return -sum(p * math.log(p) for p in ps) - (rest * math.log(rest) if rest > 0 else 0.0)
 
 
 def tokens_of(text):

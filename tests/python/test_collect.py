@@ -3,8 +3,8 @@ binary collects the shipped smoke recipe (datasets/recipes/smoke.toml); then
 `datasets` loads it (PIL images, one `<image>` per image, answers valid
 against schemas/answer.schema.json), EasyR1's way of reading the `images`
 column reads every row, the REAL reward server scores every selection row's
-best candidate 1.0 and its answer 0 as the mean, the stored distances agree
-with `pigeon scene distance` from the stored candidate points, and the
+best candidate 1.0 and its answer 0 as the mean, the stored distances equal
+`pigeon scene distance` from the stored candidate points, and the
 greedy share of the epsilon policy's picks follows min(0.6, 3 / d_goal)."""
 
 from __future__ import annotations
@@ -179,12 +179,13 @@ def test_stored_distances_agree_with_scene_distance(splits, tmp_path):
                 continue
             r = pigeon("scene", "distance", scenes[key], "--category", row["goal"], "--from", f"{c['x']},{c['y']},{c['floor']}")
             got = json.loads(r.stdout)
-            if not got["navigable"]:
-                continue  # the labeller snaps up to 0.5 m onto the floor, the command 0.1 m
+            # one snap rule: the command answers every stored candidate, and
+            # with the very number the labeller stored
             if d is None:
                 assert got["distance"] is None, (row["sample_id"], c, got)
             else:
-                assert got["distance"] == pytest.approx(d, abs=0.1), (row["sample_id"], c, got)
+                assert got["navigable"], (row["sample_id"], c, got)
+                assert got["distance"] == pytest.approx(d, rel=1e-6, abs=1e-5), (row["sample_id"], c, got)
             checked += 1
     assert checked >= 10
 

@@ -107,7 +107,10 @@ class Recorder:
         session.step = step
 
 
-RANDOM = '[deploy]\npolicy = "random"\nseed = 7\n'
+# The protocol tests start with a suspect bed in view; passive confirmation
+# off, so the first answer is the opening turn and not a pending question
+# (the confirmation flow has its own tests below).
+RANDOM = '[deploy]\npolicy = "random"\nseed = 7\n[agent]\npassive_confirmation = false\n'
 
 
 def test_a_session_end_to_end_with_the_python_client(deploy):
@@ -119,7 +122,9 @@ def test_a_session_end_to_end_with_the_python_client(deploy):
     kinds = [a["command"]["kind"] for a in seen.answers]
     assert kinds.count("action") == robot.steps > 12
     # the opening turn in place, then decisions; every used observation is one agent step
-    assert [a["command"]["action"] for a in seen.answers[:12]] == ["TURN_LEFT"] * 12
+    # (a passive confirmation may come during the turn, as an answer without an action)
+    actions = [a["command"]["action"] for a in seen.answers if a["command"]["kind"] == "action"]
+    assert actions[:12] == ["TURN_LEFT"] * 12
     decisions = [d for a in seen.answers for d in a["decisions"]]
     assert decisions and all(d["task"] in SCHEMA["$defs"]["Decision"]["properties"]["task"]["enum"] for d in decisions)
     assert any(p["kind"] == "frontier" for a in seen.answers for p in a["agent"]["pois"])
@@ -425,10 +430,12 @@ def test_deploy_check_fails_naming_the_step_when_the_model_answers_otherwise(rec
         r = subprocess.run([pigeon_bin(), "deploy", "check", str(recordings), "--addr", server.url],
                            capture_output=True, text=True, timeout=900)
     assert r.returncode == 1
-    # the episode with decisions fails at its first one; the other has none to differ
-    assert r.stdout.count("FAIL") == 1 and r.stdout.count("ok  ") == 1
+    # an episode with decisions fails at its first one; one without has none to differ
+    asked = sum(1 for row in rows if row["policy_calls"] > 0)
+    assert asked >= 1
+    assert r.stdout.count("FAIL") == asked and r.stdout.count("ok  ") == len(rows) - asked
     assert "first mismatch at step" in r.stdout and "decision 0" in r.stdout
-    assert "1 of 2 recordings do not match" in r.stderr
+    assert f"{asked} of {len(rows)} recordings do not match" in r.stderr
 
 
 def test_every_session_is_recorded_and_replayable(deploy, tmp_path):

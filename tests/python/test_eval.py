@@ -20,7 +20,7 @@ import pytest
 from mcap.reader import make_reader
 from PIL import Image
 
-from mock_vlm import SELECTIONS, MockVlm, tokens_of
+from mock_vlm import SELECTIONS, MockVlm, token_entropy, tokens_of
 from pigeon_cli import pigeon_bin, schema_validator as schema
 
 BIN = pigeon_bin()
@@ -93,6 +93,12 @@ def test_the_report_counts_exactly_what_the_mock_answered(scripted):
     assert c["mean_answer_chars"] == pytest.approx(sum(map(len, texts)) / len(texts))
     assert c["mean_completion_tokens"] == pytest.approx(sum(map(tokens_of, texts)) / len(texts))
     assert c["answers_with_usage"] == len(texts)
+    # the mock sends logprobs (5 alternatives a token, asked for by default):
+    # every token has the same entropy, so both means are it
+    assert report["top_logprobs"] == 5
+    assert c["answers_with_logprobs"] == len(texts)
+    assert c["mean_token_entropy"] == pytest.approx(token_entropy(5), rel=1e-9)
+    assert c["pooled_token_entropy"] == pytest.approx(token_entropy(5), rel=1e-9)
     by_task = Counter(t for _, t, _ in mock.decisions)
     assert by_task["frontier_select"] > 0 and by_task["object_confirm"] > 0
     assert c["answered_unconfirmed"] > 0 and c["answered_zero"] > 0
@@ -116,7 +122,8 @@ def test_every_request_body_is_checked_field_by_field(scripted):
     _, mock = scripted
     assert mock.requests
     for body, sizes in mock.requests:
-        assert set(body) == {"model", "messages", "temperature", "max_tokens", "stream"}
+        assert set(body) == {"model", "messages", "temperature", "max_tokens", "stream", "logprobs", "top_logprobs"}
+        assert body["logprobs"] is True and body["top_logprobs"] == 5
         assert body["model"] == MODEL
         assert body["temperature"] == 0.25
         assert body["max_tokens"] == 300

@@ -49,7 +49,8 @@ def single(smoke_corpus) -> Path:
 @pytest.fixture(scope="module")
 def cluster():
     port = free_port()
-    env = {**os.environ, "RAY_USAGE_STATS_ENABLED": "0"}
+    # a local test cluster: Ray 2.61 starts with token authentication unless told otherwise
+    env = {**os.environ, "RAY_USAGE_STATS_ENABLED": "0", "RAY_AUTH_MODE": "disabled"}
     subprocess.run(
         [str(RAY), "start", "--head", f"--port={port}", "--num-cpus=2", "--include-dashboard=false", "--disable-usage-stats"],
         check=True,
@@ -70,7 +71,7 @@ def launcher(cluster: str, recipe: Path, out: Path, pieces: int, pigeon: str | N
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
-        env={**os.environ, "RAY_USAGE_STATS_ENABLED": "0"},
+        env={**os.environ, "RAY_USAGE_STATS_ENABLED": "0", "RAY_AUTH_MODE": "disabled"},
     )  # fmt: skip
 
 

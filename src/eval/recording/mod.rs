@@ -247,7 +247,7 @@ impl Recorder {
                 }),
             )?;
             if decided || last {
-                let map = agent.map_picture(None, me.settings.map_size);
+                let map = agent.map_picture(me.settings.map_size);
                 file.write(
                     "/agent/map",
                     ns,

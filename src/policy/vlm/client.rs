@@ -11,6 +11,7 @@ use serde::Serialize;
 use serde_json::Value;
 
 use super::config::VlmConfig;
+use super::entropy::{ResponseEntropy, response_entropy};
 
 /// Longest wait between two attempts.
 const MAX_BACKOFF: Duration = Duration::from_secs(8);
@@ -22,6 +23,9 @@ pub struct Completion {
     pub text: String,
     /// Tokens generated, from the response's `usage` when the server sends it.
     pub completion_tokens: Option<u64>,
+    /// The generated tokens' entropy, from `choices[0].logprobs` when the
+    /// server sends them (see [`super::entropy`]).
+    pub entropy: Option<ResponseEntropy>,
     /// Attempts it took (1 when the first one was answered).
     pub attempts: u32,
     /// From sending the answered attempt to its answer.
@@ -335,14 +339,12 @@ impl VlmClient {
 }
 
 /// The text of the first choice of a chat completion (a string, or a list
-/// of text parts as some servers send), and its token usage.
+/// of text parts as some servers send), its token usage and, when it came
+/// with logprobs, its token entropy.
 pub fn parse_completion(body: &str) -> Result<Completion, String> {
     let v: Value = serde_json::from_str(body).map_err(|e| format!("not JSON ({e})"))?;
-    let message = v
-        .get("choices")
-        .and_then(|c| c.get(0))
-        .and_then(|c| c.get("message"))
-        .ok_or("no `choices[0].message`")?;
+    let choice = v.get("choices").and_then(|c| c.get(0));
+    let message = choice.and_then(|c| c.get("message")).ok_or("no `choices[0].message`")?;
     let text = match message.get("content") {
         Some(Value::String(s)) => s.clone(),
         Some(Value::Array(parts)) => parts
@@ -361,6 +363,7 @@ pub fn parse_completion(body: &str) -> Result<Completion, String> {
     Ok(Completion {
         text,
         completion_tokens,
+        entropy: choice.and_then(response_entropy),
         attempts: 1,
         latency: Duration::ZERO,
     })

@@ -11,7 +11,8 @@ use crate::codec::{ImageEncoding, ImageOptions};
 /// Settings of the `vlm` policy. The defaults suit a local vLLM or SGLang
 /// server: greedy decoding (so a deterministic server gives the same
 /// episode twice), generous timeouts for a 7B model answering four images,
-/// and a few retries for a server that is restarting or shedding load.
+/// a few retries for a server that is restarting or shedding load, and the
+/// top 5 logprobs of every token for the report's entropy.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct VlmConfig {
@@ -44,7 +45,20 @@ pub struct VlmConfig {
     pub image_encoding: ImageEncoding,
     /// JPEG quality of the images sent when `image_encoding` is `jpeg`.
     pub jpeg_quality: u8,
+    /// Ask for each generated token's most likely alternatives
+    /// (`logprobs: true`), from which the report's mean token entropy is
+    /// computed. A server that ignores the request still works (the entropy
+    /// is then absent); one that refuses it (an HTTP 400 on every call)
+    /// needs `logprobs = false`.
+    pub logprobs: bool,
+    /// Alternatives per token with `logprobs`, 1 to 20 (OpenAI's range, and
+    /// vLLM's default `--max-logprobs`): the entropy is over these plus the
+    /// probability they leave over.
+    pub top_logprobs: u32,
 }
+
+/// The most alternatives per token a request may ask for.
+pub const MAX_TOP_LOGPROBS: u32 = 20;
 
 impl Default for VlmConfig {
     fn default() -> Self {
@@ -60,6 +74,8 @@ impl Default for VlmConfig {
             api_key_env: "OPENAI_API_KEY".to_string(),
             image_encoding: ImageEncoding::Png,
             jpeg_quality: 90,
+            logprobs: true,
+            top_logprobs: 5,
         }
     }
 }
@@ -129,6 +145,12 @@ impl VlmConfig {
         }
         if !(1..=100).contains(&self.jpeg_quality) {
             bail!("vlm `jpeg_quality`: {} is not in 1..=100", self.jpeg_quality);
+        }
+        if self.logprobs && !(1..=MAX_TOP_LOGPROBS).contains(&self.top_logprobs) {
+            bail!(
+                "vlm `top_logprobs`: {} is not in 1..={MAX_TOP_LOGPROBS} (or set `logprobs = false`)",
+                self.top_logprobs
+            );
         }
         Ok(())
     }

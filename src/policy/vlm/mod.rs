@@ -11,12 +11,14 @@
 
 mod client;
 mod config;
+mod entropy;
 mod request;
 
 use std::sync::Arc;
 
 pub use client::{Completion, VlmClient, VlmError, VlmStats, error_chain, parse_completion};
 pub use config::VlmConfig;
+pub use entropy::ResponseEntropy;
 pub use request::{chat_body, chat_body_encoded};
 
 use crate::agent::{Choice, Confirm, Decision, Policy, Reply, Task};
@@ -47,6 +49,8 @@ pub struct CallOutcome {
     pub latency: Option<std::time::Duration>,
     /// `usage.completion_tokens` of the answer, when the server sent it.
     pub completion_tokens: Option<u64>,
+    /// The answer's token entropy, when the server sent logprobs.
+    pub entropy: Option<ResponseEntropy>,
     /// The answer as the reward engine's reader read it (`None`: unreadable
     /// or no answer).
     pub read: Option<ReadAnswer>,
@@ -74,6 +78,7 @@ impl VlmPolicy {
                     attempts: completion.attempts,
                     latency: Some(completion.latency),
                     completion_tokens: completion.completion_tokens,
+                    entropy: completion.entropy,
                     read,
                     error: None,
                     unreachable: false,
@@ -107,6 +112,7 @@ impl VlmPolicy {
             attempts,
             latency: None,
             completion_tokens: None,
+            entropy: None,
             read: None,
             error: Some(error),
             unreachable,

@@ -1,7 +1,8 @@
 //! The chat-completions request of one decision: the prompt cut at its
 //! `<image>` tags, each image as a base64 data URL (PNG or JPEG, as the
 //! config says) in its tag's place, so the model reads "View 1: [image]"
-//! exactly where the prompt says.
+//! exactly where the prompt says; with `logprobs` on, the request also asks
+//! for each token's top alternatives (the report's entropy).
 
 use base64::Engine;
 use image::RgbImage;
@@ -58,13 +59,18 @@ fn body(config: &VlmConfig, prompt: &str, image_parts: Vec<Value>) -> Value {
     // the agent writes one tag per image; should a custom template not, the
     // model still gets every image, after the text
     content.extend(images);
-    json!({
+    let mut body = json!({
         "model": config.model,
         "messages": [{"role": "user", "content": content}],
         "temperature": config.temperature,
         "max_tokens": config.max_tokens,
         "stream": false,
-    })
+    });
+    if config.logprobs {
+        body["logprobs"] = json!(true);
+        body["top_logprobs"] = json!(config.top_logprobs);
+    }
+    body
 }
 
 fn data_url_part(mime: &str, bytes: &[u8]) -> Value {

@@ -221,3 +221,66 @@ fn jpeg_when_configured_is_the_corpus_encoders_jpeg() {
         assert_eq!(bytes, crate::codec::jpeg(&d.images[k], 85).unwrap(), "image {k}");
     }
 }
+
+#[test]
+fn logprobs_are_asked_for_by_default_and_not_when_off() {
+    let d = decision(Task::FrontierSelect, &[1, 2], 1);
+    let body = chat_body(&config(), &d).unwrap();
+    assert_eq!(
+        (body["logprobs"].clone(), body["top_logprobs"].clone()),
+        (true.into(), 5.into())
+    );
+    let off = VlmConfig {
+        logprobs: false,
+        ..config()
+    };
+    let body = chat_body(&off, &d).unwrap();
+    assert!(
+        body.get("logprobs").is_none() && body.get("top_logprobs").is_none(),
+        "{body}"
+    );
+    let stored = chat_body_encoded(&config(), "<image>", &[&[0xff, 0xd8, 0xff, 0xe0]]).unwrap();
+    assert_eq!(stored["top_logprobs"], 5);
+    // out of range: refused by name, unless logprobs are off
+    let err = |c: VlmConfig| VlmClient::new(c).err().map(|e| e.to_string()).unwrap_or_default();
+    for k in [0, 21] {
+        let e = err(VlmConfig {
+            top_logprobs: k,
+            ..config()
+        });
+        assert!(e.contains("`top_logprobs`"), "{e}");
+    }
+    assert!(
+        VlmClient::new(VlmConfig {
+            logprobs: false,
+            top_logprobs: 0,
+            ..config()
+        })
+        .is_ok()
+    );
+}
+
+#[test]
+fn a_completion_with_logprobs_carries_its_entropy_and_one_without_none() {
+    // token 1: 0.5 and 0.25 (0.25 left over) = 1.5 ln 2; token 2: certain = 0
+    let body = format!(
+        r#"{{"choices":[{{"message":{{"content":"<answer>1</answer>"}},
+            "logprobs":{{"content":[
+              {{"token":"<","logprob":{a},"top_logprobs":[{{"token":"<","logprob":{a}}},{{"token":"x","logprob":{b}}}]}},
+              {{"token":"1","logprob":0.0,"top_logprobs":[{{"token":"1","logprob":0.0}}]}}]}}}}]}}"#,
+        a = 0.5f64.ln(),
+        b = 0.25f64.ln()
+    );
+    let c = parse_completion(&body).unwrap();
+    let e = c.entropy.unwrap();
+    assert_eq!(e.tokens, 2);
+    assert!((e.sum - 1.5 * 2f64.ln()).abs() < 1e-12, "{e:?}");
+    // no logprobs, or logprobs that are not numbers: an answer all the same
+    let plain = parse_completion(r#"{"choices":[{"message":{"content":"<answer>1</answer>"}}]}"#).unwrap();
+    assert_eq!(plain.entropy, None);
+    let odd = parse_completion(
+        r#"{"choices":[{"message":{"content":"a"},"logprobs":{"content":[{"top_logprobs":"many"}]}}]}"#,
+    )
+    .unwrap();
+    assert_eq!((odd.text.as_str(), odd.entropy), ("a", None));
+}
