@@ -4,6 +4,9 @@ saw them, markers drawn), its task, goal, the start of its prompt and its
 target, so a person can judge a corpus at a glance.
 
     .venv/bin/python scripts/contact-sheet.py corpus/ --rows 6 --seed 1 --out sheet.png
+    .venv/bin/python scripts/contact-sheet.py corpus/ --rows 6 --tasks object_confirm,stagnation_ban --out sheet.png
+
+With --tasks, the rows are shared evenly among the tasks named.
 
 Needs pyarrow and Pillow (the test venv has both)."""
 
@@ -54,12 +57,20 @@ def main() -> None:
     ap.add_argument("--rows", type=int, default=6)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--out", type=Path, required=True)
+    ap.add_argument("--tasks", help="comma-separated tasks to show, the rows shared evenly among them")
     args = ap.parse_args()
     rows = list(rows_of(args.corpus))
     if not rows:
         raise SystemExit(f"{args.corpus}: no rows")
     random.Random(args.seed).shuffle(rows)
-    picked = rows[: args.rows]
+    if args.tasks:
+        tasks = args.tasks.split(",")
+        each = max(1, args.rows // len(tasks))
+        picked = [r for t in tasks for r in [r for r in rows if r["task"] == t][:each]]
+        if not picked:
+            raise SystemExit(f"{args.corpus}: no rows of {args.tasks}")
+    else:
+        picked = rows[: args.rows]
     font = ImageFont.load_default()
     bands = []
     for row in picked:

@@ -199,3 +199,87 @@ fn dataset_validate_reports_an_unreadable_manifest() {
     assert!(found[0].starts_with("manifest.json: "), "{}", found[0]);
     assert!(found[0].contains("wall_time"), "{}", found[0]);
 }
+
+/// The first row of `batch` whose task is a selection with two or more
+/// reachable candidates at different distances: (row, nearest marker,
+/// a farther marker).
+fn a_selection(batch: &RecordBatch) -> Option<(usize, u64, u64)> {
+    let tasks = batch.column(batch.schema().index_of("task").unwrap()).as_string::<i32>().clone();
+    let answers = batch.column(batch.schema().index_of("answer").unwrap()).as_string::<i32>().clone();
+    (0..batch.num_rows()).find_map(|i| {
+        if !tasks.value(i).ends_with("_select") {
+            return None;
+        }
+        let a: serde_json::Value = serde_json::from_str(answers.value(i)).unwrap();
+        let marks: Vec<(u64, f64)> = a["candidates"]
+            .as_array()?
+            .iter()
+            .zip(a["distances"].as_array()?)
+            .filter_map(|(c, d)| Some((c.as_u64()?, d.as_f64()?)))
+            .collect();
+        let near = marks.iter().min_by(|a, b| a.1.total_cmp(&b.1))?;
+        let far = marks.iter().max_by(|a, b| a.1.total_cmp(&b.1))?;
+        (far.1 > near.1).then_some((i, near.0, far.0))
+    })
+}
+
+#[test]
+fn dataset_validate_checks_that_a_greedy_row_chose_a_nearest_candidate() {
+    let file = "train/part-00000.parquet";
+    let dir = example(Layout::EasyR1);
+    // greedy and at the minimum: fine
+    rewrite(dir.path(), file, |b| {
+        let (row, near, _) = a_selection(&b).expect("the example has a selection row");
+        set_string(b, "meta", row, &format!(r#"{{"greedy": true, "chosen": {near}}}"#))
+    });
+    assert_eq!(problems(dir.path()), Vec::<String>::new());
+    // greedy but farther than the minimum: named
+    rewrite(dir.path(), file, |b| {
+        let (row, _, far) = a_selection(&b).unwrap();
+        set_string(b, "meta", row, &format!(r#"{{"greedy": true, "chosen": {far}}}"#))
+    });
+    let found = problems(dir.path());
+    assert_problem(&found, "field `meta.greedy`: is true but marker");
+    assert_problem(&found, "while the row's minimum label distance is");
+    // greedy without a chosen candidate: named too
+    rewrite(dir.path(), file, |b| {
+        let (row, _, _) = a_selection(&b).unwrap();
+        set_string(b, "meta", row, r#"{"greedy": true}"#)
+    });
+    assert_problem(&problems(dir.path()), "field `meta.chosen`: is missing but a greedy selection");
+}
+
+#[test]
+fn dataset_validate_checks_candidate_histograms_and_image_maxima() {
+    let dir = example(Layout::EasyR1);
+    let report = validate_corpus(dir.path());
+    assert!(report.is_ok(), "{:?}", report.problems);
+    let manifest = Manifest::read(dir.path()).unwrap();
+    assert_eq!(manifest.format_version, 2);
+    // the limit a trainer needs is the manifest's, and rows over a lower one are named
+    let need = manifest.max_images as usize;
+    assert!(need >= 1);
+    assert_eq!(report.needed_image_limit(), need as u64);
+    assert!(report.image_limit_warnings(need).is_empty());
+    let warnings = report.image_limit_warnings(need - 1);
+    assert!(
+        warnings.last().unwrap().contains(&format!("set limit_images to at least {need}")),
+        "{warnings:?}"
+    );
+    assert!(warnings.iter().any(|w| w.contains("refuses their prompts")), "{warnings:?}");
+    // a histogram or a maximum that does not add up is named (written by
+    // hand: `Manifest::write` refuses such a manifest)
+    let write_raw = |m: &Manifest| {
+        std::fs::write(dir.path().join("manifest.json"), serde_json::to_string_pretty(m).unwrap()).unwrap()
+    };
+    let mut bad = manifest.clone();
+    let (task, histogram) = bad.candidate_counts.iter_mut().find(|(_, h)| !h.is_empty()).unwrap();
+    let task = task.clone();
+    *histogram.values_mut().next().unwrap() += 1;
+    write_raw(&bad);
+    assert_problem(&problems(dir.path()), &format!("field `candidate_counts.{task}`: adds up to"));
+    let mut bad = manifest.clone();
+    bad.max_images += 1;
+    write_raw(&bad);
+    assert_problem(&problems(dir.path()), "field `max_images`: is");
+}

@@ -215,3 +215,14 @@ def test_greedy_share_follows_the_distance_aware_probability(splits):
         assert want - 3.5 * math.sqrt(var) - 1 <= got <= want + 3.5 * math.sqrt(var) + slack + 1, (
             f"d_goal bin {k}: {got} greedy picks of {n}, expected {want:.1f}"
         )
+
+
+def test_validate_warns_about_rows_over_a_trainers_image_limit(corpus, manifest):
+    need = manifest["max_images"]
+    assert need == max(manifest["max_images_per_task"].values()) >= 1
+    ok = pigeon("validate", corpus, "--limit-images", need)
+    assert "warning" not in ok.stderr and f"at most {need} in a row" in ok.stdout
+    low = pigeon("validate", corpus, "--limit-images", need - 1)  # still exit 0: a warning, not a problem
+    assert f"--limit-images {need - 1}" in low.stderr and f"set limit_images to at least {need}" in low.stderr
+    over = [t for t, n in manifest["max_images_per_task"].items() if n > need - 1]
+    assert all(f" {t} rows carry more than {need - 1} images" in low.stderr for t in over), low.stderr
