@@ -3,7 +3,7 @@
 //!
 //! It is data, not code (`datasets/lookalikes/lookalikes.json`, schema
 //! `schemas/lookalikes.schema.json`), so a user can regenerate it with a
-//! language model for their own detector (docs/detector.md). Two readers
+//! language model for their own detector (docs/lookalikes.md). Two readers
 //! use it: the simulated detector draws its confusions from it (a look-alike
 //! of the goal may be reported as the goal), and the agent names the
 //! look-alikes in a confirmation question, so the model knows what to rule
