@@ -204,8 +204,14 @@ fn dataset_validate_reports_an_unreadable_manifest() {
 /// reachable candidates at different distances: (row, nearest marker,
 /// a farther marker).
 fn a_selection(batch: &RecordBatch) -> Option<(usize, u64, u64)> {
-    let tasks = batch.column(batch.schema().index_of("task").unwrap()).as_string::<i32>().clone();
-    let answers = batch.column(batch.schema().index_of("answer").unwrap()).as_string::<i32>().clone();
+    let tasks = batch
+        .column(batch.schema().index_of("task").unwrap())
+        .as_string::<i32>()
+        .clone();
+    let answers = batch
+        .column(batch.schema().index_of("answer").unwrap())
+        .as_string::<i32>()
+        .clone();
     (0..batch.num_rows()).find_map(|i| {
         if !tasks.value(i).ends_with("_select") {
             return None;
@@ -246,7 +252,10 @@ fn dataset_validate_checks_that_a_greedy_row_chose_a_nearest_candidate() {
         let (row, _, _) = a_selection(&b).unwrap();
         set_string(b, "meta", row, r#"{"greedy": true}"#)
     });
-    assert_problem(&problems(dir.path()), "field `meta.chosen`: is missing but a greedy selection");
+    assert_problem(
+        &problems(dir.path()),
+        "field `meta.chosen`: is missing but a greedy selection",
+    );
 }
 
 #[test]
@@ -263,21 +272,34 @@ fn dataset_validate_checks_candidate_histograms_and_image_maxima() {
     assert!(report.image_limit_warnings(need).is_empty());
     let warnings = report.image_limit_warnings(need - 1);
     assert!(
-        warnings.last().unwrap().contains(&format!("set limit_images to at least {need}")),
+        warnings
+            .last()
+            .unwrap()
+            .contains(&format!("set limit_images to at least {need}")),
         "{warnings:?}"
     );
-    assert!(warnings.iter().any(|w| w.contains("refuses their prompts")), "{warnings:?}");
+    assert!(
+        warnings.iter().any(|w| w.contains("refuses their prompts")),
+        "{warnings:?}"
+    );
     // a histogram or a maximum that does not add up is named (written by
     // hand: `Manifest::write` refuses such a manifest)
     let write_raw = |m: &Manifest| {
-        std::fs::write(dir.path().join("manifest.json"), serde_json::to_string_pretty(m).unwrap()).unwrap()
+        std::fs::write(
+            dir.path().join("manifest.json"),
+            serde_json::to_string_pretty(m).unwrap(),
+        )
+        .unwrap()
     };
     let mut bad = manifest.clone();
     let (task, histogram) = bad.candidate_counts.iter_mut().find(|(_, h)| !h.is_empty()).unwrap();
     let task = task.clone();
     *histogram.values_mut().next().unwrap() += 1;
     write_raw(&bad);
-    assert_problem(&problems(dir.path()), &format!("field `candidate_counts.{task}`: adds up to"));
+    assert_problem(
+        &problems(dir.path()),
+        &format!("field `candidate_counts.{task}`: adds up to"),
+    );
     let mut bad = manifest.clone();
     bad.max_images += 1;
     write_raw(&bad);
