@@ -87,6 +87,12 @@ pub struct AgentConfig {
     /// goal confidence in [tau_sus, tau_target), ask about that view once,
     /// for all of them together (at most once per object, within t_con).
     pub passive_confirmation: bool,
+    /// A passive question is asked only about objects covering at least
+    /// this share of the current view: a smaller blob cannot be judged from
+    /// the view (and the pixel-count rule's "present" threshold is 1 % of
+    /// the image, so it would be labelled absent though it is there); such
+    /// an object is confirmed actively, from near, instead.
+    pub passive_min_share: f32,
     /// The look-alike table the confirmation prompt names look-alikes from
     /// (schemas/lookalikes.schema.json); unset: the built-in one.
     pub lookalikes_file: Option<PathBuf>,
@@ -127,6 +133,7 @@ impl Default for AgentConfig {
             unsure_factor: 1.0,
             outdoor_factor: 0.2,
             passive_confirmation: true,
+            passive_min_share: 0.01,
             lookalikes_file: None,
             prompts_dir: None,
         }
@@ -225,6 +232,9 @@ impl AgentConfig {
                 "unsure_factor",
                 "must be in 0..=1 (an unsure answer never raises confidence)",
             );
+        }
+        if !(self.passive_min_share.is_finite() && (0.0..=1.0).contains(&self.passive_min_share)) {
+            return bad("passive_min_share", "must be in 0..=1 (a share of the image)");
         }
         if !(self.outdoor_factor.is_finite() && (0.0..1.0).contains(&self.outdoor_factor)) {
             return bad("outdoor_factor", "must be in 0..1 (it lowers an object seen outdoors)");

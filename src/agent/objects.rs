@@ -403,7 +403,16 @@ impl ObjectMap {
     /// the same floor. Returns the ids of the objects touched (new or grown),
     /// each once, in the order of the detections.
     pub fn integrate(&mut self, obs: &Observation, step: u32, level_z: f32) -> Vec<u32> {
-        let mut touched = Vec::new();
+        self.integrate_sized(obs, step, level_z)
+            .into_iter()
+            .map(|(id, _)| id)
+            .collect()
+    }
+
+    /// [`ObjectMap::integrate`], with each touched object's largest mask
+    /// area (pixels) in this observation.
+    pub fn integrate_sized(&mut self, obs: &Observation, step: u32, level_z: f32) -> Vec<(u32, u32)> {
+        let mut touched: Vec<(u32, u32)> = Vec::new();
         for det in obs.detections {
             let cap = if det.label == Label::Stairs {
                 MAX_STAIR_POINTS
@@ -414,8 +423,10 @@ impl ObjectMap {
                 continue;
             };
             let id = self.fuse(&lifted, step, obs.pose.position, level_z);
-            if !touched.contains(&id) {
-                touched.push(id);
+            let area = det.mask.area();
+            match touched.iter_mut().find(|t| t.0 == id) {
+                Some(t) => t.1 = t.1.max(area),
+                None => touched.push((id, area)),
             }
         }
         touched

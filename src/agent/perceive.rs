@@ -64,7 +64,12 @@ impl Agent {
         if (feet - level).abs() > Self::level_tolerance() || matches!(self.mode, Mode::Climb { .. }) {
             return;
         }
-        let touched = self.objects.integrate(obs, self.step, level);
+        let sized = self.objects.integrate_sized(obs, self.step, level);
+        let image = (obs.intrinsics.width * obs.intrinsics.height) as f32;
+        let min_area = self.config.passive_min_share * image;
+        // objects large enough in this view to be judged from it
+        let judgeable: Vec<u32> = sized.iter().filter(|t| t.1 as f32 >= min_area).map(|t| t.0).collect();
+        let touched: Vec<u32> = sized.iter().map(|t| t.0).collect();
         self.collect_treads(obs, level);
         self.mark_stairs();
         // Turning in place, every other view goes into the floor map: views
@@ -81,7 +86,7 @@ impl Agent {
                 .integrate(obs.depth, &obs.intrinsics, &pose, &self.body, &self.config);
         }
         self.update_frontier_pois();
-        self.update_object_pois(&touched);
+        self.update_object_pois(&touched, &judgeable);
         self.update_stair_pois();
     }
 
@@ -192,9 +197,10 @@ impl Agent {
 
     /// Objects that may be the goal get a viewpoint PoI; one that is the
     /// goal beyond doubt becomes the target.
-    /// A suspect in view that has not had its passive question is due one
+    /// A suspect in view, large enough in it to be judged (`judgeable`),
+    /// that has not had its passive question is due one
     /// (`ask_passive_confirm`, right after this observation).
-    fn update_object_pois(&mut self, touched: &[u32]) {
+    fn update_object_pois(&mut self, touched: &[u32], judgeable: &[u32]) {
         let goal = self.goal;
         for &id in touched {
             if self.unreachable.contains(&id) {
@@ -207,6 +213,7 @@ impl Agent {
                 continue;
             }
             if self.config.passive_confirmation
+                && judgeable.contains(&id)
                 && self.objects.is_suspect(id, goal, self.config.tau_sus)
                 && self
                     .objects

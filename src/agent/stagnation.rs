@@ -5,7 +5,9 @@
 //! frustum, clipped by the obstacles as mapped now, reaches the PoI's own
 //! cell. Fewer than two of them means the robot never got a proper look at
 //! where it is trying to go, however long it walked: it is stuck, and the
-//! PoI is banned without a question. Otherwise the memory complement (the
+//! PoI is banned without a question (except a stair PoI, whose cell at the
+//! stair's edge views rarely reach: it is asked about with what there is).
+//! Otherwise the memory complement (the
 //! greedy maximum coverage of a [`REVIEW_RADIUS`] disk around the PoI) keeps
 //! at most `max_views - 1` of them, and the policy gets the agent's map
 //! first, then those views.
@@ -86,7 +88,11 @@ impl Agent {
         let (views, sets) = self.memory.coverage(&g, &is_obstacle, &targets, level);
         let (references, sets): (Vec<usize>, Vec<Vec<u32>>) =
             views.into_iter().zip(sets).filter(|(_, set)| set.contains(&0)).unzip();
-        if references.len() < MIN_REFERENCES {
+        // A stair PoI stands where the mapped floor meets the stair, a cell
+        // the frustums, clipped at the stair's edge, rarely reach: too few
+        // references there say nothing about being stuck, so it is asked
+        // about with what there is (the climb has its own failure handling).
+        if references.len() < MIN_REFERENCES && poi.kind != PoiKind::Stair {
             return Review::Stuck {
                 references: references.len(),
             };
@@ -381,6 +387,11 @@ mod tests {
             agent.stagnation_review(&hidden),
             Review::Stuck { references: 0 }
         ));
+        // but a stair PoI there is asked about (its cell at the stair's edge
+        // is rarely reached by a view): never banned unasked
+        let mut stair = hidden.clone();
+        stair.kind = PoiKind::Stair;
+        assert!(matches!(agent.stagnation_review(&stair), Review::Ask { .. }));
 
         // two views of it: the policy is asked, and its yes bans
         let mut agent = agent_after(2);
