@@ -25,8 +25,12 @@ from pigeon_cli import pigeon_bin, schema_validator as schema
 
 BIN = pigeon_bin()
 MODEL = "qwen2.5-vl-7b-pigeon"
+# Each task cycles on its own, so the counts below do not hang on the order
+# the episodes' decisions reach the mock (frontier selections and
+# confirmations both start with "zero": #Out=0 and #Unconf. are never 0).
 SCRIPT = {
     "*": ["ok", "zero", "garbage", "e500", "ok", "e429", "zero", "slow", "drop"],
+    "frontier_select": ["zero", "ok", "garbage", "e500", "ok", "e429", "zero", "slow", "drop"],
     "object_confirm": ["zero", "ok", "garbage", "e500"],
 }
 
