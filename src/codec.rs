@@ -80,7 +80,7 @@ pub fn encode(img: &RgbImage, options: &ImageOptions) -> Result<Vec<u8>, ImageEr
 }
 
 /// `img` as a JPEG file. jpeg-encoder rather than image's own encoder: 3-4x
-/// faster at the same size and quality (research/crates.md). Chroma is
+/// faster at the same size and quality (measured: docs/benchmarks.md). Chroma is
 /// always subsampled 4:2:0, as libjpeg and Pillow do by default: the
 /// encoder would keep full-resolution chroma at quality 90 and above, which
 /// costs twice the blocks for colour detail the flat-shaded renders do not

@@ -1,7 +1,7 @@
 //! pigeon: training data, verifiable rewards and checkpoint validation for
 //! VLM object navigation by Points of Interest (PIGEON).
 //!
-//! Modules follow the data flow of SPEC §2: `scene` -> ground truth ->
+//! Modules follow the data flow of docs/architecture.md: `scene` -> ground truth ->
 //! simulator -> agent <-> policy -> rollout -> collect -> dataset; `reward` and `server` score what a
 //! trainer samples; `codec` compresses the pictures that leave the program;
 //! `cli` is the command line over all of them.

@@ -1,4 +1,4 @@
-//! The agent sees only what a robot sees (SPEC §6): no file under
+//! The agent sees only what a robot sees (docs/agent.md): no file under
 //! `src/agent/` may name ground truth, the scene's geometry, the simulator
 //! or the policies (which hold ground truth). Comments are not code and are
 //! skipped; everything else, strings included, is checked.

@@ -1,5 +1,5 @@
 //! Shards of every layout read back with parquet's own Arrow reader: the
-//! column types are exactly SPEC §9's, the Hugging Face features sit in the
+//! column types are exactly docs/dataset.md's, the Hugging Face features sit in the
 //! Arrow schema metadata (and Parquet's), row groups hold 100 rows, every
 //! column is ZSTD, rows come back in push order with their images, and the
 //! bytes are the same on a second run.
@@ -28,7 +28,7 @@ fn s(name: &str) -> Field {
     nullable(name, DataType::Utf8)
 }
 
-/// SPEC §9's image type, spelled out independently of the writer.
+/// docs/dataset.md's image type, spelled out independently of the writer.
 fn images_type() -> DataType {
     list(DataType::Struct(Fields::from(vec![
         nullable("bytes", DataType::Binary),

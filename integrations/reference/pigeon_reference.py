@@ -1,4 +1,4 @@
-"""Pure-Python reference scorer for pigeon's verifiable rewards (SPEC section 8).
+"""Pure-Python reference scorer for pigeon's verifiable rewards (docs/rewards.md).
 
 Standard library only. It implements the same rules as the Rust engine
 (``src/reward``) and gives the same numbers on every golden vector in

@@ -1,4 +1,4 @@
-//! The five decisions (SPEC §7): which views to show, which markers to draw,
+//! The five decisions (docs/rewards.md): which views to show, which markers to draw,
 //! the prompt, and what the agent does with the reply.
 
 use image::RgbImage;
@@ -73,7 +73,7 @@ impl Agent {
         let pick = self.selected(reply.choice, &markers).unwrap_or(0);
         let chosen = &pois[numbered[pick].0];
         if kind == PoiKind::Frontier {
-            // a chosen frontier PoI is walked to, then dropped (SPEC §6)
+            // a chosen frontier PoI is walked to, then dropped (docs/agent.md)
             self.waypoint = Some(chosen.point);
         }
         Some(chosen.id)

@@ -1,7 +1,7 @@
-//! Every parameter of the agent in one place (SPEC §6), loadable from TOML.
+//! Every parameter of the agent in one place (docs/agent.md), loadable from TOML.
 //!
 //! Defaults are the paper's navigation hyper-parameters and VLFM's mapping
-//! settings (`research/objectnav.md`); the other values are ours and each
+//! settings (docs/agent.md); the other values are ours and each
 //! says why it is what it is.
 
 use std::path::PathBuf;

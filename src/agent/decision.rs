@@ -1,4 +1,4 @@
-//! A decision the agent asks of its policy (SPEC §7), and the reply.
+//! A decision the agent asks of its policy (docs/rewards.md), and the reply.
 //!
 //! The images in a [`Decision`] are exactly what a VLM gets (markers drawn)
 //! and what the collector stores; the prompt holds one `<image>` tag per
@@ -72,7 +72,7 @@ pub struct Decision {
     pub agent_point: [f32; 2],
 }
 
-/// A confirmation answer (SPEC §7's four words).
+/// A confirmation answer (docs/rewards.md's four words).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Confirm {

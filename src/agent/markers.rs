@@ -1,4 +1,4 @@
-//! Numbered markers (SPEC §6): a PoI's map point projected into the views
+//! Numbered markers (docs/agent.md): a PoI's map point projected into the views
 //! that see it and drawn as a numbered circle, the choice of the few views
 //! that together show every offered PoI, and one number per PoI across all
 //! images of a decision.

@@ -1,4 +1,4 @@
-//! Memory complement (SPEC §6): every step's image with its capture pose, and
+//! Memory complement (docs/agent.md): every step's image with its capture pose, and
 //! the greedy maximum-coverage pick of the few views that best show a region
 //! (a PoI's surroundings, a whole floor).
 //!

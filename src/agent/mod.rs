@@ -1,4 +1,4 @@
-//! The PIGEON agent (SPEC §6): online maps from depth, Points of Interest,
+//! The PIGEON agent (docs/agent.md): online maps from depth, Points of Interest,
 //! memory, markers and decisions, driving a robot through [`Observation`]s in
 //! and [`Command`]s out.
 //!

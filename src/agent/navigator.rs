@@ -1,5 +1,5 @@
 //! The agent itself: what it keeps between steps, and the walk from one
-//! Point of Interest to the next (SPEC §6).
+//! Point of Interest to the next (docs/agent.md).
 //!
 //! Each step, [`Agent::act`] first takes the observation in (maps, objects,
 //! memory, PoIs: `perceive.rs`), then follows its current mode to one
@@ -406,7 +406,7 @@ impl Agent {
         self.mode = Mode::Done;
     }
 
-    /// Is it time to ask whether to leave this floor (SPEC §6's two degrees)?
+    /// Is it time to ask whether to leave this floor (docs/agent.md's two degrees)?
     fn floor_switch_due(&self) -> bool {
         let f = &self.floors[self.floor];
         if self.pois.of(PoiKind::Stair, self.floor).next().is_none() {

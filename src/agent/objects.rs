@@ -1,5 +1,5 @@
 //! Objects the detector reports, lifted to 3D and fused across views
-//! (SPEC §6, Suspect Object PoI and Stair PoI).
+//! (docs/agent.md, Suspect Object PoI and Stair PoI).
 //!
 //! Each detection's mask is sampled, its pixels are back-projected with the
 //! depth image, outlying depths are dropped, and the resulting point set joins

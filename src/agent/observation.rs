@@ -1,4 +1,4 @@
-//! What crosses into the agent and out of it: the boundary of SPEC §6.
+//! What crosses into the agent and out of it: the boundary of docs/agent.md.
 //!
 //! An [`Observation`] holds only what a robot has: an RGB image, a depth
 //! image, the camera's pose in its odometry frame, the camera intrinsics and a
@@ -131,7 +131,7 @@ pub struct Body {
 }
 
 impl Default for Body {
-    /// The HM3D ObjectNav robot (SPEC §5).
+    /// The HM3D ObjectNav robot (docs/simulator.md).
     fn default() -> Self {
         Body {
             camera_height: 0.88,
@@ -219,7 +219,7 @@ pub struct Observation<'a> {
 
 /// A step's colour image: its pixels, or a way to get them later.
 ///
-/// The agent keeps every step's view (SPEC §6's memory) but shows only a few
+/// The agent keeps every step's view (docs/agent.md's memory) but shows only a few
 /// of them to its policy. A robot has the pixels anyway; a simulator would
 /// spend most of its time drawing colour images nobody looks at, so it may
 /// hand out [`Colour::OnRequest`] instead and draw a view when it is asked

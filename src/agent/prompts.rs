@@ -1,4 +1,4 @@
-//! Prompt templates of the five decisions (SPEC §7), built in or read from a
+//! Prompt templates of the five decisions (docs/rewards.md), built in or read from a
 //! directory that overrides them file by file.
 //!
 //! A template is plain text with placeholders in braces:

@@ -60,7 +60,7 @@ pub struct RunArgs {
     /// runs for other seeds; the same seed gives the same output.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
-    /// Agent parameters as TOML (SPEC §6; schemas/agent-config.schema.json).
+    /// Agent parameters as TOML (docs/agent.md; schemas/agent-config.schema.json).
     #[arg(long)]
     pub config: Option<PathBuf>,
     /// Simulator settings as TOML (camera, motion, detector, success_distance).

@@ -1,5 +1,5 @@
 //! `pigeon eval`: validate a checkpoint served behind an OpenAI-compatible
-//! endpoint on held-out episodes (SPEC §11), compare runs side by side, and
+//! endpoint on held-out episodes (docs/eval.md), compare runs side by side, and
 //! (with `offline`) score a corpus's validation rows.
 //!
 //! Output directory of a run:

@@ -75,7 +75,7 @@ pub struct RenderArgs {
     #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
     pub pitch: f32,
     /// Camera settings as TOML (fields of `Camera`: width, height, hfov_deg,
-    /// height_m, pitch_deg, near, far); unset fields keep the SPEC defaults.
+    /// height_m, pitch_deg, near, far); unset fields keep the defaults (docs/rendering.md).
     #[arg(long)]
     pub camera: Option<PathBuf>,
     /// Where to write the RGB PNG.

@@ -1,6 +1,6 @@
 //! The labeller: a decision the agent asked, the reply the collection policy
 //! gave, and ground truth (through a [`Verifier`]) in; the verifiable target
-//! (SPEC §7) and the row's `meta` out, or the reason the decision is not
+//! (docs/rewards.md) and the row's `meta` out, or the reason the decision is not
 //! written.
 //!
 //! The targets come from `policy::rules`, the same definitions the oracle

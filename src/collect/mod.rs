@@ -1,4 +1,4 @@
-//! Collection (SPEC §7, §9, §12): the PIGEON agent driven through a
+//! Collection (docs/rewards.md, docs/dataset.md, docs/scale.md): the PIGEON agent driven through a
 //! recipe's scenes by the distance-aware epsilon-greedy policy, every
 //! decision it asks labelled from ground truth and written as a row of the
 //! corpus.

@@ -26,7 +26,7 @@ pub enum DatasetError {
     /// Building or reading Arrow arrays failed (a bug or a foreign file).
     #[error("arrow: {0}")]
     Arrow(#[from] arrow::error::ArrowError),
-    /// A sample handed to the writer breaks a rule of SPEC §7/§9.
+    /// A sample handed to the writer breaks a rule of docs/rewards.md or docs/dataset.md.
     #[error("sample `{sample_id}`: field `{field}`: {message}")]
     Sample {
         sample_id: String,

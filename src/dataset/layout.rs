@@ -1,4 +1,4 @@
-//! The three shard layouts (SPEC §9) as Arrow schemas, and the rows of each
+//! The three shard layouts (docs/dataset.md) as Arrow schemas, and the rows of each
 //! as Arrow record batches.
 //!
 //! Every layout carries `images` as Hugging Face's `Image` storage type,

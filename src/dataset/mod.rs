@@ -1,4 +1,4 @@
-//! The dataset output of collection (SPEC §7, §9): decision samples in,
+//! The dataset output of collection (docs/rewards.md, docs/dataset.md): decision samples in,
 //! a corpus on disk out, and the checks that a trainer can load it.
 //!
 //! A corpus is `DIR/manifest.json` plus `DIR/train/*.parquet` and

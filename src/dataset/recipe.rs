@@ -84,7 +84,7 @@ pub struct Recipe {
     #[serde(default = "default_row_group_rows")]
     pub row_group_rows: usize,
     /// Leave out confirmations whose pixel count falls between the absent
-    /// and present thresholds (every answer would score 0.5; SPEC §8).
+    /// and present thresholds (every answer would score 0.5; docs/rewards.md).
     #[serde(default = "yes")]
     pub drop_ambiguous_confirmations: bool,
     /// Leave out selections whose candidates all earn the same reward (one

@@ -1,4 +1,4 @@
-//! One decision sample as the writer takes it (SPEC §7): the views the policy
+//! One decision sample as the writer takes it (docs/rewards.md): the views the policy
 //! saw, the prompt it was asked, and the verifiable target.
 //!
 //! The collector builds a [`Sample`] per decision; [`Sample::encode`] checks
@@ -16,7 +16,7 @@ use crate::reward::answer::{Answer, Task, parse_answer};
 /// The placeholder EasyR1 and verl replace by one image each, in order.
 pub const IMAGE_TAG: &str = "<image>";
 
-/// Which split a sample belongs to. Splits are by scene (SPEC §9): every
+/// Which split a sample belongs to. Splits are by scene (docs/dataset.md): every
 /// sample of a scene lands in the same split.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -64,7 +64,7 @@ pub struct Sample {
     pub goal: String,
     /// The question, with one [`IMAGE_TAG`] per entry of `images`, in order.
     pub prompt: String,
-    /// The target document, `Answer::to_json()` (SPEC §7).
+    /// The target document, `Answer::to_json()` (docs/rewards.md).
     pub answer: String,
     /// The views, in the order their tags appear in `prompt`.
     pub images: Vec<RgbImage>,

@@ -1,4 +1,4 @@
-//! The shard writer: samples in, whole Parquet shards out (SPEC §9).
+//! The shard writer: samples in, whole Parquet shards out (docs/dataset.md).
 //!
 //! Rows go out in the order they are pushed, in row groups of
 //! `row_group_rows`, at most `rows_per_shard` to a shard, ZSTD-compressed.

@@ -10,7 +10,7 @@
 //! their mean, so a selection sample whose candidates all earn the same
 //! reward gives every rollout advantage 0 and teaches nothing. For each
 //! `frontier_select` / `stair_select` sample we take the soft reward r_j of
-//! every candidate (SPEC §8: (d_max - d_j) / (d_max - d_min) over the finite
+//! every candidate (docs/rewards.md: (d_max - d_j) / (d_max - d_min) over the finite
 //! distances, 0 for unreachable, 1 for every reachable candidate when all
 //! finite distances are equal), and histogram the population variance of
 //! those r_j in fixed bins from 0 to 0.25 (the largest variance of values in
@@ -93,7 +93,7 @@ impl RewardSpread {
     }
 }
 
-/// The soft reward of each candidate (SPEC §8), in candidate order.
+/// The soft reward of each candidate (docs/rewards.md), in candidate order.
 pub fn soft_rewards(distances: &[Option<f64>]) -> Vec<f64> {
     let finite = || distances.iter().flatten().copied().filter(|d| d.is_finite());
     let (Some(min), Some(max)) = (finite().reduce(f64::min), finite().reduce(f64::max)) else {

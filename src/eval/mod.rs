@@ -1,4 +1,4 @@
-//! Checkpoint validation (SPEC §11): a served VLM answers the agent's
+//! Checkpoint validation (docs/eval.md): a served VLM answers the agent's
 //! decisions on held-out episodes and the run is reported (SR, SPL,
 //! SoftSPL, distance to goal with 95 % intervals; the model's replies;
 //! time), compared with other runs, recorded as MCAP files, or checked

@@ -1,4 +1,4 @@
-//! `epsilon`: the distance-aware epsilon-greedy collection policy (SPEC §7,
+//! `epsilon`: the distance-aware epsilon-greedy collection policy (docs/rewards.md,
 //! the paper's appendix on RL). Near the goal it mostly takes the best
 //! candidate; far from it, it wanders more, so the corpus holds recoveries
 //! from poor choices as well as good ones.

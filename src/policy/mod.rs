@@ -1,4 +1,4 @@
-//! Policies that answer the agent's decisions (SPEC §7): `oracle` and
+//! Policies that answer the agent's decisions (docs/rewards.md): `oracle` and
 //! `epsilon` judge candidates with ground truth through a [`Verifier`],
 //! `random` picks blindly. The trait lives with the agent, which calls it; it
 //! is re-exported here.

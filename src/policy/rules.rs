@@ -45,7 +45,7 @@ pub fn is_greedy<D: Copy + Into<f64>>(distances: &[Option<D>], pick: usize) -> b
 }
 
 /// The goal category's pixel count over a decision's views: the largest per
-/// view (SPEC §7), and the pixels of one view.
+/// view (docs/rewards.md), and the pixels of one view.
 pub fn goal_pixel_count(verifier: &dyn Verifier, decision: &Decision) -> (u32, u32) {
     let count = decision
         .sources

@@ -1,4 +1,4 @@
-//! What a policy with ground truth may ask: the questions SPEC §7's targets
+//! What a policy with ground truth may ask: the questions docs/rewards.md's targets
 //! are made of. The simulator's `sim::Judge` answers them from ground truth;
 //! tests answer them from small tables.
 

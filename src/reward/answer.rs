@@ -1,5 +1,5 @@
 //! The verifiable target of one decision sample: the JSON document in a
-//! dataset's `answer` column (SPEC §7).
+//! dataset's `answer` column (docs/rewards.md).
 //!
 //! This is the single definition of that document: the dataset writer builds
 //! an [`Answer`] and serialises it, the reward engine parses it back with
@@ -34,7 +34,7 @@ pub struct Answer {
     pub target: Target,
 }
 
-/// The five kinds of decision the agent asks its policy for (SPEC §7).
+/// The five kinds of decision the agent asks its policy for (docs/rewards.md).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Task {
     FrontierSelect,
@@ -117,7 +117,7 @@ impl AnswerError {
 }
 
 impl Task {
-    /// Every task, in the order of SPEC §7.
+    /// Every task, in the order of docs/rewards.md.
     pub const ALL: [Task; 5] = [
         Task::FrontierSelect,
         Task::StairSelect,

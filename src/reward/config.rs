@@ -5,7 +5,7 @@ use serde::{Deserialize, Serialize};
 /// Reward settings shared by `pigeon serve` and `pigeon score`.
 ///
 /// The defaults are EasyR1's conventions (format weight 0.1) and the tags of
-/// SPEC §8; `selection_mode` switches between the paper's reward ablations.
+/// docs/rewards.md; `selection_mode` switches between the paper's reward ablations.
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct RewardConfig {

@@ -1,4 +1,4 @@
-//! Reward of an object confirmation (object_confirm), SPEC §8.
+//! Reward of an object confirmation (object_confirm), docs/rewards.md.
 
 use super::answer::Confirmation;
 use super::reading::Value;

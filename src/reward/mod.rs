@@ -1,4 +1,4 @@
-//! The verifiable reward engine (SPEC §8): pure functions that score one
+//! The verifiable reward engine (docs/rewards.md): pure functions that score one
 //! sampled model response against its ground-truth target.
 //!
 //! Targets ([`Answer`]) are parsed strictly: a malformed one is an

@@ -1,4 +1,4 @@
-//! Reward of a marker selection (frontier_select, stair_select), SPEC §8.
+//! Reward of a marker selection (frontier_select, stair_select), docs/rewards.md.
 
 use super::answer::Selection;
 use super::config::SelectionMode;

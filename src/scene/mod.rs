@@ -1,4 +1,4 @@
-//! Scenes: the houses the agent lives in (SPEC §3).
+//! Scenes: the houses the agent lives in (docs/scenes.md).
 //!
 //! `model` holds the types every other module reads; `category` the one table
 //! of object categories and room types. Sources (procedural generator,

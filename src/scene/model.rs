@@ -1,6 +1,6 @@
 //! The scene model: multi-floor houses in our internal frame.
 //!
-//! Frame (SPEC §3): metres, right-handed, z up (ROS REP 103); yaw is measured
+//! Frame (docs/scenes.md): metres, right-handed, z up (ROS REP 103); yaw is measured
 //! counter-clockwise from +x, in radians. Plan coordinates `(x, y)` are shared by
 //! all floors; a floor sits at its own `elevation` (z of its walking surface).
 //!

@@ -64,7 +64,7 @@ impl<'a> Escaped<'a> {
 /// serde_json checks it (escapes, control bytes) but lets the escape of a
 /// lone surrogate through (`"\ud800"`, which Python's `json.dumps` writes
 /// for a string decoded with `surrogateescape`), and such an escape decodes
-/// as U+FFFD. A response is never an error (SPEC §10); ground truths are
+/// as U+FFFD. A response is never an error (docs/server.md); ground truths are
 /// read by serde_json's strict string reader instead.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct ModelText<'a>(pub JsonStr<'a>);

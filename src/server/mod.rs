@@ -1,4 +1,4 @@
-//! The reward service (SPEC §10): the trainer posts sampled responses with
+//! The reward service (docs/server.md): the trainer posts sampled responses with
 //! their ground truths and gets `{overall, accuracy, format}` back.
 //!
 //! Routes: `POST /v1/rewards` (batch), `POST /v1/reward` (one item),

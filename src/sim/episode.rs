@@ -1,4 +1,4 @@
-//! Episode specs (SPEC §11): which scene, where the agent starts, which
+//! Episode specs (docs/eval.md): which scene, where the agent starts, which
 //! category it must find, and the seed its randomness derives from. Stored as
 //! JSONL, one episode a line, described by `schemas/episode.schema.json`.
 //!

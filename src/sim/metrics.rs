@@ -1,4 +1,4 @@
-//! Episode metrics with Habitat's definitions (SPEC §5): success, SPL,
+//! Episode metrics with Habitat's definitions (docs/simulator.md): success, SPL,
 //! SoftSPL and distance to goal. One metric, one function, one definition;
 //! evaluation reports and `sim walk` both call these.
 //!

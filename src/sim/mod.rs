@@ -1,4 +1,4 @@
-//! The simulator (SPEC §5): the agent's eyes (`render`), legs (`motion`)
+//! The simulator (docs/simulator.md): the agent's eyes (`render`), legs (`motion`)
 //! and object detector (`detector`), the one [`Pose`] they share, the
 //! episodes it runs (`episode`, `sampler`), the metrics that score them
 //! (`metrics`) and what it asks of ground truth (`world`). [`Env`] puts them

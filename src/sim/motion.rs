@@ -1,4 +1,4 @@
-//! Discrete motion (SPEC §5): the agent's six actions, collision against the
+//! Discrete motion (docs/simulator.md): the agent's six actions, collision against the
 //! ground-truth navigable map without sliding, stairs climbed by walking onto
 //! them, and the per-episode step limit.
 //!

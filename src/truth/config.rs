@@ -3,7 +3,7 @@
 use serde::{Deserialize, Serialize};
 
 /// Parameters of the BEV grid, navigability and goal regions. The defaults
-/// are the HM3D ObjectNav setting (SPEC §4).
+/// are the HM3D ObjectNav setting (docs/ground-truth.md).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct TruthConfig {

@@ -1,4 +1,4 @@
-//! Ground truth (SPEC §4): everything a verifiable target is computed from.
+//! Ground truth (docs/ground-truth.md): everything a verifiable target is computed from.
 //!
 //! From a [`Scene`](crate::scene::Scene) we build, per floor, bird's-eye
 //! layers on one shared 5 cm grid (navigable, walls, doors, object instances,

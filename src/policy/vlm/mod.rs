@@ -1,12 +1,12 @@
 //! `vlm`: a served vision-language model answers the agent's decisions
 //! through an OpenAI-compatible chat-completions endpoint (vLLM, SGLang),
-//! for checkpoint validation (SPEC §11). The agent and its prompts are the
+//! for checkpoint validation (docs/eval.md). The agent and its prompts are the
 //! ones that made the training data; only who answers changes. The answer
 //! is read by the reward engine's own reader ([`crate::reward::read_answer`]),
 //! so a response counts here exactly as it scored in training.
 //!
 //! A reply that cannot be read, or a request that failed after its retries,
-//! is counted and answered as SPEC §11 says: marker 0 for selections,
+//! is counted and answered as docs/eval.md says: marker 0 for selections,
 //! Unconfirmed for confirmations, no for the yes/no decisions.
 
 mod client;
@@ -157,7 +157,7 @@ pub fn choice_of(decision: &Decision, read: Option<ReadAnswer>) -> Option<Choice
     }
 }
 
-/// SPEC §11's answer for a decision that got no readable reply.
+/// docs/eval.md's answer for a decision that got no readable reply.
 pub fn fallback(task: Task) -> Choice {
     match task {
         Task::FrontierSelect | Task::StairSelect => Choice::Select(0),

@@ -10,7 +10,7 @@ use serde::{Deserialize, Serialize};
 pub use crate::sim::pose::Pose;
 
 /// Intrinsics and mounting of the agent's camera. `Default` is the HM3D
-/// ObjectNav setting of SPEC §5; every field can be set from TOML.
+/// ObjectNav setting of docs/simulator.md; every field can be set from TOML.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Camera {

@@ -1,4 +1,4 @@
-//! First-person rendering (SPEC §5): RGB, planar depth and instance ids of a
+//! First-person rendering (docs/simulator.md): RGB, planar depth and instance ids of a
 //! scene from an agent pose, by a CPU scanline z-buffer rasterizer.
 //!
 //! Build a [`SceneMesh`] once per scene, a [`Renderer`] once per camera, then
