@@ -138,6 +138,10 @@ pub struct AgentStats {
     pub frontier_pois_made: u32,
     pub suspect_pois_made: u32,
     pub stair_pois_made: u32,
+    /// Climbs started at a Stair PoI, and of them those given up without
+    /// reaching another level.
+    pub climbs: u32,
+    pub climbs_failed: u32,
 }
 
 /// The PIGEON agent: everything it has seen and decided in one episode.
@@ -500,6 +504,7 @@ impl Agent {
                 };
             }
             PoiKind::Stair => {
+                self.stats.climbs += 1;
                 self.mode = Mode::Climb {
                     poi: poi.id,
                     heading: poi.heading,
@@ -644,6 +649,7 @@ impl Agent {
         if steps >= MAX_CLIMB_STEPS || nowhere {
             // the stair did not take us anywhere: stop trying it here
             tracing::debug!(step = self.step, poi, steps, blocked, z, "climb given up");
+            self.stats.climbs_failed += 1;
             if let Some(p) = self.pois.get(poi) {
                 self.failed_entries.push((p.floor, p.point, p.heading));
             }

@@ -91,6 +91,11 @@ pub struct RunArgs {
     /// How many episodes (from the start of the file) get pictures.
     #[arg(long, default_value_t = 3)]
     pub picture_episodes: usize,
+    /// Write, for every failed episode, the agent's map at its last step
+    /// beside the true map as `failures/EPISODE-CAUSE.png` (the cause as in
+    /// the record's `failure`).
+    #[arg(long)]
+    pub failure_pictures: bool,
 }
 
 pub fn run(command: AgentCommand) -> Result<()> {
@@ -99,7 +104,7 @@ pub fn run(command: AgentCommand) -> Result<()> {
     }
 }
 
-fn run_agent(args: &RunArgs) -> Result<()> {
+pub(crate) fn run_agent(args: &RunArgs) -> Result<()> {
     let started = std::time::Instant::now();
     let episodes = read_episodes(&args.episodes)?;
     if episodes.is_empty() {
@@ -238,26 +243,95 @@ fn run_one(
     .with_context(|| format!("episode {}", episode.episode_id))?;
     let judge = env.judge();
     let mut policy = args.policy.build(Box::new(judge), episode.seed, vlm)?;
-    if args.pictures > 0 && index < args.picture_episodes {
-        let dir = args.out.join("pictures").join(&episode.episode_id);
+    let max_steps = env_config.motion.max_steps;
+    let mut pictures = (args.pictures > 0 && index < args.picture_episodes)
+        .then(|| {
+            let dir = args.out.join("pictures").join(&episode.episode_id);
+            std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+            anyhow::Ok(Pictures {
+                dir,
+                limit: args.pictures,
+                saved: 0,
+                loaded,
+                pending: None,
+                error: None,
+                max_steps,
+            })
+        })
+        .transpose()?;
+    let mut no_pictures = NoObserver;
+    let inner: &mut dyn Observer = match pictures.as_mut() {
+        Some(p) => p,
+        None => &mut no_pictures,
+    };
+    let mut end_map = EndMap {
+        inner,
+        loaded,
+        max_steps,
+        wanted: args.failure_pictures,
+        sheet: None,
+    };
+    let record = run_episode(&mut env, &episode, config, prompts, policy.as_mut(), &mut end_map)?;
+    let end_sheet = end_map.sheet;
+    if let Some(e) = pictures.and_then(|p| p.error) {
+        return Err(e);
+    }
+    if let (Some(cause), Some(sheet)) = (record.failure, end_sheet) {
+        let dir = args.out.join("failures");
         std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
-        let max_steps = env_config.motion.max_steps;
-        let mut observer = Pictures {
-            dir,
-            limit: args.pictures,
-            saved: 0,
-            loaded,
-            pending: None,
-            error: None,
-            max_steps,
-        };
-        let record = run_episode(&mut env, &episode, config, prompts, policy.as_mut(), &mut observer)?;
-        if let Some(e) = observer.error {
-            return Err(e);
+        picture::save_png(
+            &sheet?,
+            &dir.join(format!("{}-{}.png", episode.episode_id, cause.as_str())),
+        )?;
+    }
+    Ok(record)
+}
+
+/// The agent's map beside the true map, as the pictures show them.
+fn map_sheet(agent: &crate::agent::Agent, loaded: &LoadedScene) -> Result<image::RgbImage> {
+    let mine = agent.map_picture(600);
+    let truth = crate::truth::bev::render(
+        &loaded.scene,
+        &loaded.truth,
+        &crate::truth::bev::BevOptions {
+            category: Some(agent.goal()),
+            pixels_per_metre: None,
+        },
+    );
+    picture::contact_sheet(
+        &[
+            (mine, "agent's map".to_string()),
+            (truth, "ground truth (not seen by the agent)".to_string()),
+        ],
+        2,
+        600,
+    )
+}
+
+/// Passes everything to `inner` and, when `wanted`, keeps the map sheet of
+/// the episode's last step (written only if the episode fails).
+struct EndMap<'a> {
+    inner: &'a mut dyn Observer,
+    loaded: &'a LoadedScene,
+    max_steps: u32,
+    wanted: bool,
+    sheet: Option<Result<image::RgbImage>>,
+}
+
+impl Observer for EndMap<'_> {
+    fn decision(&mut self, decision: &Decision, reply: &Reply) {
+        self.inner.decision(decision, reply);
+    }
+
+    fn observation(&mut self, step: u32, observation: &crate::agent::Observation) {
+        self.inner.observation(step, observation);
+    }
+
+    fn after_step(&mut self, agent: &crate::agent::Agent, step: u32, command: crate::agent::Command, decided: bool) {
+        self.inner.after_step(agent, step, command, decided);
+        if self.wanted && (command == crate::agent::Command::Stop || step + 1 >= self.max_steps) {
+            self.sheet = Some(map_sheet(agent, self.loaded));
         }
-        Ok(record)
-    } else {
-        run_episode(&mut env, &episode, config, prompts, policy.as_mut(), &mut NoObserver)
     }
 }
 
@@ -297,24 +371,8 @@ impl Observer for Pictures<'_> {
         if self.error.is_some() {
             return;
         }
-        let mine = agent.map_picture(600);
-        let truth = crate::truth::bev::render(
-            &self.loaded.scene,
-            &self.loaded.truth,
-            &crate::truth::bev::BevOptions {
-                category: Some(agent.goal()),
-                pixels_per_metre: None,
-            },
-        );
-        let result = picture::contact_sheet(
-            &[
-                (mine, "agent's map".to_string()),
-                (truth, "ground truth (not seen by the agent)".to_string()),
-            ],
-            2,
-            600,
-        )
-        .and_then(|sheet| picture::save_png(&sheet, &self.dir.join(format!("{stem}_map.png"))));
+        let result = map_sheet(agent, self.loaded)
+            .and_then(|sheet| picture::save_png(&sheet, &self.dir.join(format!("{stem}_map.png"))));
         if let Err(e) = result {
             self.error = Some(e);
         }

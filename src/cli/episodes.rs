@@ -87,7 +87,7 @@ fn sampler_config(args: &SampleArgs) -> Result<SamplerConfig> {
     Ok(config)
 }
 
-fn sample(args: &SampleArgs) -> Result<()> {
+pub(crate) fn sample(args: &SampleArgs) -> Result<()> {
     let config = sampler_config(args)?;
     if args.count == 0 {
         bail!("--count must be at least 1");

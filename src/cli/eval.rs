@@ -14,13 +14,14 @@
 
 use std::path::PathBuf;
 
-use anyhow::{Result, bail};
+use anyhow::{Context, Result, bail};
 use clap::{Args, Subcommand};
 
 use crate::agent::AgentConfig;
 use crate::agent::prompts::Prompts;
 use crate::cli::scene_input::single_scene;
 use crate::eval::{EvalConfig, EvalRequest, compare};
+use crate::policy::PolicyKind;
 use crate::sim::EnvConfig;
 
 #[derive(Debug, Args)]
@@ -76,8 +77,30 @@ pub struct OfflineArgs {
 pub struct RunArgs {
     /// Held-out episodes (JSONL, from `pigeon episodes sample`), each naming
     /// its scene by `scene_path`.
-    #[arg(long, required = true)]
+    #[arg(long, required_unless_present = "sample", conflicts_with = "sample")]
     pub episodes: Option<PathBuf>,
+    /// Draw the episodes instead: scenes as `pigeon episodes sample` takes
+    /// them (scene files, directories, `procedural:START..END`); the drawn
+    /// file is OUT/sampled-episodes.jsonl.
+    #[arg(long, num_args = 1..)]
+    pub sample: Vec<String>,
+    /// With --sample: how many episodes to draw.
+    #[arg(long, default_value_t = 200)]
+    pub count: usize,
+    /// With --sample: the sampler's seed.
+    #[arg(long, default_value_t = 0)]
+    pub sample_seed: u64,
+    /// Who answers the agent's decisions: `vlm`, the served model, or a
+    /// built-in policy (`oracle`, `epsilon`, `random`: the upper bound and the
+    /// floor a checkpoint is read against). A built-in policy's run writes
+    /// what `pigeon agent run` writes (episodes.jsonl, summary.json with SR,
+    /// SPL and failures by cause) and needs no endpoint.
+    #[arg(long, value_enum, default_value = "vlm")]
+    pub policy: PolicyKind,
+    /// Built-in policies: write the maps of every failed episode to
+    /// OUT/failures/ (as `pigeon agent run --failure-pictures`).
+    #[arg(long)]
+    pub failure_pictures: bool,
     /// Base URL of the OpenAI-compatible server (vLLM, SGLang), e.g.
     /// http://localhost:8000; overrides `[vlm] endpoint`.
     #[arg(long)]
@@ -130,9 +153,17 @@ pub fn run(args: EvalArgs) -> Result<()> {
 }
 
 fn run_eval(args: RunArgs) -> Result<()> {
-    let (Some(episodes), Some(out)) = (args.episodes, args.out) else {
-        bail!("pigeon eval needs --episodes and --out");
+    let Some(out) = args.out.clone() else {
+        bail!("pigeon eval needs --out");
     };
+    let episodes = match (&args.episodes, args.sample.is_empty()) {
+        (Some(e), true) => e.clone(),
+        (None, false) => draw_sample(&args, &out)?,
+        _ => bail!("pigeon eval needs --episodes FILE or --sample SCENES..."),
+    };
+    if args.policy != PolicyKind::Vlm {
+        return run_builtin(&args, episodes, out);
+    }
     let mut config = match &args.config {
         Some(p) => EvalConfig::from_toml_file(p)?,
         None => EvalConfig::default(),
@@ -187,6 +218,50 @@ fn run_eval(args: RunArgs) -> Result<()> {
             c.calls, c.unreadable, c.failed, c.retries, c.answered_zero, c.answered_unconfirmed
         );
     }
+    Ok(())
+}
+
+/// Draw `--count` episodes over the `--sample` scenes into OUT.
+fn draw_sample(args: &RunArgs, out: &std::path::Path) -> Result<PathBuf> {
+    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    let path = out.join("sampled-episodes.jsonl");
+    crate::cli::episodes::sample(&crate::cli::episodes::SampleArgs {
+        scenes: args.sample.clone(),
+        count: args.count,
+        out: path.clone(),
+        seed: args.sample_seed,
+        min_distance: None,
+        max_distance: None,
+        categories: None,
+        config: None,
+    })?;
+    Ok(path)
+}
+
+/// A built-in policy: the episodes run as `pigeon agent run` runs them,
+/// then the failures are printed by cause.
+fn run_builtin(args: &RunArgs, episodes: PathBuf, out: PathBuf) -> Result<()> {
+    if args.endpoint.is_some() || args.model.is_some() || args.config.is_some() || args.record || args.resume {
+        bail!("--endpoint, --model, --config, --record and --resume are for --policy vlm");
+    }
+    crate::cli::agent::run_agent(&crate::cli::agent::RunArgs {
+        episodes,
+        policy: args.policy,
+        seed: args.seed,
+        config: args.agent_config.clone(),
+        env: args.env.clone(),
+        threads: None,
+        endpoint: None,
+        model: None,
+        vlm_config: None,
+        out: out.clone(),
+        pictures: 0,
+        picture_episodes: 0,
+        failure_pictures: args.failure_pictures,
+    })?;
+    let text = std::fs::read_to_string(out.join("summary.json"))?;
+    let summary: crate::rollout::SummaryFile = serde_json::from_str(&text)?;
+    eprint!("{}", crate::rollout::failure_table(&summary));
     Ok(())
 }
 

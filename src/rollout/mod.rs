@@ -7,6 +7,7 @@
 //! This module stands between the agent and the world: it may hold ground
 //! truth (through the `Env`), the agent it drives may not.
 
+mod failure;
 mod record;
 mod scenes;
 
@@ -16,6 +17,7 @@ use crate::agent::{Agent, AgentConfig, Command, Decision, Observation, Policy, R
 use crate::sim::Env;
 use crate::sim::episode::Episode;
 
+pub use failure::{EpisodeTrace, FailureCause, FailureFacts, failure_table};
 pub use record::{EpisodeRecord, EpisodeSummary, GroupSummary, RunTiming, SummaryFile};
 pub use scenes::{LoadedScene, episode_scene, load_scenes, seeded};
 
@@ -79,8 +81,8 @@ pub fn run_episode(
     policy: &mut dyn Policy,
     observer: &mut dyn Observer,
 ) -> Result<EpisodeRecord> {
-    let agent = drive(env, episode, config, prompts, policy, observer, Until::End)?;
-    Ok(EpisodeRecord::new(episode, env, &agent))
+    let (agent, trace) = drive(env, episode, config, prompts, policy, observer, Until::End)?;
+    Ok(EpisodeRecord::new(episode, env, &agent, trace))
 }
 
 /// Run one episode for its decisions: like [`run_episode`], but it stops as
@@ -106,7 +108,7 @@ fn drive(
     policy: &mut dyn Policy,
     observer: &mut dyn Observer,
     until: Until,
-) -> Result<Agent> {
+) -> Result<(Agent, EpisodeTrace)> {
     let mut agent = Agent::new(config.clone(), env.body(), episode.goal_category, prompts.clone());
     let mut watched = Watched {
         policy,
@@ -121,7 +123,9 @@ fn drive(
         agent.act(&obs, &mut watched)
     };
     let mut step = 0u32;
+    let mut trace = EpisodeTrace::default();
     loop {
+        trace.after_step(env, &agent);
         let decided = std::mem::take(&mut watched.decided);
         watched.observer.after_step(&agent, step, command, decided);
         if until == Until::Committed && (agent.has_target() || watched.observer.finished()) {
@@ -148,5 +152,6 @@ fn drive(
         watched.observer.observation(step, &obs);
         command = agent.act(&obs, &mut watched);
     }
-    Ok(agent)
+    trace.after_step(env, &agent);
+    Ok((agent, trace))
 }

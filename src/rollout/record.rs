@@ -6,6 +6,7 @@ use std::collections::BTreeMap;
 
 use serde::{Deserialize, Serialize};
 
+use super::failure::{EpisodeTrace, FailureCause, FailureFacts};
 use crate::agent::{Agent, AgentEnd};
 use crate::sim::Env;
 use crate::sim::episode::Episode;
@@ -50,11 +51,24 @@ pub struct EpisodeRecord {
     pub passive_confirmations: u32,
     #[serde(default)]
     pub active_confirmations: u32,
+    /// Climbs started, and of them those given up.
+    #[serde(default)]
+    pub climbs: u32,
+    #[serde(default)]
+    pub climbs_failed: u32,
+    /// Largest share of a frame the goal covered (ground truth).
+    #[serde(default)]
+    pub goal_view_share: f32,
+    /// Why the episode failed (docs/agent.md, "Why episodes fail"); absent
+    /// for a success.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub failure: Option<FailureCause>,
 }
 
 impl EpisodeRecord {
-    pub fn new(episode: &Episode, env: &Env, agent: &Agent) -> EpisodeRecord {
+    pub fn new(episode: &Episode, env: &Env, agent: &Agent, trace: EpisodeTrace) -> EpisodeRecord {
         let stats = agent.stats();
+        let facts = FailureFacts::of(env, agent, trace);
         EpisodeRecord {
             episode_id: episode.episode_id.clone(),
             scene_id: episode.scene_id.clone(),
@@ -75,6 +89,10 @@ impl EpisodeRecord {
             auto_bans: stats.auto_bans,
             passive_confirmations: stats.passive_confirmations,
             active_confirmations: stats.active_confirmations,
+            climbs: stats.climbs,
+            climbs_failed: stats.climbs_failed,
+            goal_view_share: facts.sightings.max_share,
+            failure: facts.cause(),
         }
     }
 }
@@ -91,6 +109,9 @@ pub struct GroupSummary {
     /// Mean decisions per episode, by task.
     pub decisions_per_episode: BTreeMap<String, f32>,
     pub policy_calls_per_episode: f32,
+    /// Failed episodes by cause (docs/agent.md, "Why episodes fail").
+    #[serde(default)]
+    pub failures: BTreeMap<String, u32>,
 }
 
 impl GroupSummary {
@@ -112,6 +133,13 @@ impl GroupSummary {
             mean_distance_to_goal: m.distance_to_goal,
             decisions_per_episode: decisions,
             policy_calls_per_episode: records.iter().map(|r| r.policy_calls as f32).sum::<f32>() / n,
+            failures: records
+                .iter()
+                .filter_map(|r| r.failure)
+                .fold(BTreeMap::new(), |mut m, c| {
+                    *m.entry(c.as_str().to_string()).or_insert(0) += 1;
+                    m
+                }),
         }
     }
 }

@@ -152,6 +152,31 @@ struct Run {
     /// The last action was a blocked move.
     collided: bool,
     trajectory: Vec<Pose>,
+    /// Instance id -> is of the goal category (index 0: no object).
+    goal_ids: Vec<bool>,
+    sightings: GoalSightings,
+}
+
+/// How much of the goal the camera has shown so far: for explaining a
+/// failed episode ([`crate::rollout`]), never for the agent.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct GoalSightings {
+    /// Largest share of a sensor frame covered by goal-category instances.
+    pub max_share: f32,
+    /// First observation (0: the reset) in which that share reached
+    /// [`GoalSightings::SEEN_SHARE`].
+    pub first_seen_step: Option<u32>,
+}
+
+impl GoalSightings {
+    /// A goal covering this share of the frame counts as seen: 0.2 % is a
+    /// 0.3 m plant about 4 m away in a 79-degree view, which the detector
+    /// can score.
+    pub const SEEN_SHARE: f32 = 0.002;
+
+    pub fn seen(&self) -> bool {
+        self.first_seen_step.is_some()
+    }
 }
 
 /// One scene's simulator: reset to an episode, step with commands, read
@@ -293,6 +318,10 @@ impl Env {
             end: None,
             collided: false,
             trajectory,
+            goal_ids: std::iter::once(false)
+                .chain(self.scene.objects().map(|(_, o)| Some(o.category) == spec.goal))
+                .collect(),
+            sightings: GoalSightings::default(),
         });
         self.sense(pose);
         Ok(self.observation())
@@ -339,6 +368,21 @@ impl Env {
             *out = if d >= lo && d <= hi { d } else { 0.0 };
         }
         self.detector.detect(&frame, &mut self.detections);
+        if let Some(run) = self.run.as_mut()
+            && run.goal.is_some()
+        {
+            let goal = frame
+                .instance
+                .iter()
+                .filter(|&&id| run.goal_ids.get(id as usize).copied().unwrap_or(false))
+                .count();
+            let share = goal as f32 / frame.instance.len().max(1) as f32;
+            let s = &mut run.sightings;
+            s.max_share = s.max_share.max(share);
+            if share >= GoalSightings::SEEN_SHARE && s.first_seen_step.is_none() {
+                s.first_seen_step = Some(run.steps);
+            }
+        }
     }
 
     /// The current observation (the last reset's or step's) again. Before
@@ -455,6 +499,12 @@ impl Env {
                 success_distance: self.config.success_distance,
             },
         )
+    }
+
+    /// How much of the goal the episode's frames have shown (ground truth:
+    /// for failure analysis, not for the agent).
+    pub fn goal_sightings(&self) -> GoalSightings {
+        self.run.as_ref().map_or_else(GoalSightings::default, |r| r.sightings)
     }
 
     /// Every pose of the episode: the start, then one per action.
