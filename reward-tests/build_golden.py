@@ -252,6 +252,33 @@ error("gt_present_threshold_above_1", conf(10, present_threshold=1.5), "present_
 error("gt_should_switch_string", json.dumps({"v": 1, "task": "floor_switch", "should_switch": "yes"}), "should_switch")
 error("gt_missing_should_ban", json.dumps({"v": 1, "task": "stagnation_ban"}), "should_ban")
 
+# ---- stair_type: 1 for the right word (up, down, none), anything else 0.
+# (After the error cases, so the rows above stay where they were.)
+def stair(way, **extra):
+    return json.dumps({"v": 1, "task": "stair_type", "stair": way, **extra})
+
+
+for truth in ("up", "down", "none"):
+    for said in ("up", "down", "none"):
+        case(f"stair_type_{said}_when_{truth}", fmt(said), stair(truth), 1.0 if said == truth else 0.0, 1.0)
+case("stair_type_filler_and_case", fmt("Stair: Down."), stair("down"), 1.0, 1.0)
+case("stair_type_bare_word_format_0", "none", stair("none"), 1.0, 0.0)
+case("stair_type_yes_is_no_answer", fmt("yes"), stair("up"), 0.0, 1.0)
+case("stair_type_number_is_no_answer", fmt("1"), stair("up"), 0.0, 1.0)
+case("stair_type_two_words_unreadable", fmt("up or down"), stair("up"), 0.0, 1.0)
+case("stair_type_longer_word_unreadable", fmt("upstairs"), stair("up"), 0.0, 1.0)
+case("stair_type_garbage_scores_0", "\x00\ufffd<answer>down", stair("none"), 0.0, 0.0)
+case("stair_type_last_answer_block_counts", "<think>x</think><answer>up</answer><answer>down</answer>",
+     stair("down", goal="bed"), 1.0, 0.0)
+case("stair_word_is_no_answer_to_floor_switch", fmt("up"), flag("floor_switch", True), 0.0, 1.0)
+case("stair_word_is_no_answer_to_confirm", fmt("none"), conf(0), 0.0, 1.0)
+case("stair_word_is_no_marker", fmt("down"), D4, 0.0, 1.0)
+error("gt_missing_stair", json.dumps({"v": 1, "task": "stair_type"}), "stair")
+error("gt_stair_not_a_word", stair("sideways"), "stair")
+error("gt_stair_capitalised", stair("Up"), "stair")
+error("gt_stair_bool", json.dumps({"v": 1, "task": "stair_type", "stair": True}), "stair")
+error("gt_field_of_another_task_on_stair_type", stair("up", should_ban=True), "should_ban")
+
 names = [c["name"] for c in cases]
 assert len(names) == len(set(names)), "duplicate case names"
 with OUT.open("w", encoding="utf-8") as f:

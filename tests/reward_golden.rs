@@ -79,6 +79,7 @@ fn reward_golden_covers_every_task_and_mode() {
         "object_confirm",
         "floor_switch",
         "stagnation_ban",
+        "stair_type",
     ] {
         assert!(tasks.iter().any(|t| t == task), "no golden case for task {task}");
     }

@@ -5,7 +5,9 @@
 //! panic, every score must be finite and within [0, 1], and a rejected
 //! target must name a field.
 
-use pigeon::reward::{Answer, Confirmation, RewardConfig, Selection, SelectionMode, Target, parse_answer, score};
+use pigeon::reward::{
+    Answer, Confirmation, RewardConfig, Selection, SelectionMode, StairWay, Target, parse_answer, score,
+};
 use rand::{Rng, RngCore, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -51,6 +53,10 @@ const PIECES: &[&str] = &[
     "Outdoor",
     "yes",
     "No.",
+    "up",
+    "Down.",
+    "none",
+    "stair",
     "maybe",
     "NaN",
     "1e400",
@@ -93,6 +99,10 @@ fn targets() -> Vec<Answer> {
         Answer::new(Target::ObjectConfirm(Confirmation::new(0, 10_000))),
         Answer::new(Target::FloorSwitch { should_switch: true }),
         Answer::new(Target::StagnationBan { should_ban: false }),
+        Answer::new(Target::StairType { stair: StairWay::Up }),
+        Answer::new(Target::StairType {
+            stair: StairWay::NotStair,
+        }),
     ]
 }
 
@@ -200,6 +210,7 @@ const VALID: &[&str] = &[
     r#"{"v":1,"task":"object_confirm","pixel_count":120,"image_pixels":10000,"present_threshold":0.01,"absent_threshold":0.0005}"#,
     r#"{"v":1,"task":"floor_switch","should_switch":false}"#,
     r#"{"v":1,"task":"stagnation_ban","should_ban":true}"#,
+    r#"{"v":1,"task":"stair_type","goal":"sofa","stair":"down"}"#,
 ];
 
 const TOKENS: &[&str] = &[
@@ -232,6 +243,8 @@ const TOKENS: &[&str] = &[
     "\"teleport\"",
     "\"candidates\"",
     "\"distances\"",
+    "\"stair\"",
+    "\"none\"",
 ];
 
 fn mutate(rng: &mut ChaCha8Rng, doc: &str) -> String {

@@ -304,6 +304,55 @@ async fn server_unreadable_responses_score_zero_not_error() {
 }
 
 #[tokio::test]
+async fn server_scores_stair_type_the_right_word_1_and_anything_else_0() {
+    let app = app();
+    let down = r#"{"v":1,"task":"stair_type","stair":"down"}"#;
+    let cases = [
+        (
+            "<think>treads fall away</think><answer>down</answer>",
+            json!(down),
+            1.0,
+            1.0,
+        ),
+        ("<think>a</think><answer>Stair: Down.</answer>", json!(down), 1.0, 1.0),
+        ("<think>a</think><answer>up</answer>", json!(down), 0.0, 1.0),
+        (
+            "<think>a</think><answer>none</answer>",
+            json!({"v":1,"task":"stair_type","stair":"none"}),
+            1.0,
+            1.0,
+        ),
+        ("<think>a</think><answer>1</answer>", json!(down), 0.0, 1.0),
+        ("\u{0}<answer>down up", json!(down), 0.0, 0.0),
+        ("down", json!(down), 1.0, 0.0),
+    ];
+    for (response, gt, accuracy, format) in &cases {
+        let (status, got) = post(&app, "/v1/reward", &json!({"response": response, "ground_truth": gt})).await;
+        assert_eq!(status, StatusCode::OK, "{got}");
+        assert_eq!(
+            (got["accuracy"].as_f64(), got["format"].as_f64()),
+            (Some(*accuracy), Some(*format)),
+            "{response:?}"
+        );
+    }
+    // the batch route too, in order
+    let items: Vec<Value> = cases
+        .iter()
+        .map(|(r, gt, _, _)| json!({"response": r, "ground_truth": gt}))
+        .collect();
+    let (status, got) = post(&app, "/v1/rewards", &json!({ "items": items })).await;
+    assert_eq!(status, StatusCode::OK, "{got}");
+    let results = got["results"].as_array().unwrap();
+    let accuracies: Vec<f64> = results.iter().map(|r| r["accuracy"].as_f64().unwrap()).collect();
+    assert_eq!(accuracies, cases.iter().map(|c| c.2).collect::<Vec<_>>());
+    // a malformed stair_type target is a 4xx naming the field
+    let bad = json!({"response": "down", "ground_truth": r#"{"v":1,"task":"stair_type","stair":"sideways"}"#});
+    let (status, got) = post(&app, "/v1/reward", &bad).await;
+    assert!(status.is_client_error(), "{status} {got}");
+    assert!(got.to_string().contains("stair"), "{got}");
+}
+
+#[tokio::test]
 async fn server_empty_lists_answer_200_with_empty_lists() {
     let app = app();
     let (status, got) = post(&app, "/get_reward", &json!({"query": [], "prompts": [], "labels": []})).await;
@@ -422,6 +471,9 @@ const FRAGMENTS: &[&str] = &[
     "Outdoor",
     "yes",
     "no",
+    "up",
+    "down",
+    "none",
     "\n",
     " ",
     "\t",
@@ -471,6 +523,7 @@ fn random_ground_truth(rng: &mut ChaCha8Rng) -> Value {
         json!({"v":1,"task":"object_confirm","pixel_count":5000,"image_pixels":100000}),
         json!(r#"{"v":1,"task":"floor_switch","should_switch":false}"#),
         json!({"v":1,"task":"stagnation_ban","should_ban":true,"goal":"bed"}),
+        json!(r#"{"v":1,"task":"stair_type","stair":"up"}"#),
     ];
     gts[rng.random_range(0..gts.len())].clone()
 }

@@ -28,14 +28,16 @@ DEFAULT_ABSENT_THRESHOLD = 0.0005
 MAX_MARKER_ID = 2**32 - 1
 MAX_COUNT = 2**64 - 1
 
-TASKS = ("frontier_select", "stair_select", "object_confirm", "floor_switch", "stagnation_ban")
+TASKS = ("frontier_select", "stair_select", "object_confirm", "floor_switch", "stagnation_ban", "stair_type")
 TASK_FIELDS = {
     "frontier_select": ("candidates", "distances"),
     "stair_select": ("candidates", "distances"),
     "object_confirm": ("pixel_count", "image_pixels", "present_threshold", "absent_threshold"),
     "floor_switch": ("should_switch",),
     "stagnation_ban": ("should_ban",),
+    "stair_type": ("stair",),
 }
+STAIR_WAYS = ("up", "down", "none")
 SELECTION_MODES = ("soft", "binary", "random")
 DEFAULT_CONFIG = {
     "format_weight": 0.1,
@@ -192,6 +194,12 @@ def parse_answer(text: str) -> dict:
     elif task == "object_confirm":
         answer.update(_read_confirmation(doc))
         _validate_confirmation(answer)
+    elif task == "stair_type":
+        if "stair" not in doc:
+            raise _field_error("stair", "is required")
+        if not (isinstance(doc["stair"], str) and doc["stair"] in STAIR_WAYS):
+            raise _field_error("stair", 'must be "up", "down" or "none"')
+        answer["stair"] = doc["stair"]
     else:
         field = TASK_FIELDS[task][0]
         if field not in doc:
@@ -386,6 +394,8 @@ _KEYWORDS = {
     "false": "no", "no": "no",
     "unconfirmed": "unconfirmed", "uncertain": "unconfirmed", "unsure": "unconfirmed",
     "outdoor": "outdoor", "outdoors": "outdoor", "outside": "outdoor",
+    # stair_type's words, kept apart from the others' values
+    "up": ("stair", "up"), "down": ("stair", "down"), "none": ("stair", "none"),
 }
 _ASCII_DIGITS = frozenset("0123456789")
 
@@ -398,7 +408,8 @@ def _is_separator(ch: str) -> bool:
 
 def read_value(text: str):
     """The single value of an answer text: a number as ``(negative, magnitude)``,
-    or "yes", "no", "unconfirmed", "outdoor"; None when it cannot be read."""
+    "yes", "no", "unconfirmed", "outdoor", or a stair word as ``("stair", word)``
+    (up, down, none); None when it cannot be read."""
     value = None
     for m in _WORD.finditer(text):
         word = m.group()
@@ -453,7 +464,7 @@ def _candidate_reward(d, dmin: float, dmax: float, mode: str) -> float:
 
 
 def selection_accuracy(answer: dict, value, mode: str, response: str) -> float:
-    if not isinstance(value, tuple):
+    if not isinstance(value, tuple) or value[0] == "stair":
         return 0.0  # unreadable, or a word where a marker number belongs
     if mode == "random":
         return random_draw(response, answer["task"], answer["candidates"], answer["distances"])
@@ -499,6 +510,11 @@ def binary_accuracy(truth: bool, value) -> float:
     return 1.0 if said == truth else 0.0
 
 
+def stair_accuracy(truth: str, value) -> float:
+    """stair_type: 1 for the right word (up, down, none), anything else 0."""
+    return 1.0 if value == ("stair", truth) else 0.0
+
+
 def score_answer(response: str, answer: dict, cfg: dict) -> dict:
     """Score ``response`` against a parsed target with a config from :func:`make_config`."""
     format_ok, text = read_structure(response, cfg["_think"], cfg["_answer"])
@@ -508,6 +524,8 @@ def score_answer(response: str, answer: dict, cfg: dict) -> dict:
         accuracy = selection_accuracy(answer, value, cfg["selection_mode"], response)
     elif task == "object_confirm":
         accuracy = confirm_accuracy(answer, value)
+    elif task == "stair_type":
+        accuracy = stair_accuracy(answer["stair"], value)
     else:
         accuracy = binary_accuracy(answer["truth"], value)
     fmt = 1.0 if format_ok else 0.0

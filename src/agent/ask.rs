@@ -1,17 +1,23 @@
-//! The five decisions (docs/rewards.md): which views to show, which markers to draw,
+//! The six decisions (docs/rewards.md): which views to show, which markers to draw,
 //! the prompt, and what the agent does with the reply.
 
-use image::RgbImage;
+use image::{Rgb, RgbImage};
 
 use super::decision::{Candidate, Choice, Confirm, Decision, ImageSource, PoiKind, Policy, Reply, Task};
 use super::markers;
-use super::navigator::Agent;
-use super::poi::Poi;
+use super::memory::View;
+use super::navigator::{Agent, Mode};
+use super::perceive::guessed_direction;
+use super::poi::{Poi, StairVerdict};
 use super::stagnation::{Picture, Review};
 
 /// Explored cells are sampled every this many cells (each way) when a floor
 /// summary asks which views cover the floor.
 const SUMMARY_CELL_STRIDE: usize = 4;
+
+/// A stair's outline must cover at least this many pixels each way in a
+/// view for the view to show it (`stair_type`).
+const MIN_BOX_SIDE: f32 = 6.0;
 
 impl Agent {
     /// `frontier_select`: where to explore next. `None` when no frontier is left.
@@ -251,6 +257,98 @@ impl Agent {
         true
     }
 
+    /// `stair_type`: each stair object that has just passed tau_stair on
+    /// this floor (`untyped_stairs`) is put to the policy once, in the
+    /// current view with the stair outlined (or, when it does not show there,
+    /// the newest view of this floor that shows it). "none" drops the
+    /// object: it gives no Stair PoI and marks no stair cells; "up" / "down"
+    /// is the way its PoIs lead; without a usable answer the stair is kept
+    /// and its way guessed from its height. Not asked while the agent walks
+    /// to a target (it asks nothing then) or off its floor's level.
+    pub(super) fn ask_stair_types(&mut self, policy: &mut dyn Policy) {
+        if self.target.is_some() || matches!(self.mode, Mode::Climb { .. } | Mode::Done) || self.floors.is_empty() {
+            return;
+        }
+        let level = self.map().level_z();
+        if (self.feet_z() - level).abs() > Self::level_tolerance() {
+            return;
+        }
+        let due = self.untyped_stairs();
+        if due.is_empty() {
+            return;
+        }
+        let mut kept = false;
+        for id in due {
+            let verdict = self.ask_stair_type(id, level, policy);
+            kept |= verdict.is_stair();
+            self.pois.set_stair_verdict(id, verdict);
+        }
+        if kept {
+            self.mark_stairs();
+            self.update_stair_pois();
+        }
+    }
+
+    /// One `stair_type` question about stair object `id`, and the verdict.
+    fn ask_stair_type(&mut self, id: u32, level: f32, policy: &mut dyn Policy) -> StairVerdict {
+        let Some(obj) = self.objects.get(id) else {
+            return StairVerdict::Guess;
+        };
+        let center = obj.center();
+        let (min, max) = obj.bounds();
+        let points: Vec<[f32; 3]> = match self.treads.get(&id) {
+            Some(t) if !t.is_empty() => t.clone(),
+            _ => (0..8)
+                .map(|k| {
+                    [
+                        if k & 1 == 0 { min[0] } else { max[0] },
+                        if k & 2 == 0 { min[1] } else { max[1] },
+                        if k & 4 == 0 { min[2] } else { max[2] },
+                    ]
+                })
+                .collect(),
+        };
+        // the current view first, then older views of this floor, newest first
+        let shown = (0..self.memory.len()).rev().find_map(|v| {
+            let view = &self.memory.views()[v];
+            if (view.level_z - level).abs() > Self::level_tolerance() {
+                return None;
+            }
+            outline_of(view, &points).map(|b| (v, b))
+        });
+        let Some((v, outline)) = shown else {
+            tracing::debug!(
+                step = self.step,
+                stair = id,
+                "no view shows the stair: its way is guessed"
+            );
+            return StairVerdict::Guess;
+        };
+        let mut image = self.view_image(v);
+        draw_outline(&mut image, outline);
+        let guess = guessed_direction(center[2], level);
+        let spot = Candidate {
+            marker: 1,
+            kind: PoiKind::Stair,
+            point: [center[0], center[1]],
+            floor_z: level,
+            stair_direction: guess,
+        };
+        let source = self.view_source(v);
+        let reply = self.ask(
+            Task::StairType,
+            vec![image],
+            vec![source],
+            vec![spot],
+            Some(center),
+            policy,
+        );
+        match reply.choice {
+            Choice::Stair(way) if !reply.unreadable => StairVerdict::Answered(way),
+            _ => StairVerdict::Guess,
+        }
+    }
+
     /// Build the decision, ask the policy, count it.
     fn ask(
         &mut self,
@@ -331,5 +429,60 @@ fn candidate(p: &Poi, marker: u32, level: f32) -> Candidate {
         point: p.point,
         floor_z: level,
         stair_direction: p.stair_direction,
+    }
+}
+
+/// The pixel box `(x0, y0, x1, y1)` (continuous coordinates, inside the
+/// image) that `points` (world metres) cover in `view`'s colour image, or
+/// `None` when fewer than three of them land in the image or the box is
+/// smaller than [`MIN_BOX_SIDE`] either way.
+fn outline_of(view: &View, points: &[[f32; 3]]) -> Option<(f32, f32, f32, f32)> {
+    let (w, h) = (view.width as f32, view.height as f32);
+    let mut b = (f32::INFINITY, f32::INFINITY, f32::NEG_INFINITY, f32::NEG_INFINITY);
+    let mut inside = 0usize;
+    for &p in points {
+        let Some((x, y, depth)) = view.intrinsics.project(&view.pose, p) else {
+            continue;
+        };
+        if depth > view.intrinsics.depth_max || !(0.0..w).contains(&x) || !(0.0..h).contains(&y) {
+            continue;
+        }
+        inside += 1;
+        b = (b.0.min(x), b.1.min(y), b.2.max(x), b.3.max(y));
+    }
+    (inside >= 3 && b.2 - b.0 >= MIN_BOX_SIDE && b.3 - b.1 >= MIN_BOX_SIDE).then_some(b)
+}
+
+/// Outline a box in the markers' red, with a thin white and then black rim
+/// outside it so it reads on light and dark walls alike; the red line is
+/// 3 px wide at 640 px (scaled with the image width) and lies just outside
+/// the box, so the stair itself stays in view.
+fn draw_outline(img: &mut RgbImage, (x0, y0, x1, y1): (f32, f32, f32, f32)) {
+    let line = ((3.0 * img.width() as f32 / 640.0).round() as i64).max(2);
+    let (x0, y0) = (x0.floor() as i64, y0.floor() as i64);
+    let (x1, y1) = (x1.ceil() as i64, y1.ceil() as i64);
+    // ring d: the rectangle d pixels outside the box
+    for d in 0..line + 2 {
+        let colour = match d - line {
+            0 => Rgb([255, 255, 255]),
+            1 => Rgb([0, 0, 0]),
+            _ => markers::MARKER_FILL,
+        };
+        let (a0, b0, a1, b1) = (x0 - d, y0 - d, x1 + d, y1 + d);
+        for x in a0..=a1 {
+            put(img, x, b0, colour);
+            put(img, x, b1, colour);
+        }
+        for y in b0..=b1 {
+            put(img, a0, y, colour);
+            put(img, a1, y, colour);
+        }
+    }
+}
+
+fn put(img: &mut RgbImage, x: i64, y: i64, colour: Rgb<u8>) {
+    let (w, h) = img.dimensions();
+    if (0..w as i64).contains(&x) && (0..h as i64).contains(&y) {
+        img.put_pixel(x as u32, y as u32, colour);
     }
 }

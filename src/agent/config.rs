@@ -63,6 +63,14 @@ pub struct AgentConfig {
     pub depth_stride: u32,
     /// Frontier clusters smaller than this many cells are ignored (noise).
     pub min_frontier_cells: usize,
+    /// A connected region of sinking cells (lower than the floor by more
+    /// than `h_floor`) of at least this many cells, whose edge meets
+    /// explored navigable floor and that no detected stair covers, gets a
+    /// Stair PoI going down at that edge (docs/agent.md); the Stair PoIs of a
+    /// floor, of both kinds, stay within `n_stair`. 4 cells is 0.01 m2 at
+    /// 5 cm cells: a stairwell seen over its rim covers hundreds, so this
+    /// only keeps specks out.
+    pub min_sinking_cells: usize,
 
     // ---- decisions and motion ----
     /// Views shown in a selection or confirmation, at most.
@@ -124,6 +132,7 @@ impl Default for AgentConfig {
             max_obstacle_height: 0.88,
             depth_stride: 3,
             min_frontier_cells: 8,
+            min_sinking_cells: 4,
             max_views: 4,
             marker_edge_margin: 24.0,
             reach_radius: 0.35,
@@ -252,6 +261,9 @@ impl AgentConfig {
         }
         if self.t_stuck == 0 {
             return bad("t_stuck", "must be at least 1");
+        }
+        if self.min_sinking_cells == 0 {
+            return bad("min_sinking_cells", "must be at least 1 cell");
         }
         if self.depth_stride == 0 || self.depth_stride > 16 {
             return bad("depth_stride", "must be in 1..=16");

@@ -11,7 +11,7 @@ use serde::{Deserialize, Serialize};
 use super::observation::CameraPose;
 use crate::scene::Category;
 
-pub use crate::reward::answer::Task;
+pub use crate::reward::answer::{StairWay, Task};
 
 /// What kind of Point of Interest a candidate is.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -62,9 +62,11 @@ pub struct Decision {
     pub prompt: String,
     /// Numbered options (selections); for `stagnation_ban` the PoI under review
     /// and the best other one; for `object_confirm` the suspect object's
-    /// viewpoint; empty for `floor_switch`.
+    /// viewpoint; for `stair_type` the stair object's plan centre (marker 1,
+    /// outlined in the view); empty for `floor_switch`.
     pub candidates: Vec<Candidate>,
-    /// `object_confirm`: the suspect object's estimated centre (world metres).
+    /// `object_confirm`: the suspect object's estimated centre; `stair_type`:
+    /// the stair object's (world metres).
     pub object_center: Option<[f32; 3]>,
     /// Height of the floor the agent stands on (its estimate), world metres.
     pub floor_z: f32,
@@ -91,6 +93,8 @@ pub enum Choice {
     Confirm(Confirm),
     /// `floor_switch` (true = go to another floor) and `stagnation_ban` (true = ban).
     YesNo(bool),
+    /// `stair_type`: what the outlined stair is, seen from this floor.
+    Stair(StairWay),
 }
 
 /// A policy's reply with what the records need to know about how it was made.

@@ -244,6 +244,7 @@ impl Agent {
     /// decision is due. After the agent has stopped it keeps answering STOP.
     pub fn act(&mut self, obs: &Observation, policy: &mut dyn Policy) -> Command {
         self.perceive(obs);
+        self.ask_stair_types(policy);
         if !self.passive_due.is_empty() {
             self.ask_passive_confirm(policy);
         }

@@ -6,8 +6,8 @@ use super::navigator::{Agent, Mode};
 use super::objects::{ObjectState, lift, viewpoint};
 use super::observation::Label;
 use super::observation::{Command, Observation};
-use super::poi::{Poi, dist};
-use super::stairs::stair_entry;
+use super::poi::{Poi, StairVerdict, dist};
+use super::stairs::{sinking_entry, stair_entry};
 
 /// Frontier PoIs closer than this to each other are one, metres.
 const FRONTIER_MERGE_RADIUS: f32 = 1.0;
@@ -29,6 +29,16 @@ const UNREACHABLE_RETRY_STEPS: u32 = 30;
 
 /// Suspect viewpoints stand this far from the object, metres.
 const VIEWPOINT_DISTANCE: f32 = 1.0;
+
+/// A sinking region within this distance of a detected stair's PoI (its
+/// entry or the end of its run) is that stair's well, metres.
+const SINKING_COVER_RADIUS: f32 = 1.0;
+
+/// Climbs given up at this many entries on a sinking region's edge (within
+/// `SINKING_FAILED_RADIUS`) make it a drop-off, not a way down: it is
+/// offered no more on this floor.
+const SINKING_MAX_FAILURES: usize = 2;
+const SINKING_FAILED_RADIUS: f32 = 1.5;
 
 impl Agent {
     pub(super) fn perceive(&mut self, obs: &Observation) {
@@ -88,11 +98,14 @@ impl Agent {
         self.update_frontier_pois();
         self.update_object_pois(&touched, &judgeable);
         self.update_stair_pois();
+        if self.step.is_multiple_of(STAIR_REFRESH_STEPS) {
+            self.update_sinking_stair_pois();
+        }
     }
 
     /// Stair regions from the detector go into the map's stair layer, so the
-    /// planner may walk onto them.
-    fn mark_stairs(&mut self) {
+    /// planner may walk onto them (only those the policy took for stairs).
+    pub(super) fn mark_stairs(&mut self) {
         let g = *self.map().geometry();
         let cells: Vec<usize> = self
             .seen_stairs()
@@ -134,8 +147,26 @@ impl Agent {
         }
     }
 
-    /// Stairs on this floor's level the detector is sure enough of (tau_stair).
+    /// Stairs on this floor's level the detector is sure enough of
+    /// (tau_stair) and the policy took for stairs (`stair_type`: not "none").
     pub(super) fn seen_stairs(&self) -> Vec<u32> {
+        self.detected_stairs()
+            .into_iter()
+            .filter(|&id| self.pois.stair_verdict(id).is_some_and(StairVerdict::is_stair))
+            .collect()
+    }
+
+    /// Stairs past tau_stair on this floor's level that the policy has not
+    /// been asked about yet (`ask_stair_types`, right after this observation).
+    pub(super) fn untyped_stairs(&self) -> Vec<u32> {
+        self.detected_stairs()
+            .into_iter()
+            .filter(|&id| self.pois.stair_verdict(id).is_none())
+            .collect()
+    }
+
+    /// Stairs on this floor's level the detector is sure enough of (tau_stair).
+    fn detected_stairs(&self) -> Vec<u32> {
         let level = self.map().level_z();
         let tau = self.config.tau_stair;
         self.objects
@@ -257,7 +288,7 @@ impl Agent {
 
     /// The largest stair regions seen from this floor, each with a PoI where
     /// the explored floor meets it (at most n_stair).
-    fn update_stair_pois(&mut self) {
+    pub(super) fn update_stair_pois(&mut self) {
         let floor = self.floor;
         let level = self.map().level_z();
         let mut stairs: Vec<(u32, usize)> = self
@@ -316,7 +347,11 @@ impl Agent {
                 self.stair_entry_tried.insert(id, self.step);
                 continue;
             };
-            let direction = if center_z > level + 0.25 { 1 } else { -1 };
+            // the policy's word, or the guess from the height when it gave none
+            let direction = match self.pois.stair_verdict(id) {
+                Some(StairVerdict::Answered(way)) if way.direction() != 0 => way.direction(),
+                _ => guessed_direction(center_z, level),
+            };
             self.pois.add(Poi {
                 id: 0,
                 kind: PoiKind::Stair,
@@ -331,5 +366,349 @@ impl Agent {
             });
             self.stats.stair_pois_made += 1;
         }
+    }
+}
+
+impl Agent {
+    /// Stair PoIs from the edges of sinking regions (`FloorMap::sinking_regions`,
+    /// at least `min_sinking_cells` cells, touching explored navigable
+    /// floor), placed anew every few steps: one per region no detected
+    /// stair's PoI covers (within 1 m), going down, at the explored
+    /// navigable cell before the region's edge nearest the robot, facing
+    /// into it (`stairs::sinking_entry`); the largest regions first, while
+    /// this floor has fewer than `n_stair` Stair PoIs. A region is a drop-off,
+    /// not a way down, once climbs at two of its entries were given up: it
+    /// gets no PoI any more. The PoI the agent walks to or climbs is kept as
+    /// it is.
+    fn update_sinking_stair_pois(&mut self) {
+        let floor = self.floor;
+        let here = self.here().0;
+        let busy = match self.mode {
+            Mode::GoTo { poi } | Mode::Climb { poi, .. } => Some(poi),
+            _ => None,
+        };
+        let map = &self.floors[floor].map;
+        let g = *map.geometry();
+        let regions = map.sinking_regions(self.config.min_sinking_cells);
+        let detected: Vec<([f32; 2], [f32; 2])> = self
+            .pois
+            .of(PoiKind::Stair, floor)
+            .filter(|p| p.object.is_some())
+            .map(|p| (p.point, p.axis_origin))
+            .collect();
+        let failed: Vec<[f32; 2]> = self
+            .failed_entries
+            .iter()
+            .filter(|f| f.0 == floor)
+            .map(|f| f.1)
+            .collect();
+        let mut wanted = Vec::new();
+        for region in &regions {
+            let near = |q: [f32; 2], r: f32| region.cells.iter().any(|&i| dist(g.center_of_index(i), q) <= r);
+            if detected
+                .iter()
+                .any(|&(p, o)| near(p, SINKING_COVER_RADIUS) || near(o, SINKING_COVER_RADIUS))
+            {
+                continue;
+            }
+            let failures = failed
+                .iter()
+                .filter(|&&f| {
+                    region
+                        .edge
+                        .iter()
+                        .any(|&i| dist(g.center_of_index(i), f) <= SINKING_FAILED_RADIUS)
+                })
+                .count();
+            if failures >= SINKING_MAX_FAILURES {
+                continue;
+            }
+            let Some(entry) = sinking_entry(map, region, here) else {
+                continue;
+            };
+            if self.entry_failed(floor, entry.point, entry.heading()) || map.is_banned(entry.point) {
+                continue;
+            }
+            wanted.push(entry);
+        }
+        // the PoIs already there stay where an entry is still wanted (or the
+        // agent is on its way); the others go
+        let old: Vec<Poi> = self
+            .pois
+            .of(PoiKind::Stair, floor)
+            .filter(|p| p.object.is_none())
+            .cloned()
+            .collect();
+        for p in old {
+            let matched = wanted.iter().position(|e| dist(e.point, p.point) < 0.3);
+            if let Some(k) = matched {
+                wanted.remove(k);
+            } else if busy != Some(p.id) {
+                self.pois.remove(p.id);
+            }
+        }
+        for entry in wanted {
+            if self.pois.of(PoiKind::Stair, floor).count() >= self.config.n_stair {
+                break;
+            }
+            let poi = self.pois.add(Poi {
+                id: 0,
+                kind: PoiKind::Stair,
+                point: entry.point,
+                floor,
+                object: None,
+                stair_direction: -1,
+                heading: entry.heading(),
+                axis_origin: entry.axis_origin,
+                facing: entry.heading(),
+                created: self.step,
+            });
+            tracing::debug!(
+                step = self.step,
+                poi,
+                level = self.floors[floor].map.level_z(),
+                point = ?entry.point,
+                heading = entry.heading(),
+                "sinking stair PoI"
+            );
+            self.stats.stair_pois_made += 1;
+        }
+    }
+}
+
+/// The way a stair object leads guessed from its height: up when its centre
+/// lies more than 0.25 m above the floor, else down. Used when the policy
+/// gave no usable `stair_type` answer.
+pub(super) fn guessed_direction(center_z: f32, level: f32) -> i8 {
+    if center_z > level + 0.25 { 1 } else { -1 }
+}
+
+#[cfg(test)]
+mod tests {
+    use std::f32::consts::FRAC_PI_2;
+
+    use super::*;
+    use crate::agent::config::AgentConfig;
+    use crate::agent::decision::{Choice, Decision, ImageSource, Policy, Reply, StairWay, Task};
+    use crate::agent::map::synthetic::BoxWorld;
+    use crate::agent::markers;
+    use crate::agent::observation::{Body, CameraPose, Colour, Detection, Intrinsics, Label, Mask};
+    use crate::agent::prompts::Prompts;
+    use crate::scene::Category;
+
+    /// Answers `stair_type` with `answer` (unreadable when `None`), the rest
+    /// with the first marker or no; keeps every decision.
+    struct StairTeller {
+        answer: Option<StairWay>,
+        asked: Vec<Decision>,
+    }
+
+    impl Policy for StairTeller {
+        fn decide(&mut self, d: &Decision) -> Reply {
+            self.asked.push(d.clone());
+            match d.task {
+                Task::StairType => match self.answer {
+                    Some(way) => Reply::of(Choice::Stair(way)),
+                    None => Reply {
+                        unreadable: true,
+                        ..Reply::of(Choice::Select(0))
+                    },
+                },
+                Task::FrontierSelect | Task::StairSelect => Reply::of(Choice::Select(d.candidates[0].marker)),
+                _ => Reply::of(Choice::YesNo(false)),
+            }
+        }
+    }
+
+    const K: (u32, u32) = (640, 480);
+
+    fn intrinsics() -> Intrinsics {
+        Intrinsics::from_hfov(K.0, K.1, 79.0, 0.5, 5.0)
+    }
+
+    /// The agent in the two-room world's far room, `steps` observations
+    /// alternating between 3 m and 2 m short of its 1.5 m deep well (the
+    /// rim at y = 5.5), facing it. From the farther spot a stair detection
+    /// covers the level strip of floor before the rim (what a stair going
+    /// down shows from above), when `stair` is set.
+    fn near_the_well(config: AgentConfig, stair: bool, answer: Option<StairWay>, steps: usize) -> (Agent, StairTeller) {
+        let world = BoxWorld::two_rooms();
+        let body = Body::default();
+        let k = intrinsics();
+        let rgb: Vec<u8> = (0..K.0 * K.1 * 3).map(|i| (i % 251) as u8 / 2 + 60).collect();
+        let strip = Detection {
+            label: Label::Stairs,
+            confidence: 0.6,
+            mask: Mask {
+                x0: 220,
+                y0: 380,
+                width: 200,
+                height: 28,
+                bits: vec![true; 200 * 28],
+            },
+        };
+        let mut agent = Agent::new(config, body, Category::Bed, Prompts::builtin());
+        let mut policy = StairTeller {
+            answer,
+            asked: Vec::new(),
+        };
+        let mut depth = Vec::new();
+        for step in 0..steps {
+            let y = if step % 2 == 0 { 3.0 } else { 4.0 };
+            let pose = CameraPose {
+                position: [8.75, y, body.camera_height],
+                yaw: FRAC_PI_2,
+                pitch: 0.0,
+            };
+            world.render_depth(&k, &pose, &mut depth);
+            let detections = if stair && step % 2 == 0 {
+                std::slice::from_ref(&strip)
+            } else {
+                &[]
+            };
+            let obs = Observation {
+                rgb: Colour::Pixels {
+                    rgb: &rgb,
+                    intrinsics: k,
+                },
+                depth: &depth,
+                pose,
+                intrinsics: k,
+                detections,
+            };
+            agent.act(&obs, &mut policy);
+        }
+        (agent, policy)
+    }
+
+    fn stair_pois(agent: &Agent) -> Vec<Poi> {
+        agent.pois.of(PoiKind::Stair, agent.floor).cloned().collect()
+    }
+
+    fn stair_cells_marked(agent: &Agent) -> usize {
+        let map = agent.map();
+        (0..map.geometry().len()).filter(|&i| map.is_stair(i)).count()
+    }
+
+    #[test]
+    fn agent_asks_a_stairs_type_once_in_the_current_view_with_its_outline() {
+        let (agent, policy) = near_the_well(AgentConfig::default(), true, Some(StairWay::Down), 12);
+        let asked: Vec<&Decision> = policy.asked.iter().filter(|d| d.task == Task::StairType).collect();
+        assert_eq!(asked.len(), 1, "one question for the one stair over six sightings");
+        let d = asked[0];
+        assert_eq!(d.step, 0, "asked when its confidence first passed tau_stair");
+        assert_eq!((d.images.len(), d.sources.len()), (1, 1));
+        assert!(
+            matches!(d.sources[0], ImageSource::View { step: 0, .. }),
+            "the current view: {:?}",
+            d.sources[0]
+        );
+        assert_eq!(d.candidates.len(), 1);
+        assert_eq!((d.candidates[0].marker, d.candidates[0].kind), (1, PoiKind::Stair));
+        let center = d.object_center.expect("the stair's centre");
+        assert!((center[1] - 5.25).abs() < 0.4 && center[2].abs() < 0.1, "{center:?}");
+        assert!(d.prompt.contains("red box") && d.prompt.matches("<image>").count() == 1);
+        // the outline is drawn in the markers' red around the strip's pixels
+        let img = &d.images[0];
+        let red = |x: u32, y: u32| *img.get_pixel(x, y) == markers::MARKER_FILL;
+        assert!(red(300, 379) || red(300, 378), "top edge of the box");
+        assert!((0..K.0).filter(|&x| red(x, 378)).count() > 150);
+        assert!(!red(320, 394), "inside the box the view is left as it was");
+        assert_eq!(agent.stats().decisions.get("stair_type"), Some(&1));
+    }
+
+    #[test]
+    fn agent_trusts_the_stairs_type_answer() {
+        // down: a Stair PoI going down, facing the well, and the strip is a stair
+        let (agent, _) = near_the_well(AgentConfig::default(), true, Some(StairWay::Down), 12);
+        let pois = stair_pois(&agent);
+        let from_stair: Vec<&Poi> = pois.iter().filter(|p| p.object.is_some()).collect();
+        assert_eq!(from_stair.len(), 1, "{pois:?}");
+        assert_eq!(from_stair[0].stair_direction, -1);
+        assert!(
+            from_stair[0].point[1] < 5.3 && (from_stair[0].heading - FRAC_PI_2).abs() < 0.3,
+            "{:?}",
+            from_stair[0]
+        );
+        assert!(stair_cells_marked(&agent) > 0);
+        // up: the policy's word beats the guess from the height (the strip is level: down)
+        let (agent, _) = near_the_well(AgentConfig::default(), true, Some(StairWay::Up), 12);
+        let pois = stair_pois(&agent);
+        let from_stair: Vec<&Poi> = pois.iter().filter(|p| p.object.is_some()).collect();
+        assert_eq!(from_stair.len(), 1, "{pois:?}");
+        assert_eq!(from_stair[0].stair_direction, 1);
+        // no usable answer: kept, the way guessed from its height
+        let (agent, policy) = near_the_well(AgentConfig::default(), true, None, 12);
+        assert_eq!(policy.asked.iter().filter(|d| d.task == Task::StairType).count(), 1);
+        assert_eq!(agent.stats().unreadable, 1);
+        let pois = stair_pois(&agent);
+        assert!(
+            pois.iter().any(|p| p.object.is_some() && p.stair_direction == -1),
+            "{pois:?}"
+        );
+        // none: dropped; no PoI from it, no stair cells, never asked again
+        let (agent, policy) = near_the_well(AgentConfig::default(), true, Some(StairWay::NotStair), 12);
+        assert_eq!(policy.asked.iter().filter(|d| d.task == Task::StairType).count(), 1);
+        assert!(stair_pois(&agent).iter().all(|p| p.object.is_none()));
+        assert_eq!(stair_cells_marked(&agent), 0);
+        assert!(agent.seen_stairs().is_empty() && agent.untyped_stairs().is_empty());
+    }
+
+    #[test]
+    fn agent_offers_the_edge_of_a_sinking_region_as_a_stair_down() {
+        // no detection at all: the well itself gives the Stair PoI, going
+        // down, before its rim, facing into it
+        let (agent, policy) = near_the_well(AgentConfig::default(), false, None, 9);
+        assert!(policy.asked.iter().all(|d| d.task != Task::StairType));
+        let pois = stair_pois(&agent);
+        assert_eq!(pois.len(), 1, "{pois:?}");
+        let p = &pois[0];
+        assert_eq!((p.object, p.stair_direction), (None, -1));
+        assert!(
+            (5.5 - 1.2..5.5).contains(&p.point[1]) && (8.0..9.5).contains(&p.point[0]),
+            "{p:?}"
+        );
+        assert!((p.heading - FRAC_PI_2).abs() < 0.3, "faces into the well: {p:?}");
+        let map = agent.map();
+        let cell = map.cell_of(p.point).unwrap();
+        assert!(map.is_explored(cell) && map.is_navigable(cell));
+        // a minimum above the well's size: no PoI
+        let big = AgentConfig {
+            min_sinking_cells: 100_000,
+            ..AgentConfig::default()
+        };
+        let (agent, _) = near_the_well(big, false, None, 9);
+        assert!(stair_pois(&agent).is_empty());
+        // a detected stair covering the well takes its place: one PoI, the stair's
+        let (agent, _) = near_the_well(AgentConfig::default(), true, Some(StairWay::Down), 17);
+        let pois = stair_pois(&agent);
+        assert_eq!(pois.len(), 1, "{pois:?}");
+        assert!(pois[0].object.is_some());
+    }
+
+    #[test]
+    fn agent_gives_up_a_sinking_region_whose_climbs_failed() {
+        let (mut agent, _) = near_the_well(AgentConfig::default(), false, None, 9);
+        let p = stair_pois(&agent)[0].clone();
+        // two climbs there got nowhere (navigator.rs records them so)
+        agent.failed_entries.push((agent.floor, p.point, p.heading));
+        agent.pois.remove(p.id);
+        agent.step = 16;
+        agent.update_sinking_stair_pois();
+        let again = stair_pois(&agent);
+        assert!(
+            again
+                .iter()
+                .all(|q| dist(q.point, p.point) >= 1.0 || (q.heading - p.heading).abs() > 0.35),
+            "the failed entry is not offered again: {again:?}"
+        );
+        agent
+            .failed_entries
+            .push((agent.floor, [p.point[0] + 0.6, p.point[1]], p.heading));
+        for q in again {
+            agent.pois.remove(q.id);
+        }
+        agent.update_sinking_stair_pois();
+        assert!(stair_pois(&agent).is_empty(), "a drop-off: no PoI any more");
     }
 }

@@ -3,9 +3,14 @@
 //! PoIs are kept per floor. Frontier PoIs appear where an observation grows
 //! the explored area and vanish when their spot is no longer a frontier or
 //! once chosen; Suspect Object PoIs are viewpoints facing an object that may
-//! be the goal; Stair PoIs sit where explored floor meets a stair region.
+//! be the goal; Stair PoIs sit where explored floor meets a stair region
+//! (a detected stair the policy did not call "none", or the edge of a
+//! sinking region). The set also keeps what the policy said each detected
+//! stair is (`stair_type`), which decides whether it gives a PoI at all.
 
-use super::decision::PoiKind;
+use std::collections::BTreeMap;
+
+use super::decision::{PoiKind, StairWay};
 
 /// One Point of Interest.
 #[derive(Debug, Clone, PartialEq)]
@@ -31,11 +36,33 @@ pub struct Poi {
     pub created: u32,
 }
 
+/// What the agent holds a detected stair object to be, once it has asked
+/// the policy about it (`stair_type`, once per stair object).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum StairVerdict {
+    /// The policy's answer: a way up or down (the object gives Stair PoIs
+    /// with that direction), or none (it gives none, and its cells are not
+    /// marked as stairs).
+    Answered(StairWay),
+    /// No usable answer (unreadable, or no view showed the stair): the stair
+    /// is kept, its way guessed from its height.
+    Guess,
+}
+
+impl StairVerdict {
+    /// Whether the object counts as a stair at all.
+    pub fn is_stair(self) -> bool {
+        self != StairVerdict::Answered(StairWay::NotStair)
+    }
+}
+
 /// All PoIs of an episode.
 #[derive(Debug, Clone, Default)]
 pub struct PoiSet {
     pois: Vec<Poi>,
     next_id: u32,
+    /// Stair object id -> what the policy said it is.
+    stair_verdicts: BTreeMap<u32, StairVerdict>,
 }
 
 impl PoiSet {
@@ -86,6 +113,17 @@ impl PoiSet {
     /// The PoI belonging to a fused object, if any.
     pub fn for_object(&self, kind: PoiKind, object: u32) -> Option<&Poi> {
         self.pois.iter().find(|p| p.kind == kind && p.object == Some(object))
+    }
+
+    /// What the policy said stair object `object` is; `None` before it was asked.
+    pub fn stair_verdict(&self, object: u32) -> Option<StairVerdict> {
+        self.stair_verdicts.get(&object).copied()
+    }
+
+    /// Keep the verdict on stair object `object` (the first one stays: each
+    /// stair is asked about once).
+    pub fn set_stair_verdict(&mut self, object: u32, verdict: StairVerdict) {
+        self.stair_verdicts.entry(object).or_insert(verdict);
     }
 
     /// Up to `n` PoIs of `kind` on `floor`, nearest to `point` first.

@@ -1,4 +1,4 @@
-//! Prompt templates of the five decisions (docs/rewards.md), built in or read from a
+//! Prompt templates of the six decisions (docs/rewards.md), built in or read from a
 //! directory that overrides them file by file.
 //!
 //! A template is plain text with placeholders in braces:
@@ -91,6 +91,7 @@ fn builtin_text(task: Task) -> &'static str {
         Task::ObjectConfirm => include_str!("../../assets/prompts/object_confirm.txt"),
         Task::FloorSwitch => include_str!("../../assets/prompts/floor_switch.txt"),
         Task::StagnationBan => include_str!("../../assets/prompts/stagnation_ban.txt"),
+        Task::StairType => include_str!("../../assets/prompts/stair_type.txt"),
     }
 }
 
@@ -98,7 +99,7 @@ fn builtin_text(task: Task) -> &'static str {
 fn required(task: Task) -> &'static [Slot] {
     match task {
         Task::FrontierSelect | Task::StairSelect => &[Slot::Goal, Slot::Markers, Slot::Images],
-        Task::ObjectConfirm | Task::FloorSwitch | Task::StagnationBan => &[Slot::Goal, Slot::Images],
+        Task::ObjectConfirm | Task::FloorSwitch | Task::StagnationBan | Task::StairType => &[Slot::Goal, Slot::Images],
     }
 }
 
@@ -174,7 +175,7 @@ fn parse(task: Task, file: &Path, text: &str) -> Result<Template, PromptError> {
     Ok(Template { pieces })
 }
 
-/// The five templates in use, and the look-alike table `{lookalikes}`
+/// The six templates in use, and the look-alike table `{lookalikes}`
 /// reads.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Prompts {
@@ -378,6 +379,7 @@ mod tests {
                 let markers: &[u32] = match task {
                     Task::FrontierSelect | Task::StairSelect => &[1, 2, 3],
                     Task::StagnationBan => &[1, 2],
+                    Task::StairType => &[1],
                     Task::ObjectConfirm | Task::FloorSwitch => &[],
                 };
                 let text = p.render(task, Category::TvMonitor, markers, &refs);
@@ -405,6 +407,14 @@ mod tests {
                         }
                     }
                     Task::FloorSwitch => assert!(text.contains("1 or 0")),
+                    Task::StairType => {
+                        assert!(text.contains("<answer>up, down or none</answer>"), "{text}");
+                        for word in ["- up:", "- down:", "- none:", "red box"] {
+                            assert!(text.contains(word), "{word}");
+                        }
+                        // tests/python/mock_vlm.py tells the task by this phrase
+                        assert!(text.contains("just reported a staircase"));
+                    }
                 }
                 assert!(text.contains(&format!("{}: {IMAGE_TAG}\n", refs[n - 1])));
             }

@@ -10,8 +10,13 @@
 //! far from the floor (the back of a stair, seen from under its top) is no
 //! entry: until the right end has been seen the stair gets no PoI, and the
 //! robot does not walk into the stair's back or side.
+//!
+//! A sinking region (floor that drops away by more than `h_floor`) whose
+//! edge meets explored floor is a way down too, when no detected stair
+//! covers it: [`sinking_entry`] faces it across that edge, by the same rule
+//! as a detected stair's top edge ([`well_entry`]).
 
-use super::map::FloorMap;
+use super::map::{FloorMap, SinkingRegion};
 use super::poi::dist;
 
 /// How far past the stair's end an entry cell may lie, metres.
@@ -230,8 +235,8 @@ pub fn stair_entry(map: &FloorMap, treads: &[[f32; 3]], level: f32, here: [f32; 
 /// is the top edge, a level strip at the floor's height, with the stairwell
 /// (sinking cells: the floor below seen over the edge) on one side. The run
 /// leaves the edge square to it, toward the well; the entry is on the other
-/// side, facing the well across the edge's middle. `None` while no well is
-/// seen beside the edge.
+/// side, facing the well across the edge's middle ([`well_entry`]). `None`
+/// while no well is seen beside the edge.
 fn top_edge_entry(
     map: &FloorMap,
     cells: &[[f32; 2]],
@@ -270,6 +275,33 @@ fn top_edge_entry(
     if plus.max(minus) < MIN_WELL_CELLS {
         return None;
     }
+    tracing::debug!(plus, minus, half_length, "stair top edge");
+    well_entry(map, center, edge, sign, half_length, here)
+}
+
+/// The way down from a level edge into a well of sinking cells: the edge's
+/// middle at `center`, running along the unit `edge`, `half_length` metres
+/// to either side, the well on the `sign` side of it (along `sign` times
+/// the edge's left normal). The run leaves the edge square to it, toward
+/// the well, or along the well's own axis when the well near the edge is
+/// elongated (a stairwell runs along its stair); the entry is the explored
+/// navigable cell on the other side of the edge nearest the run's centre
+/// line, then nearest the robot ([`entry_cell`]), facing the well. The one
+/// rule behind a detected stair seen by its top edge ([`top_edge_entry`])
+/// and the edge of a sinking region no detection covers
+/// ([`sinking_entry`]).
+fn well_entry(
+    map: &FloorMap,
+    center: [f32; 2],
+    edge: [f32; 2],
+    sign: f32,
+    half_length: f32,
+    here: [f32; 2],
+) -> Option<StairEntry> {
+    let normal = [-edge[1], edge[0]];
+    let along = |p: [f32; 2]| (p[0] - center[0]) * edge[0] + (p[1] - center[1]) * edge[1];
+    let out = |p: [f32; 2]| (p[0] - center[0]) * normal[0] + (p[1] - center[1]) * normal[1];
+    let g = *map.geometry();
     // The well beyond the edge is as wide as the stair and runs along it:
     // its cells say where the middle is and which way the run goes better
     // than a partly seen edge (a few degrees off over a 4 m run is the
@@ -314,11 +346,9 @@ fn top_edge_entry(
     tracing::debug!(
         ?origin,
         ?direction,
-        plus,
-        minus,
         half_length,
         well = well.len(),
-        "stair top edge entry"
+        "stair entry into a well"
     );
     Some(StairEntry {
         point,
@@ -326,6 +356,86 @@ fn top_edge_entry(
         direction,
         run: 0.0,
     })
+}
+
+/// Edge cells of a sinking region this close to the one nearest the robot
+/// make the stretch of edge the entry faces, metres.
+const SINKING_EDGE_REACH: f32 = 1.0;
+
+/// The way down into a sinking region no detected stair covers: the
+/// stretch of its edge within [`SINKING_EDGE_REACH`] of the edge cell
+/// nearest the robot is the level edge, the region's cells beyond it the
+/// well ([`well_entry`]); the entry is navigable floor just before that
+/// stretch, facing into the region. `None` when no explored navigable cell
+/// lies before it.
+pub fn sinking_entry(map: &FloorMap, region: &SinkingRegion, here: [f32; 2]) -> Option<StairEntry> {
+    let g = *map.geometry();
+    let nearest = region
+        .edge
+        .iter()
+        .map(|&i| g.center_of_index(i))
+        .min_by(|a, b| dist(*a, here).total_cmp(&dist(*b, here)))?;
+    let stretch: Vec<[f32; 2]> = region
+        .edge
+        .iter()
+        .map(|&i| g.center_of_index(i))
+        .filter(|&p| dist(p, nearest) <= SINKING_EDGE_REACH)
+        .collect();
+    let n = stretch.len() as f32;
+    let center = stretch
+        .iter()
+        .fold([0.0f32; 2], |a, p| [a[0] + p[0] / n, a[1] + p[1] / n]);
+    // into the region: toward its cells near the stretch, away from the floor
+    let near: Vec<[f32; 2]> = region
+        .cells
+        .iter()
+        .map(|&i| g.center_of_index(i))
+        .filter(|&p| dist(p, center) <= SINKING_EDGE_REACH + 0.5)
+        .collect();
+    let m = near.len().max(1) as f32;
+    let inner = near.iter().fold([0.0f32; 2], |a, p| [a[0] + p[0] / m, a[1] + p[1] / m]);
+    let mut into = [inner[0] - center[0], inner[1] - center[1]];
+    if into[0].hypot(into[1]) < 0.5 * g.cell {
+        // a region no deeper than its edge: away from the floor beside the edge
+        into = [0.0, 0.0];
+        for &i in &region.edge {
+            let p = g.center_of_index(i);
+            if dist(p, nearest) > SINKING_EDGE_REACH {
+                continue;
+            }
+            let (c, r) = g.col_row(i);
+            for (dc, dr) in [(1i64, 0i64), (-1, 0), (0, 1), (0, -1)] {
+                let (nc, nr) = (c as i64 + dc, r as i64 + dr);
+                if nc < 0 || nr < 0 || nc >= g.width as i64 || nr >= g.height as i64 {
+                    continue;
+                }
+                let j = g.index(nc as usize, nr as usize);
+                if map.is_explored(j) && map.is_navigable(j) {
+                    into = [into[0] - dc as f32, into[1] - dr as f32];
+                }
+            }
+        }
+    }
+    let norm = into[0].hypot(into[1]);
+    if norm < 1e-6 {
+        return None;
+    }
+    let into = [into[0] / norm, into[1] / norm];
+    // the edge runs square to `into`; `into` is its left normal
+    let edge = [into[1], -into[0]];
+    let half_length = stretch
+        .iter()
+        .map(|p| ((p[0] - center[0]) * edge[0] + (p[1] - center[1]) * edge[1]).abs())
+        .fold(0.0f32, f32::max)
+        .max(0.3);
+    tracing::debug!(
+        cells = region.cells.len(),
+        edge = stretch.len(),
+        ?center,
+        ?into,
+        "sinking region edge"
+    );
+    well_entry(map, center, edge, 1.0, half_length, here)
 }
 
 /// Spread along `axis` over spread across it (standard deviations) of

@@ -25,6 +25,7 @@ impl Policy for FirstChoice {
             Task::FrontierSelect | Task::StairSelect => Choice::Select(decision.candidates[0].marker),
             Task::ObjectConfirm => Choice::Confirm(Confirm::False),
             Task::FloorSwitch | Task::StagnationBan => Choice::YesNo(false),
+            Task::StairType => Choice::Stair(crate::reward::StairWay::Up),
         };
         Reply::of(choice)
     }
@@ -115,6 +116,7 @@ impl Policy for Confirmer {
             Task::FrontierSelect | Task::StairSelect => Choice::Select(decision.candidates[0].marker),
             Task::ObjectConfirm => Choice::Confirm(self.answer),
             Task::FloorSwitch | Task::StagnationBan => Choice::YesNo(false),
+            Task::StairType => Choice::Stair(crate::reward::StairWay::Up),
         };
         Reply::of(choice)
     }

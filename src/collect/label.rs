@@ -67,7 +67,8 @@ pub struct Label {
 /// and distance to the goal), `chosen` (the marker picked, or the yes/no or
 /// confirmation given), `greedy_probability` and `greedy` (the collection
 /// policy's draw), `views` (for each image: the step and camera pose it was
-/// captured at, or `"map"`), and `object_center` for confirmations.
+/// captured at, or `"map"`), and `object_center` for confirmations and
+/// stair types (the object asked about).
 pub fn label(
     decision: &Decision,
     reply: &Reply,
@@ -108,6 +109,9 @@ pub fn label(
         },
         Task::StagnationBan => Target::StagnationBan {
             should_ban: rules::should_ban(verifier, decision),
+        },
+        Task::StairType => Target::StairType {
+            stair: rules::stair_type(verifier, decision),
         },
     };
     let answer = Answer {
@@ -170,6 +174,7 @@ fn meta(decision: &Decision, reply: &Reply, verifier: &dyn Verifier, distances: 
         Choice::Select(marker) => json!(marker),
         Choice::Confirm(c) => serde_json::to_value(c).unwrap_or(Value::Null),
         Choice::YesNo(yes) => json!(yes),
+        Choice::Stair(way) => json!(way.as_str()),
     };
     let [x, y] = decision.agent_point;
     json!({

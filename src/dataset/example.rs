@@ -3,8 +3,9 @@
 //! collected by the agent (the views are drawn patterns, the distances
 //! invented). `pigeon dataset example` writes it; tests use it.
 //!
-//! 40 rows: 4 scenes x 2 episodes x the 5 tasks; scene 3 is the validation
-//! split. Views number 1 to 3 per row so multi-image handling is exercised.
+//! 40 rows: 4 scenes x 2 episodes x 5 tasks ([`EXAMPLE_TASKS`]); scene 3 is
+//! the validation split. Views number 1 to 3 per row so multi-image handling
+//! is exercised.
 
 use std::path::Path;
 use std::time::Instant;
@@ -17,7 +18,7 @@ use super::manifest::Manifest;
 use super::recipe::Recipe;
 use super::sample::{IMAGE_TAG, Sample, Split, sample_id};
 use super::shards::{CorpusOutput, CorpusWriter};
-use crate::reward::answer::{Answer, Confirmation, Selection, Target, Task};
+use crate::reward::answer::{Answer, Confirmation, Selection, StairWay, Target, Task};
 
 /// Rows per shard of the example corpus (small, so there are several shards).
 pub const EXAMPLE_ROWS_PER_SHARD: usize = 12;
@@ -30,6 +31,18 @@ const EPISODES_PER_SCENE: u32 = 2;
 const VIEW_W: u32 = 96;
 const VIEW_H: u32 = 72;
 const GOALS: [&str; 4] = ["chair", "bed", "plant", "tv_monitor"];
+
+/// The tasks the example's rows cycle through: every task but `stair_type`,
+/// whose rows (one view, a one-word answer) a loader reads exactly like
+/// `object_confirm`'s; leaving it out keeps the corpus at its documented
+/// 40 rows.
+pub const EXAMPLE_TASKS: [Task; 5] = [
+    Task::FrontierSelect,
+    Task::StairSelect,
+    Task::ObjectConfirm,
+    Task::FloorSwitch,
+    Task::StagnationBan,
+];
 
 /// The recipe recorded in the example manifest: labelled synthetic; its
 /// scenes name the procedural seeds the rows pretend to come from.
@@ -65,7 +78,7 @@ pub fn example_samples() -> Vec<Sample> {
         for ep in 0..EPISODES_PER_SCENE {
             let episode_id = format!("{scene_id}_{ep}");
             let goal = GOALS[((scene + ep) as usize) % GOALS.len()];
-            for (k, task) in Task::ALL.into_iter().enumerate() {
+            for (k, task) in EXAMPLE_TASKS.into_iter().enumerate() {
                 let step = 4 * k as u32 + ep;
                 let seed = scene * 100 + ep * 10 + k as u32;
                 out.push(example_sample(&scene_id, &episode_id, goal, step, task, seed, split));
@@ -126,6 +139,12 @@ fn example_sample(
                 should_ban: seed.is_multiple_of(2),
             },
             "The robot has made no progress towards the current point. Answer 1 to ban it or 0 to keep it.".into(),
+        ),
+        Task::StairType => (
+            Target::StairType {
+                stair: StairWay::ALL[(seed % 3) as usize],
+            },
+            "What is inside the red box, seen from this floor? Answer up, down or none.".into(),
         ),
     };
     let answer = Answer {

@@ -156,7 +156,7 @@ impl SplitTargets {
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct TaskPlan {
-    /// Task names to keep (default: all five).
+    /// Task names to keep (default: all six).
     pub keep: Vec<String>,
     /// Task name -> most rows of that task per split; others are dropped
     /// (counted in the manifest).
@@ -692,6 +692,59 @@ val = 4
         let paper = Recipe::load(&dir.join("pigeon-paper.toml")).unwrap();
         let kept: Vec<Task> = Task::ALL.into_iter().filter(|&t| paper.keeps(t)).collect();
         assert_eq!(kept, [Task::FrontierSelect, Task::StairSelect, Task::ObjectConfirm]);
+    }
+
+    #[test]
+    fn dataset_recipe_naming_stair_type_collects_stair_type_rows() {
+        use crate::collect::{RunOptions, collect};
+        use crate::dataset::{ShardReader, validate_corpus};
+        use crate::reward::answer::{Target, parse_answer};
+
+        let text = r#"
+name = "stair-types"
+seed = 5
+scenes = ["procedural:0..12"]
+val_fraction = 0.0
+rows_per_shard = 50
+row_group_rows = 10
+[episodes]
+train = 16
+[images]
+width = 320
+height = 240
+[tasks]
+keep = ["stair_type"]
+"#;
+        let r = Recipe::parse(text, "stair-types.toml").unwrap();
+        assert!(r.keeps(Task::StairType) && !r.keeps(Task::FrontierSelect));
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("corpus");
+        let options = RunOptions {
+            threads: 2,
+            ..RunOptions::default()
+        };
+        let m = collect(&r, &out, &options, &|_| {}).expect("collection runs");
+        let counts = &m.counts[&Split::Train];
+        let rows = counts["stair_type"];
+        assert!(rows > 0, "no stair_type row in {counts:?}");
+        assert_eq!(counts.values().sum::<u64>(), rows, "only the kept task: {counts:?}");
+        assert_eq!(m.max_images_per_task["stair_type"], 1);
+        let report = validate_corpus(&out);
+        assert!(report.is_ok(), "{:?}", report.problems);
+        let mut read = 0;
+        for shard in &m.shards {
+            let reader = ShardReader::open(&out.join(&shard.file), m.layout).unwrap();
+            reader
+                .for_each_row(|_, row| {
+                    assert_eq!(row.task.as_deref(), Some("stair_type"));
+                    let answer = parse_answer(&row.answer.expect("answer")).unwrap();
+                    assert!(matches!(answer.target, Target::StairType { .. }), "{answer:?}");
+                    assert_eq!(row.images.unwrap_or_default().len(), 1);
+                    read += 1;
+                })
+                .unwrap();
+        }
+        assert_eq!(read, rows);
     }
 
     #[test]

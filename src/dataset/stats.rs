@@ -271,12 +271,19 @@ mod tests {
         a.record(Split::Train, &sel, 2);
         a.record(Split::Train, &ban, 4);
         let mut b = CorpusStats::default();
+        let stair = Answer::new(Target::StairType {
+            stair: crate::reward::StairWay::Down,
+        });
+        b.record(Split::Val, &stair, 1);
         b.record(Split::Val, &ban, 1);
         b.record(Split::Train, &sel, 3);
         b.record(Split::Val, &three, 1);
         a.merge(&b);
         assert_eq!(a.rows(Split::Train), 3);
-        assert_eq!(a.rows(Split::Val), 2);
+        assert_eq!(a.rows(Split::Val), 3);
+        assert_eq!(a.task_rows(Split::Val, Task::StairType), 1);
+        assert_eq!(a.task_rows(Split::Train, Task::StairType), 0);
+        assert!(!a.candidate_counts.contains_key("stair_type"), "not a selection");
         assert_eq!(a.task_rows(Split::Train, Task::StairSelect), 2);
         assert_eq!(a.counts[&Split::Val].len(), Task::ALL.len());
         assert_eq!(a.reward_spread[&Split::Train].selection_samples, 2);
@@ -287,6 +294,7 @@ mod tests {
         assert_eq!(a.max_images["stagnation_ban"], 4);
         assert_eq!(a.max_images["frontier_select"], 1);
         assert_eq!(a.max_images["object_confirm"], 0);
+        assert_eq!(a.max_images["stair_type"], 1);
         assert_eq!(a.corpus_max_images(), 4);
         assert_eq!(a.task_rows_all(Task::StagnationBan), 2);
     }

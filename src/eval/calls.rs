@@ -100,6 +100,7 @@ impl EpisodeCalls {
                 }
             }
             Task::FloorSwitch | Task::StagnationBan => {}
+            Task::StairType => {}
         }
     }
 

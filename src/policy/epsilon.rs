@@ -28,7 +28,7 @@ pub fn greedy_probability(d_goal: Option<f32>) -> f32 {
 /// ties uniform), otherwise a uniform pick among the other `n - 1`; one
 /// candidate is taken as it is. `greedy` in the reply is
 /// [`rules::is_greedy`] of the pick: its distance is exactly the minimum.
-/// Other decisions as `oracle`.
+/// Other decisions (confirmations, yes/no, a stair's type) as `oracle`.
 pub struct EpsilonPolicy<V> {
     verifier: V,
     rng: ChaCha8Rng,

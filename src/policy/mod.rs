@@ -29,7 +29,7 @@ pub enum PolicyKind {
     Oracle,
     /// The collection policy: greedy with p = min(0.6, 3 / d_goal), else uniform among the others.
     Epsilon,
-    /// Uniform picks and coin flips.
+    /// Uniform picks, coin flips, and one of up / down / none for a stair.
     Random,
     /// A served VLM (OpenAI-compatible endpoint; needs `--endpoint` and `--model`).
     Vlm,
@@ -90,6 +90,9 @@ impl<V: Verifier + ?Sized> Verifier for Box<V> {
     }
     fn floor_of(&self, floor_z: f32) -> Option<usize> {
         (**self).floor_of(floor_z)
+    }
+    fn stair_way(&self, center: [f32; 3], floor_z: f32) -> crate::reward::StairWay {
+        (**self).stair_way(center, floor_z)
     }
 }
 

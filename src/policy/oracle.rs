@@ -49,5 +49,6 @@ pub fn oracle_choice(verifier: &dyn Verifier, decision: &Decision, rng: &mut Cha
         }
         Task::FloorSwitch => Choice::YesNo(rules::should_switch(verifier, decision)),
         Task::StagnationBan => Choice::YesNo(rules::should_ban(verifier, decision)),
+        Task::StairType => Choice::Stair(rules::stair_type(verifier, decision)),
     }
 }

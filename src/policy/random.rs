@@ -1,11 +1,13 @@
 //! `random`: a blind baseline. Selections uniform over the candidates,
-//! confirmations a coin between True and False, yes/no a coin. It shows how
+//! confirmations a coin between True and False, yes/no a coin, a stair's
+//! type uniform over up, down and none. It shows how
 //! much of the oracle's success is the agent and how much the choices.
 
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
 use crate::agent::{Choice, Confirm, Decision, Policy, Reply, Task};
+use crate::reward::StairWay;
 
 use super::seeded;
 
@@ -34,6 +36,7 @@ impl Policy for RandomPolicy {
                 Confirm::False
             }),
             Task::FloorSwitch | Task::StagnationBan => Choice::YesNo(self.rng.random::<bool>()),
+            Task::StairType => Choice::Stair(StairWay::ALL[self.rng.random_range(0..StairWay::ALL.len())]),
         };
         Reply::of(choice)
     }

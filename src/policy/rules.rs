@@ -2,7 +2,9 @@
 //! the oracle policy and the labeller that writes targets cannot disagree.
 
 use crate::agent::{Candidate, Confirm, Decision, ImageSource};
+use crate::reward::StairWay;
 use crate::reward::answer::{DEFAULT_ABSENT_THRESHOLD, DEFAULT_PRESENT_THRESHOLD};
+use crate::scene::Stair;
 
 use super::Verifier;
 
@@ -95,4 +97,63 @@ pub fn should_ban(verifier: &dyn Verifier, decision: &Decision) -> bool {
         .flatten()
         .fold(f32::INFINITY, f32::min);
     d > best_other + 1.0
+}
+
+/// `stair_type`'s target: what the stair object of the decision (its
+/// centre, `object_center`) really is, seen from the agent's floor. A
+/// decision without an object centre is about no stair at all.
+pub fn stair_type(verifier: &dyn Verifier, decision: &Decision) -> StairWay {
+    match decision.object_center {
+        Some(center) => verifier.stair_way(center, decision.floor_z),
+        None => StairWay::NotStair,
+    }
+}
+
+/// A stair object is a scene staircase when its centre lies within this many
+/// plan metres of the staircase's footprint: the fused points of a real
+/// stair spread past its edges by the wall behind the mask's rim and the
+/// flight above seen through a well, rarely by more.
+pub const STAIR_MATCH_PLAN: f32 = 0.75;
+
+/// ... and within this many metres of height of the staircase's body: from
+/// its lower floor up to its walking surface over the nearest footprint
+/// point (a stair seen from its side or from under its top shows its side
+/// or back face, which lie below the treads).
+pub const STAIR_MATCH_HEIGHT: f32 = 0.5;
+
+/// What a stair object centred at `center` is, seen from floor index
+/// `floor`: among the scene's `stairs` that join `floor` to another floor
+/// (`elevations` by floor index), the one nearest the centre within
+/// [`STAIR_MATCH_PLAN`] of its footprint and [`STAIR_MATCH_HEIGHT`] of its
+/// body (nearest by those two gaps, then by the height above or below the
+/// walking surface); `Up` when it starts on `floor`, `Down` when it ends
+/// there. `NotStair` when no such staircase is near: a false detection, a
+/// look-alike, or a stair of other floors seen through a well or a window.
+pub fn stair_way_at(stairs: &[Stair], elevations: &[f32], floor: usize, center: [f32; 3]) -> StairWay {
+    let mut best: Option<(f32, StairWay)> = None;
+    for s in stairs {
+        let way = if s.lower_floor == floor {
+            StairWay::Up
+        } else if s.upper_floor == floor {
+            StairWay::Down
+        } else {
+            continue;
+        };
+        let (Some(&lower_z), Some(&upper_z)) = (elevations.get(s.lower_floor), elevations.get(s.upper_floor)) else {
+            continue;
+        };
+        let (t, u) = s.local([center[0], center[1]]);
+        let (tc, uc) = (t.clamp(0.0, s.run.max(0.0)), u.clamp(-s.half_width(), s.half_width()));
+        let plan = ((t - tc).powi(2) + (u - uc).powi(2)).sqrt();
+        let surface = s.height_at(s.world(tc, uc), lower_z, upper_z);
+        let outside = (lower_z - center[2]).max(center[2] - surface).max(0.0);
+        if plan > STAIR_MATCH_PLAN || outside > STAIR_MATCH_HEIGHT {
+            continue;
+        }
+        let cost = plan + outside + 0.1 * (center[2] - surface).abs();
+        if best.is_none_or(|(c, _)| cost < c) {
+            best = Some((cost, way));
+        }
+    }
+    best.map_or(StairWay::NotStair, |(_, way)| way)
 }

@@ -3,7 +3,8 @@
 use std::collections::HashMap;
 
 use crate::agent::{CameraPose, Candidate, Choice, Confirm, Decision, ImageSource, PoiKind, Policy, Task};
-use crate::scene::Category;
+use crate::reward::StairWay;
+use crate::scene::{Category, Scene};
 
 use super::epsilon::greedy_probability;
 use super::*;
@@ -27,6 +28,10 @@ impl Verifier for Table {
     }
     fn image_pixels(&self) -> u32 {
         10_000
+    }
+    /// The table knows no staircase: every stair object is a false one.
+    fn stair_way(&self, _center: [f32; 3], _floor_z: f32) -> StairWay {
+        StairWay::NotStair
     }
 }
 
@@ -247,4 +252,169 @@ fn policy_greedy_means_exactly_the_minimum_distance() {
     // The oracle takes the exact minimum, never the near-tie.
     let counts = picks(&mut OraclePolicy::new(&t, 7), &d, 200);
     assert_eq!(counts.keys().copied().collect::<Vec<_>>(), vec![1]);
+}
+
+/// The simulator's judge of a scene (what the oracle asks in a real run).
+fn judge_of(scene: Scene) -> crate::sim::Judge {
+    use std::sync::Arc;
+
+    use crate::sim::render::SceneMesh;
+    use crate::sim::{Env, EnvConfig};
+    use crate::truth::{GroundTruth, TruthConfig};
+
+    let truth = GroundTruth::build(&scene, &TruthConfig::default()).expect("ground truth");
+    let mesh = SceneMesh::build(&scene);
+    let env = Env::new(Arc::new(scene), Arc::new(truth), Arc::new(mesh), &EnvConfig::default()).expect("env");
+    env.judge()
+}
+
+/// A stair_type decision about a stair object centred at `center`, asked
+/// from the floor at `floor_z`.
+fn stair_question(center: [f32; 3], floor_z: f32) -> Decision {
+    let mut d = selection(1);
+    d.task = Task::StairType;
+    d.candidates[0].kind = PoiKind::Stair;
+    d.candidates[0].point = [center[0], center[1]];
+    d.candidates[0].floor_z = floor_z;
+    d.object_center = Some(center);
+    d.floor_z = floor_z;
+    d
+}
+
+/// On each staircase of `scene`: seen from its lower floor (the middle of
+/// the run, at the treads' height) it goes up, seen from its upper floor
+/// (its top edge) it goes down; a detection in the middle of a room, far
+/// from every stair, is none; so is a stair asked about from a floor it
+/// does not join. The oracle, the collection policy and the labeller's
+/// rule all say so.
+fn check_stair_types(scene: Scene) {
+    let stairs = scene.stairs.clone();
+    let elevations: Vec<f32> = scene.floors.iter().map(|f| f.elevation).collect();
+    assert!(!stairs.is_empty(), "{} has no stair", scene.id);
+    let judge = judge_of(scene);
+    let answer = |center: [f32; 3], floor_z: f32| {
+        let d = stair_question(center, floor_z);
+        let oracle = OraclePolicy::new(&judge, 1).decide(&d).choice;
+        let epsilon = EpsilonPolicy::new(&judge, 2).decide(&d);
+        assert_eq!(
+            epsilon.choice, oracle,
+            "epsilon answers a stair's type as the oracle does"
+        );
+        assert_eq!(epsilon.greedy, None);
+        assert_eq!(Choice::Stair(rules::stair_type(&judge, &d)), oracle);
+        oracle
+    };
+    for s in &stairs {
+        let (lo, hi) = (elevations[s.lower_floor], elevations[s.upper_floor]);
+        let middle = s.world(0.5 * s.run, 0.1);
+        let up = [middle[0], middle[1], 0.5 * (lo + hi) + 0.1];
+        assert_eq!(answer(up, lo), Choice::Stair(StairWay::Up), "{} from below", s.id);
+        // the top edge, a little past it (fused points spill over the rim)
+        let top = s.world(s.run + 0.2, -0.2);
+        assert_eq!(
+            answer([top[0], top[1], hi - 0.05], hi),
+            Choice::Stair(StairWay::Down),
+            "{} from above",
+            s.id
+        );
+        // its side face, or its back seen from under its top end, lies
+        // below the treads: still the stair up
+        let side = s.world(0.5 * s.run, s.half_width() + 0.2);
+        assert_eq!(
+            answer([side[0], side[1], lo + 0.4], lo),
+            Choice::Stair(StairWay::Up),
+            "side"
+        );
+        let under = s.world(s.run, 0.0);
+        assert_eq!(
+            answer([under[0], under[1], lo + 1.0], lo),
+            Choice::Stair(StairWay::Up),
+            "back"
+        );
+        // the floors' estimates are off by a few centimetres: still the same floor
+        assert_eq!(answer(up, lo + 0.08), Choice::Stair(StairWay::Up));
+        // a false positive: 3 m to one side of the stair or the other (where
+        // no other stair is), on its lower floor; and one far outside the house
+        let mut fakes = 0;
+        for side in [1.0f32, -1.0] {
+            let beside = s.world(0.5 * s.run, side * (s.half_width() + 3.0));
+            let clear = |o: &crate::scene::Stair| {
+                let (t, u) = o.local(beside);
+                let (tc, uc) = (t.clamp(0.0, o.run), u.clamp(-o.half_width(), o.half_width()));
+                (t - tc).hypot(u - uc) > 1.0
+            };
+            if stairs.iter().all(clear) {
+                let fake = [beside[0], beside[1], lo + 0.8];
+                assert_eq!(
+                    answer(fake, lo),
+                    Choice::Stair(StairWay::NotStair),
+                    "{} false positive",
+                    s.id
+                );
+                fakes += 1;
+            }
+        }
+        assert!(fakes >= 1, "{}: no clear spot beside the stair", s.id);
+        assert_eq!(
+            answer([middle[0] + 100.0, middle[1], lo + 0.5], lo),
+            Choice::Stair(StairWay::NotStair)
+        );
+        // far above the treads (a detection on the upper floor's ceiling)
+        assert_eq!(
+            answer([middle[0], middle[1], hi + 2.0], lo),
+            Choice::Stair(StairWay::NotStair)
+        );
+        // asked from a height no floor is at
+        assert_eq!(answer(up, hi + 50.0), Choice::Stair(StairWay::NotStair));
+    }
+}
+
+#[test]
+fn policy_oracle_tells_a_stairs_type_in_the_two_floor_house() {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/datasets/scenes/two-floor-house.json");
+    let scene = crate::scene::native::load(std::path::Path::new(path)).expect("fixture");
+    assert_eq!(scene.floors.len(), 2);
+    check_stair_types(scene);
+}
+
+#[test]
+fn policy_oracle_tells_a_stairs_type_in_procedural_houses() {
+    use crate::scene::procedural::{ProceduralConfig, generate};
+    for (seed, floors) in [(3, 2), (11, 2), (5, 3)] {
+        let scene = generate(
+            seed,
+            &ProceduralConfig {
+                floors: Some(floors),
+                ..ProceduralConfig::default()
+            },
+        );
+        assert_eq!(scene.floors.len(), floors as usize);
+        check_stair_types(scene);
+    }
+}
+
+#[test]
+fn policy_random_answers_every_stair_type_and_a_table_without_stairs_says_none() {
+    let d = stair_question([1.0, 0.0, 0.5], 0.0);
+    let mut random = RandomPolicy::new(4);
+    let mut seen: HashMap<String, usize> = HashMap::new();
+    for _ in 0..900 {
+        let Choice::Stair(w) = random.decide(&d).choice else {
+            panic!("not a stair type")
+        };
+        *seen.entry(w.as_str().to_string()).or_insert(0) += 1;
+    }
+    for w in StairWay::ALL {
+        let n = seen.get(w.as_str()).copied().unwrap_or(0);
+        assert!((250..=350).contains(&n), "{w}: {n} of 900");
+    }
+    let t = table(Some(3.0), &[Some(1.0)]);
+    assert_eq!(
+        OraclePolicy::new(&t, 0).decide(&d).choice,
+        Choice::Stair(StairWay::NotStair)
+    );
+    // a stair question without an object centre is about nothing
+    let mut bare = d.clone();
+    bare.object_center = None;
+    assert_eq!(rules::stair_type(&t, &bare), StairWay::NotStair);
 }

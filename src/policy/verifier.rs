@@ -3,6 +3,9 @@
 //! tests answer them from small tables.
 
 use crate::agent::CameraPose;
+use crate::reward::StairWay;
+
+use super::rules;
 
 /// Ground-truth answers about candidates and views, for one episode's goal.
 pub trait Verifier {
@@ -20,6 +23,10 @@ pub trait Verifier {
     fn floor_of(&self, _floor_z: f32) -> Option<usize> {
         None
     }
+    /// What the stair object centred at `center` (world metres) really is,
+    /// seen from the floor at height `floor_z`: a staircase of the scene
+    /// going up or down from that floor, or none ([`rules::stair_way_at`]).
+    fn stair_way(&self, center: [f32; 3], floor_z: f32) -> StairWay;
 }
 
 impl<V: Verifier + ?Sized> Verifier for &V {
@@ -37,6 +44,9 @@ impl<V: Verifier + ?Sized> Verifier for &V {
     }
     fn floor_of(&self, floor_z: f32) -> Option<usize> {
         (**self).floor_of(floor_z)
+    }
+    fn stair_way(&self, center: [f32; 3], floor_z: f32) -> StairWay {
+        (**self).stair_way(center, floor_z)
     }
 }
 
@@ -56,5 +66,12 @@ impl Verifier for crate::sim::Judge {
     }
     fn floor_of(&self, floor_z: f32) -> Option<usize> {
         crate::sim::Judge::floor_of(self, floor_z)
+    }
+    fn stair_way(&self, center: [f32; 3], floor_z: f32) -> StairWay {
+        let Some(floor) = crate::sim::Judge::floor_of(self, floor_z) else {
+            return StairWay::NotStair;
+        };
+        let (stairs, elevations) = self.stairs();
+        rules::stair_way_at(stairs, elevations, floor, center)
     }
 }

@@ -34,7 +34,7 @@ pub struct Answer {
     pub target: Target,
 }
 
-/// The five kinds of decision the agent asks its policy for (docs/rewards.md).
+/// The six kinds of decision the agent asks its policy for (docs/rewards.md).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Task {
     FrontierSelect,
@@ -42,6 +42,58 @@ pub enum Task {
     ObjectConfirm,
     FloorSwitch,
     StagnationBan,
+    StairType,
+}
+
+/// What a detected staircase is, seen from the floor the robot stands on
+/// (`stair_type`): a way up, a way down, or no stair of this floor at all.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+pub enum StairWay {
+    /// A staircase going up from this floor.
+    #[serde(rename = "up")]
+    Up,
+    /// A staircase going down from this floor.
+    #[serde(rename = "down")]
+    Down,
+    /// Not a staircase (a false detection, a look-alike), or none the robot
+    /// could take from this floor.
+    #[serde(rename = "none")]
+    NotStair,
+}
+
+impl StairWay {
+    /// Every answer, in the order the prompt lists them.
+    pub const ALL: [StairWay; 3] = [StairWay::Up, StairWay::Down, StairWay::NotStair];
+
+    /// The word of the answer, as the target's `stair` field and a reply write it.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            StairWay::Up => "up",
+            StairWay::Down => "down",
+            StairWay::NotStair => "none",
+        }
+    }
+
+    /// The answer this word names (exactly, lower case), if any.
+    pub fn from_word(word: &str) -> Option<StairWay> {
+        StairWay::ALL.into_iter().find(|w| w.as_str() == word)
+    }
+
+    /// +1 for a way up, -1 for a way down, 0 for no stair (a Stair PoI's
+    /// `stair_direction`).
+    pub fn direction(self) -> i8 {
+        match self {
+            StairWay::Up => 1,
+            StairWay::Down => -1,
+            StairWay::NotStair => 0,
+        }
+    }
+}
+
+impl std::fmt::Display for StairWay {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
 }
 
 /// A task together with the data that decides its reward.
@@ -57,6 +109,8 @@ pub enum Target {
     FloorSwitch { should_switch: bool },
     /// `should_ban`: the PoI is unreachable, or worse than the best other PoI by more than 1 m.
     StagnationBan { should_ban: bool },
+    /// `stair`: what the outlined stair detection really is, seen from the agent's floor.
+    StairType { stair: StairWay },
 }
 
 /// Candidates of a marker selection and their geodesic distances to the goal.
@@ -118,12 +172,13 @@ impl AnswerError {
 
 impl Task {
     /// Every task, in the order of docs/rewards.md.
-    pub const ALL: [Task; 5] = [
+    pub const ALL: [Task; 6] = [
         Task::FrontierSelect,
         Task::StairSelect,
         Task::ObjectConfirm,
         Task::FloorSwitch,
         Task::StagnationBan,
+        Task::StairType,
     ];
 
     /// The name used in the `task` field (and as a metrics label).
@@ -134,6 +189,7 @@ impl Task {
             Task::ObjectConfirm => "object_confirm",
             Task::FloorSwitch => "floor_switch",
             Task::StagnationBan => "stagnation_ban",
+            Task::StairType => "stair_type",
         }
     }
 
@@ -149,6 +205,7 @@ impl Task {
             Task::ObjectConfirm => &["pixel_count", "image_pixels", "present_threshold", "absent_threshold"],
             Task::FloorSwitch => &["should_switch"],
             Task::StagnationBan => &["should_ban"],
+            Task::StairType => &["stair"],
         }
     }
 }
@@ -173,6 +230,7 @@ impl Answer {
             Target::ObjectConfirm(_) => Task::ObjectConfirm,
             Target::FloorSwitch { .. } => Task::FloorSwitch,
             Target::StagnationBan { .. } => Task::StagnationBan,
+            Target::StairType { .. } => Task::StairType,
         }
     }
 
@@ -182,7 +240,7 @@ impl Answer {
         match &self.target {
             Target::FrontierSelect(s) | Target::StairSelect(s) => s.validate(),
             Target::ObjectConfirm(c) => c.validate(),
-            Target::FloorSwitch { .. } | Target::StagnationBan { .. } => Ok(()),
+            Target::FloorSwitch { .. } | Target::StagnationBan { .. } | Target::StairType { .. } => Ok(()),
         }
     }
 
@@ -329,6 +387,9 @@ pub fn parse_answer_value(value: &Value) -> Result<Answer, AnswerError> {
         Task::StagnationBan => Target::StagnationBan {
             should_ban: read_bool(map, "should_ban")?,
         },
+        Task::StairType => Target::StairType {
+            stair: read_stair_way(map, "stair")?,
+        },
     };
     let answer = Answer { goal, target };
     answer.validate()?;
@@ -426,6 +487,13 @@ fn read_bool(map: &Map<String, Value>, field: &str) -> Result<bool, AnswerError>
         .ok_or_else(|| AnswerError::at(field, "must be true or false"))
 }
 
+fn read_stair_way(map: &Map<String, Value>, field: &str) -> Result<StairWay, AnswerError> {
+    required(map, field)?
+        .as_str()
+        .and_then(StairWay::from_word)
+        .ok_or_else(|| AnswerError::at(field, "must be \"up\", \"down\" or \"none\""))
+}
+
 impl Serialize for Answer {
     fn serialize<S: Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
         let mut m = serializer.serialize_map(None)?;
@@ -447,6 +515,7 @@ impl Serialize for Answer {
             }
             Target::FloorSwitch { should_switch } => m.serialize_entry("should_switch", should_switch)?,
             Target::StagnationBan { should_ban } => m.serialize_entry("should_ban", should_ban)?,
+            Target::StairType { stair } => m.serialize_entry("stair", stair.as_str())?,
         }
         m.end()
     }
@@ -473,6 +542,11 @@ mod tests {
             Answer::new(Target::ObjectConfirm(Confirmation::new(1200, 640 * 480))),
             Answer::new(Target::FloorSwitch { should_switch: true }),
             Answer::new(Target::StagnationBan { should_ban: false }),
+            Answer::new(Target::StairType { stair: StairWay::Up }),
+            Answer::new(Target::StairType { stair: StairWay::Down }),
+            Answer::new(Target::StairType {
+                stair: StairWay::NotStair,
+            }),
         ];
         for a in answers {
             assert_eq!(parse_answer(&a.to_json()).unwrap(), a);
@@ -513,6 +587,34 @@ mod tests {
                 Err(("candidates[1]", "answer field `candidates[1]`: repeats marker id 1")),
             ),
             (r#"[1]"#, Err(("$", "answer field `$`: must be a JSON object"))),
+            (
+                r#"{"v":1,"task":"stair_type","stair":"none","goal":"bed"}"#,
+                Ok(Answer {
+                    goal: Some("bed".into()),
+                    target: Target::StairType {
+                        stair: StairWay::NotStair,
+                    },
+                }),
+            ),
+            (
+                r#"{"v":1,"task":"stair_type","stair":"Up"}"#,
+                Err(("stair", r#"answer field `stair`: must be "up", "down" or "none""#)),
+            ),
+            (
+                r#"{"v":1,"task":"stair_type","stair":1}"#,
+                Err(("stair", r#"answer field `stair`: must be "up", "down" or "none""#)),
+            ),
+            (
+                r#"{"v":1,"task":"stair_type"}"#,
+                Err(("stair", "answer field `stair`: is required")),
+            ),
+            (
+                r#"{"v":1,"task":"stair_type","stair":"up","should_ban":true}"#,
+                Err((
+                    "should_ban",
+                    "answer field `should_ban`: is not a field of a stair_type answer",
+                )),
+            ),
         ];
         for (text, want) in cases {
             let value: Value = serde_json::from_str(text).unwrap();

@@ -29,13 +29,13 @@ pub(crate) fn presence(c: &Confirmation) -> Presence {
 /// Right answer 1, wrong 0, Unconfirmed 0.5; when the truth is uncertain
 /// every readable answer 0.5. Outdoor ("the object is outside the house")
 /// is a way of saying the goal is not here, so it counts as False.
-/// Unreadable answers, and numbers, score 0.
+/// Unreadable answers, numbers and stair words score 0.
 pub(crate) fn confirm_accuracy(c: &Confirmation, answer: Option<Value>) -> f64 {
     let says_present = match answer {
         Some(Value::Yes) => true,
         Some(Value::No | Value::Outdoor) => false,
         Some(Value::Unconfirmed) => return 0.5,
-        Some(Value::Number { .. }) | None => return 0.0,
+        Some(Value::Number { .. } | Value::Stair(_)) | None => return 0.0,
     };
     match presence(c) {
         Presence::Uncertain => 0.5,

@@ -17,7 +17,8 @@ mod response;
 mod selection;
 
 pub use answer::{
-    ANSWER_VERSION, Answer, AnswerError, Confirmation, Selection, Target, Task, parse_answer, parse_answer_value,
+    ANSWER_VERSION, Answer, AnswerError, Confirmation, Selection, StairWay, Target, Task, parse_answer,
+    parse_answer_value,
 };
 pub use config::{ConfigError, RewardConfig, SelectionMode};
 
@@ -50,6 +51,7 @@ pub fn score(response: &str, answer: &Answer, cfg: &RewardConfig) -> Score {
         Target::FloorSwitch { should_switch: truth } | Target::StagnationBan { should_ban: truth } => {
             binary_accuracy(*truth, value)
         }
+        Target::StairType { stair } => stair_accuracy(*stair, value),
     };
     let accuracy = clamp_unit(accuracy, 0.0);
     let format = if structure.format_ok { 1.0 } else { 0.0 };
@@ -76,6 +78,8 @@ pub enum ReadAnswer {
     Unconfirmed,
     /// Outdoor / outside.
     Outdoor,
+    /// Up / down / none (stair_type).
+    Stair(StairWay),
 }
 
 /// What `response` answers, or `None` when the answer cannot be read (no
@@ -92,6 +96,7 @@ pub fn read_answer(response: &str, cfg: &RewardConfig) -> Option<ReadAnswer> {
         reading::Value::No => Some(ReadAnswer::No),
         reading::Value::Unconfirmed => Some(ReadAnswer::Unconfirmed),
         reading::Value::Outdoor => Some(ReadAnswer::Outdoor),
+        reading::Value::Stair(w) => Some(ReadAnswer::Stair(w)),
     }
 }
 
@@ -126,6 +131,88 @@ fn binary_accuracy(truth: bool, value: Option<reading::Value>) -> f64 {
     if said == truth { 1.0 } else { 0.0 }
 }
 
+/// stair_type: 1 when the word (up, down, none) is the truth; any other
+/// answer, a number or yes / no included, 0.
+fn stair_accuracy(truth: StairWay, value: Option<reading::Value>) -> f64 {
+    match value {
+        Some(reading::Value::Stair(said)) if said == truth => 1.0,
+        _ => 0.0,
+    }
+}
+
 fn clamp_unit(x: f64, fallback: f64) -> f64 {
     if x.is_finite() { x.clamp(0.0, 1.0) } else { fallback }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn stair(truth: StairWay) -> Answer {
+        Answer::new(Target::StairType { stair: truth })
+    }
+
+    #[test]
+    fn stair_type_scores_the_right_word_1_and_anything_else_0() {
+        let cfg = RewardConfig::default();
+        let acc = |response: &str, truth: StairWay| score(response, &stair(truth), &cfg).accuracy;
+        for truth in StairWay::ALL {
+            for said in StairWay::ALL {
+                let response = format!("<think>the treads rise away</think><answer>{said}</answer>");
+                let s = score(&response, &stair(truth), &cfg);
+                let want = if said == truth { 1.0 } else { 0.0 };
+                assert_eq!((s.accuracy, s.format), (want, 1.0), "{said} for {truth}");
+                assert!((s.overall - (0.9 * want + 0.1)).abs() < 1e-12);
+            }
+        }
+        // lenient reading as for every task; words of other tasks and numbers score 0
+        assert_eq!(
+            acc("<think>x</think><answer>Stair: Down.</answer>", StairWay::Down),
+            1.0
+        );
+        assert_eq!(acc("down", StairWay::Down), 1.0);
+        assert_eq!(score("down", &stair(StairWay::Down), &cfg).format, 0.0);
+        for wrong in ["yes", "no", "1", "0", "up down", "upstairs", "none of them", "", "True"] {
+            let response = format!("<think>x</think><answer>{wrong}</answer>");
+            for truth in StairWay::ALL {
+                assert_eq!(acc(&response, truth), 0.0, "{wrong:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn stair_type_garbage_never_panics_and_stays_in_range() {
+        let cfg = RewardConfig::default();
+        let long = "down ".repeat(10_000);
+        let texts = [
+            "\u{0}\u{fffd}<answer>",
+            "<answer>up</answer><answer>none</answer>",
+            "< answer >none",
+            "-up",
+            "\u{3000}none\u{3002}",
+            long.as_str(),
+            "<think><think></answer></think>",
+        ];
+        for text in texts {
+            for truth in StairWay::ALL {
+                let s = score(text, &stair(truth), &cfg);
+                for x in [s.overall, s.accuracy, s.format] {
+                    assert!((0.0..=1.0).contains(&x), "{text:?}: {s:?}");
+                }
+            }
+        }
+        // the last answer block counts: "none"
+        assert_eq!(score(texts[1], &stair(StairWay::NotStair), &cfg).accuracy, 1.0);
+        assert_eq!(score(texts[4], &stair(StairWay::NotStair), &cfg).accuracy, 1.0);
+        // a stair word is no answer to another task
+        let switch = Answer::new(Target::FloorSwitch { should_switch: true });
+        assert_eq!(
+            score("<think>x</think><answer>up</answer>", &switch, &cfg).accuracy,
+            0.0
+        );
+        assert_eq!(
+            read_answer("<think>x</think><answer>none</answer>", &cfg),
+            Some(ReadAnswer::Stair(StairWay::NotStair))
+        );
+    }
 }

@@ -1,10 +1,12 @@
 //! Lenient reading of the answer text itself: "3", "Marker 3.", "**3**",
-//! "Answer: True", "yes". The text is split into words at separators (ASCII
+//! "Answer: True", "yes", "Stair: down". The text is split into words at separators (ASCII
 //! punctuation, whitespace and a short fixed list of non-ASCII punctuation
 //! and spaces); it is readable when it holds exactly one value word, preceded
 //! only by filler words such as "marker" or "answer". Anything else (two
 //! numbers, prose, a word we do not know) is unreadable and scores 0, so a
 //! model cannot hedge by naming several answers.
+
+use super::answer::StairWay;
 
 /// The one value an answer text holds.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -20,6 +22,8 @@ pub(crate) enum Value {
     Unconfirmed,
     /// Outdoor / outdoors / outside.
     Outdoor,
+    /// Up / down / none (stair_type).
+    Stair(StairWay),
 }
 
 /// Words that may precede the value ("Final answer: Marker 3").
@@ -106,6 +110,9 @@ fn classify(text: &str, start: usize, end: usize) -> Word {
         b"false" | b"no" => Value::No,
         b"unconfirmed" | b"uncertain" | b"unsure" => Value::Unconfirmed,
         b"outdoor" | b"outdoors" | b"outside" => Value::Outdoor,
+        b"up" => Value::Stair(StairWay::Up),
+        b"down" => Value::Stair(StairWay::Down),
+        b"none" => Value::Stair(StairWay::NotStair),
         other if FILLER.iter().any(|f| f.as_bytes() == other) => return Word::Filler,
         _ => return Word::Other,
     };
@@ -167,6 +174,9 @@ mod tests {
         assert_eq!(read_value("no"), Some(Value::No));
         assert_eq!(read_value("The answer is Unconfirmed"), Some(Value::Unconfirmed));
         assert_eq!(read_value("OUTDOOR"), Some(Value::Outdoor));
+        assert_eq!(read_value("Up."), Some(Value::Stair(StairWay::Up)));
+        assert_eq!(read_value("Stair: DOWN"), Some(Value::Stair(StairWay::Down)));
+        assert_eq!(read_value("**none**"), Some(Value::Stair(StairWay::NotStair)));
     }
 
     #[test]
@@ -182,6 +192,9 @@ mod tests {
             "truee",
             "yes no",
             "marker",
+            "up down",
+            "upstairs",
+            "none of them",
         ] {
             assert_eq!(read_value(text), None, "{text:?}");
         }

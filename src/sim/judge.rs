@@ -19,7 +19,7 @@
 use std::sync::{Arc, Mutex, PoisonError};
 
 use crate::agent::CameraPose;
-use crate::scene::{Category, Scene};
+use crate::scene::{Category, Scene, Stair};
 use crate::sim::Pose;
 use crate::sim::render::{Camera, Layers, Renderer, SceneMesh};
 use crate::truth::GroundTruth;
@@ -32,6 +32,7 @@ struct Shared {
     /// Category of each object, by instance id - 1.
     categories: Vec<Category>,
     elevations: Vec<f32>,
+    stairs: Vec<Stair>,
     goal: Mutex<Option<Category>>,
     /// Made on the first pixel count, then reused (one count at a time).
     renderer: Mutex<Option<Renderer>>,
@@ -72,6 +73,7 @@ impl Judge {
                 camera: camera.clone(),
                 categories: scene.objects().map(|(_, o)| o.category).collect(),
                 elevations: scene.floors.iter().map(|f| f.elevation).collect(),
+                stairs: scene.stairs.clone(),
                 goal: Mutex::new(None),
                 renderer: Mutex::new(None),
             }),
@@ -183,6 +185,12 @@ impl Judge {
             .iter()
             .filter(|&&id| wanted.get(id as usize).copied().unwrap_or(false))
             .count() as u32
+    }
+
+    /// The scene's staircases (each joins its lower floor to its upper one)
+    /// and the floors' elevations, for ground-truth answers about stairs.
+    pub fn stairs(&self) -> (&[Stair], &[f32]) {
+        (&self.shared.stairs, &self.shared.elevations)
     }
 
     /// Pixels of one view (width x height).

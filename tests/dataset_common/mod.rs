@@ -32,6 +32,9 @@ pub fn answer(i: u32, goal: &str) -> Answer {
         Task::FloorSwitch => Target::FloorSwitch {
             should_switch: i.is_multiple_of(2),
         },
+        Task::StairType => Target::StairType {
+            stair: pigeon::reward::StairWay::Up,
+        },
         Task::StagnationBan => Target::StagnationBan {
             should_ban: i.is_multiple_of(3),
         },

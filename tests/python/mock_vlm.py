@@ -5,15 +5,17 @@ chat.completion object with `choices[0].message.content` and `usage`.
 
 Every request is checked against schemas/vlm-chat-request.schema.json and its
 images are decoded; what it answers depends on `mode`:
-- "first": `<think>...</think><answer>1</answer>` (marker 1, or yes);
+- "first": `<think>...</think><answer>1</answer>` (marker 1, or yes), and
+  `up` for a stair's type (`stair_type`, whose answer is a word);
 - "garbage": prose with no readable answer;
 - "flaky": a 503 for every odd-numbered attempt (with one request in flight
   at a time: the first attempt of each decision), else "first";
 - "down": a 500 for everything;
 - "slow": sleeps `delay` seconds, then "first";
 - "script": each new decision (a request body not seen before) gets the
-  next kind of `script`, cycling: "ok" (marker 1, True, no), "zero" (0 for a
-  selection, Unconfirmed for a confirmation, 0 for yes/no), "garbage",
+  next kind of `script`, cycling: "ok" (marker 1, True, no, up), "zero" (0
+  for a selection, Unconfirmed for a confirmation, 0 for yes/no, none for a
+  stair's type), "garbage",
   "e500" / "e429" (that status, then "ok" when the same body comes again),
   "slow" (sleeps `delay` seconds, past the client's timeout, then "ok" on
   the retry), "drop" (closes the connection unanswered, then "ok"). Every
@@ -53,9 +55,11 @@ TASK_OF_PROMPT = [
     ("You check object sightings", "object_confirm"),
     ("stop searching this floor", "floor_switch"),
     ("walking toward one place for a long time", "stagnation_ban"),
+    ("just reported a staircase", "stair_type"),
 ]
 
 SELECTIONS = ("frontier_select", "stair_select")
+STAIR_TYPE_PHRASE = next(phrase for phrase, task in TASK_OF_PROMPT if task == "stair_type")
 
 
 def task_of(prompt):
@@ -69,7 +73,9 @@ def answer_text(kind, task):
     if kind == "garbage":
         return "I could go left or right, hard to say really."
     if kind == "zero":
-        value = "Unconfirmed" if task == "object_confirm" else "0"
+        value = {"object_confirm": "Unconfirmed", "stair_type": "none"}.get(task, "0")
+    elif task == "stair_type":
+        value = "up"
     elif task in SELECTIONS:
         value = "1"
     elif task == "object_confirm":
@@ -204,12 +210,12 @@ class MockVlm:
             expected, text = self.answers[n]
             if expected != prompt:
                 self.errors.append(f"request {n}: prompt differs from the recorded one")
+        elif self.mode == "garbage":
+            text = "I could go left or right, hard to say really."
+        elif STAIR_TYPE_PHRASE in prompt:
+            text = "<think>The steps rise away from this floor.</think><answer>up</answer>"
         else:
-            text = (
-                "I could go left or right, hard to say really."
-                if self.mode == "garbage"
-                else "<think>Marker 1 leads on.</think><answer>1</answer>"
-            )
+            text = "<think>Marker 1 leads on.</think><answer>1</answer>"
         with self._lock:
             self.requests.append((body, sizes))
             self.formats.extend(formats)

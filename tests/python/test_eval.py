@@ -186,6 +186,8 @@ def oracle_answers(pictures, episode_ids):
                 value = str(choice["select"])
             elif "confirm" in choice:
                 value = words[choice["confirm"]]
+            elif "stair" in choice:
+                value = choice["stair"]
             else:
                 value = "yes" if choice["yes_no"] else "no"
             # the request carries the prompt cut at its <image> tags

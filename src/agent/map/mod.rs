@@ -13,6 +13,7 @@
 mod cellbox;
 mod integrate;
 mod picture;
+mod sinking;
 pub mod synthetic;
 
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -21,6 +22,7 @@ use std::time::{Duration, Instant};
 pub use cellbox::CellBox;
 pub(crate) use cellbox::disk_offsets;
 use cellbox::{include, merge};
+pub use sinking::SinkingRegion;
 
 use super::config::AgentConfig;
 use super::frontier::{Frontier, FrontierIndex};
@@ -496,6 +498,16 @@ impl FloorMap {
         let before = self.begin();
         for i in cells {
             self.set_flags(i, flag::OBSTACLE, 0);
+        }
+        self.finish(before)
+    }
+
+    /// Set flag bits of cells directly (tests build maps by hand).
+    #[cfg(test)]
+    pub(crate) fn test_mark_flags(&mut self, cells: impl IntoIterator<Item = usize>, set: u8) -> MapUpdate {
+        let before = self.begin();
+        for i in cells {
+            self.set_flags(i, set, 0);
         }
         self.finish(before)
     }

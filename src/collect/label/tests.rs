@@ -4,6 +4,7 @@ use std::collections::HashMap;
 
 use crate::agent::{CameraPose, Candidate, Choice, Confirm, Decision, ImageSource, PoiKind, Reply, Task};
 use crate::policy::Verifier;
+use crate::reward::StairWay;
 use crate::reward::answer::{Target, parse_answer};
 use crate::scene::Category;
 
@@ -14,6 +15,18 @@ struct Table {
     distances: HashMap<i32, Option<f32>>,
     on_floor: bool,
     pixels: u32,
+}
+
+/// The table's one staircase: its centre line runs along y = 5 from x = 2
+/// (floor 0, z = 0) to x = 6 (floor 1, z = 3).
+fn table_stair_way(center: [f32; 3], floor_z: f32) -> StairWay {
+    let on_stair = (2.0..=6.0).contains(&center[0]) && (center[1] - 5.0).abs() < 0.5;
+    match (on_stair, floor_z) {
+        (false, _) => StairWay::NotStair,
+        (true, z) if z.abs() < 0.5 => StairWay::Up,
+        (true, z) if (z - 3.0).abs() < 0.5 => StairWay::Down,
+        _ => StairWay::NotStair,
+    }
 }
 
 impl Verifier for Table {
@@ -32,6 +45,9 @@ impl Verifier for Table {
     }
     fn floor_of(&self, floor_z: f32) -> Option<usize> {
         (floor_z.abs() < 0.5).then_some(0)
+    }
+    fn stair_way(&self, center: [f32; 3], floor_z: f32) -> StairWay {
+        table_stair_way(center, floor_z)
     }
 }
 
@@ -181,4 +197,39 @@ fn floor_switch_and_ban_follow_the_rules() {
     .expect("kept");
     assert_eq!(got.answer.target, Target::StagnationBan { should_ban: true });
     assert_eq!(got.meta["chosen"], false);
+}
+
+#[test]
+fn a_stair_type_is_labelled_from_ground_truth_not_from_the_reply() {
+    let t = table(Some(6.0), &[]);
+    let mut d = decision(Task::StairType, 1);
+    d.candidates[0].kind = PoiKind::Stair;
+    let cases = [
+        // seen from floor 0 (z = 0) halfway up the run
+        (Some([4.0, 5.1, 1.4]), 0.0, StairWay::Up),
+        // seen from floor 1 (z = 3) at its top edge
+        (Some([5.8, 4.9, 3.0]), 3.0, StairWay::Down),
+        // a detection on a wall far from the stair: a false positive
+        (Some([9.0, 1.0, 0.8]), 0.0, StairWay::NotStair),
+        // no object to ask about at all
+        (None, 0.0, StairWay::NotStair),
+    ];
+    for (center, floor_z, want) in cases {
+        d.object_center = center;
+        d.floor_z = floor_z;
+        // the reply (what the policy said) never changes the target
+        for said in StairWay::ALL {
+            let got = label(&d, &reply(Choice::Stair(said)), &t, STRICT).expect("never dropped");
+            assert_eq!(got.answer.target, Target::StairType { stair: want }, "{center:?}");
+            assert_eq!(got.meta["chosen"], said.as_str());
+            assert_eq!(parse_answer(&got.answer.to_json()).expect("parses"), got.answer);
+        }
+    }
+    let got = label(&d, &reply(Choice::Stair(StairWay::Up)), &t, KEEP_ALL).expect("kept");
+    assert!(
+        got.answer
+            .to_json()
+            .contains(r#""task":"stair_type","goal":"bed","stair":"none""#)
+    );
+    assert_eq!(got.meta["candidates"][0]["kind"], "stair");
 }

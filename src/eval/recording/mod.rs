@@ -343,6 +343,7 @@ pub fn answer_word(read: Option<ReadAnswer>) -> Option<String> {
         ReadAnswer::No => "no".into(),
         ReadAnswer::Unconfirmed => "unconfirmed".into(),
         ReadAnswer::Outdoor => "outdoor".into(),
+        ReadAnswer::Stair(way) => way.as_str().into(),
     })
 }
 

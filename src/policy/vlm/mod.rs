@@ -7,7 +7,9 @@
 //!
 //! A reply that cannot be read, or a request that failed after its retries,
 //! is counted and answered as docs/eval.md says: marker 0 for selections,
-//! Unconfirmed for confirmations, no for the yes/no decisions.
+//! Unconfirmed for confirmations, no for the yes/no decisions; a stair's type
+//! gets marker 0 ("unsure"), and the agent keeps its own guess of the way
+//! (docs/rewards.md, `stair_type`).
 
 mod client;
 mod config;
@@ -147,20 +149,26 @@ pub fn choice_of(decision: &Decision, read: Option<ReadAnswer>) -> Option<Choice
             ReadAnswer::No => Some(Choice::Confirm(Confirm::False)),
             ReadAnswer::Unconfirmed => Some(Choice::Confirm(Confirm::Unconfirmed)),
             ReadAnswer::Outdoor => Some(Choice::Confirm(Confirm::Outdoor)),
-            ReadAnswer::Number(_) => None,
+            ReadAnswer::Number(_) | ReadAnswer::Stair(_) => None,
         },
         Task::FloorSwitch | Task::StagnationBan => match read {
             ReadAnswer::Yes | ReadAnswer::Number(1) => Some(Choice::YesNo(true)),
             ReadAnswer::No | ReadAnswer::Number(0) => Some(Choice::YesNo(false)),
             _ => None,
         },
+        Task::StairType => match read {
+            ReadAnswer::Stair(way) => Some(Choice::Stair(way)),
+            _ => None,
+        },
     }
 }
 
-/// docs/eval.md's answer for a decision that got no readable reply.
+/// docs/eval.md's answer for a decision that got no readable reply; for a
+/// stair's type, marker 0 ("unsure"): no way is claimed, and the agent
+/// falls back on its own guess.
 pub fn fallback(task: Task) -> Choice {
     match task {
-        Task::FrontierSelect | Task::StairSelect => Choice::Select(0),
+        Task::FrontierSelect | Task::StairSelect | Task::StairType => Choice::Select(0),
         Task::ObjectConfirm => Choice::Confirm(Confirm::Unconfirmed),
         Task::FloorSwitch | Task::StagnationBan => Choice::YesNo(false),
     }

@@ -113,6 +113,27 @@ fn answers_mean_what_the_reward_engine_reads() {
     assert_eq!(choice_of(&ban, read("<answer>1</answer>")), Some(Choice::YesNo(true)));
     assert_eq!(choice_of(&ban, read("<answer>no</answer>")), Some(Choice::YesNo(false)));
     assert_eq!(choice_of(&ban, read("<answer>-1</answer>")), None);
+    let stair = decision(Task::StairType, &[1], 1);
+    for way in crate::reward::StairWay::ALL {
+        let text = format!("<think>the treads</think><answer>{way}</answer>");
+        assert_eq!(choice_of(&stair, read(&text)), Some(Choice::Stair(way)));
+    }
+    assert_eq!(
+        choice_of(&stair, read("<answer>Stair: Down.</answer>")),
+        Some(Choice::Stair(crate::reward::StairWay::Down))
+    );
+    // numbers, yes/no and two words are no answer to a stair's type, and a
+    // stair word none to another task
+    for text in [
+        "<answer>1</answer>",
+        "<answer>yes</answer>",
+        "<answer>up or down</answer>",
+    ] {
+        assert_eq!(choice_of(&stair, read(text)), None, "{text}");
+    }
+    assert_eq!(choice_of(&ban, read("<answer>up</answer>")), None);
+    assert_eq!(choice_of(&confirm, read("<answer>none</answer>")), None);
+    assert_eq!(choice_of(&sel, read("<answer>down</answer>")), None);
 }
 
 #[test]
@@ -122,6 +143,7 @@ fn a_decision_without_an_answer_gets_specs_fallback() {
     assert_eq!(fallback(Task::ObjectConfirm), Choice::Confirm(Confirm::Unconfirmed));
     assert_eq!(fallback(Task::FloorSwitch), Choice::YesNo(false));
     assert_eq!(fallback(Task::StagnationBan), Choice::YesNo(false));
+    assert_eq!(fallback(Task::StairType), Choice::Select(0));
 }
 
 #[test]
