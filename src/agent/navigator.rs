@@ -15,8 +15,9 @@ use super::config::AgentConfig;
 use super::decision::{Choice, PoiKind, Policy, Task};
 use super::map::FloorMap;
 use super::memory::Memory;
-use super::objects::ObjectMap;
+use super::objects::{ObjectMap, ObjectState, viewpoint};
 use super::observation::{Body, Command, Observation};
+use super::perceive::VIEWPOINT_DISTANCE;
 use super::planner::{PlanStep, Planner};
 use super::poi::{Poi, PoiSet, dist};
 use super::prompts::Prompts;
@@ -37,6 +38,27 @@ const CLOSE_ENOUGH: f32 = 0.85;
 
 /// Blocked moves in a row before the agent turns away to recover.
 const RECOVERY_AFTER: u32 = 3;
+
+/// A goal confidence above this makes an object worth a last look before a
+/// floor is given up (below it the detector has all but ruled it out).
+const LAST_LOOK_MIN_CONFIDENCE: f32 = 0.05;
+
+/// How far from a target the free cell to stop at may be, when nothing
+/// navigable is within the planner's goal tolerance of it, metres.
+const NEAR_SPOT_RADIUS: f32 = 1.0;
+
+/// Within this of that cell the robot is there, metres.
+const SPOT_REACH: f32 = 0.15;
+
+/// A robot farther than this from the target's nearest seen point walks on
+/// toward it when the planner stops short, metres: the seen footprint can
+/// lie 0.3 m in front of the object (a tv's box takes in its stand), and the
+/// goal region ends 1 m from the object.
+const SPOT_FROM: f32 = 0.6;
+
+/// That cell is worth walking to when it is this much nearer the object
+/// than the robot is, metres.
+const SPOT_GAIN: f32 = 0.15;
 
 /// Steps a climb may take before the stair is given up.
 const MAX_CLIMB_STEPS: u32 = 60;
@@ -73,6 +95,8 @@ pub(super) struct Floor {
     pub last_switch_question: Option<u32>,
     /// The agent has turned around once more before giving this floor up.
     pub looked_again: bool,
+    /// The floor's bans were lifted once before giving it up.
+    pub bans_lifted: bool,
 }
 
 /// What the agent is doing.
@@ -395,6 +419,21 @@ impl Agent {
             self.mode = Mode::Spin(OPENING_TURNS);
             return;
         }
+        // The best guess at the goal not yet looked at from near.
+        if let Some(poi) = self.last_look() {
+            self.mode = Mode::GoTo { poi };
+            return;
+        }
+        // A ban is a judgement made while stuck; with nothing else left, the
+        // banned part of the floor is explored after all.
+        let floor = &mut self.floors[self.floor];
+        if !floor.bans_lifted && !floor.map.bans().is_empty() {
+            floor.bans_lifted = true;
+            floor.looked_again = false;
+            floor.map.clear_bans();
+            self.mode = Mode::Spin(OPENING_TURNS);
+            return;
+        }
         let map = self.map();
         tracing::debug!(
             step = self.step,
@@ -408,6 +447,49 @@ impl Agent {
         );
         self.end = Some(AgentEnd::NothingLeft);
         self.mode = Mode::Done;
+    }
+
+    /// A Suspect Object PoI for the object of this floor most likely to be
+    /// the goal though below tau_sus (never rejected, confirmed or reviewed,
+    /// the goal among its labels), so that an active confirmation from near
+    /// has the last word before the floor is given up. `None` when there is
+    /// none, or no confirmation is left to ask.
+    fn last_look(&mut self) -> Option<u32> {
+        if self.confirmations >= self.config.t_con || self.active_confirmations >= self.config.t_acon {
+            return None;
+        }
+        let goal = crate::agent::Label::Object(self.goal);
+        let level = self.map().level_z();
+        let best = self
+            .objects
+            .objects()
+            .filter(|o| !o.is_stairs() && (o.level_z() - level).abs() < Self::level_tolerance())
+            .filter(|o| o.state() == ObjectState::Candidate && o.confirm_count() == 0)
+            .filter(|o| !self.unreachable.contains(&o.id()) && !self.reviewed.contains(&o.id()))
+            .filter(|o| self.pois.for_object(PoiKind::SuspectObject, o.id()).is_none())
+            .map(|o| (o.id(), o.confidence(goal)))
+            .filter(|&(_, c)| c > LAST_LOOK_MIN_CONFIDENCE)
+            .max_by(|a, b| a.1.total_cmp(&b.1).then(b.0.cmp(&a.0)))?;
+        let map = &self.floors[self.floor].map;
+        let geometry = *map.geometry();
+        let free = |i: usize| map.is_navigable(i);
+        let obj = self.objects.get(best.0)?;
+        let (point, facing) = viewpoint(obj, &geometry, &free, VIEWPOINT_DISTANCE)?;
+        self.reviewed.insert(best.0);
+        let id = self.pois.add(Poi {
+            id: 0,
+            kind: PoiKind::SuspectObject,
+            point,
+            floor: self.floor,
+            object: Some(best.0),
+            stair_direction: 0,
+            heading: 0.0,
+            axis_origin: point,
+            facing,
+            created: self.step,
+        });
+        self.stats.suspect_pois_made += 1;
+        Some(id)
     }
 
     /// Is it time to ask whether to leave this floor (docs/agent.md's two degrees)?
@@ -570,7 +652,26 @@ impl Agent {
         let reach = (self.config.stop_radius - 0.1).max(0.2);
         let close = dist(nearest, here) <= CLOSE_ENOUGH;
         let map = &self.floors[self.floor].map;
-        match self.planner.next(map, here, yaw, nearest, reach) {
+        let mut step = self.planner.next(map, here, yaw, nearest, reach);
+        if !matches!(step, PlanStep::Command(_))
+            && dist(here, nearest) > SPOT_FROM
+            && let Some(spot) = nearest_free(map, nearest, here, NEAR_SPOT_RADIUS)
+            && dist(spot, nearest) + SPOT_GAIN < dist(here, nearest)
+            && dist(spot, here) > SPOT_REACH
+        {
+            // The planner has brought the robot as near as its goal
+            // tolerance asks, or finds nothing navigable within it (a tv at
+            // the back of its stand): walk on to the free cell nearest to the
+            // object, then stop there.
+            self.waypoint = Some(spot);
+            step = match self.planner.next(map, here, yaw, spot, SPOT_REACH) {
+                PlanStep::Command(c) => PlanStep::Command(c),
+                _ => PlanStep::Unreachable,
+            };
+        }
+        let close =
+            close || nearest_free(map, nearest, here, NEAR_SPOT_RADIUS).is_some_and(|s| dist(s, here) <= SPOT_REACH);
+        match step {
             PlanStep::Command(c) => Some(c),
             PlanStep::Reached if self.confirm_on_arrival(object) => None,
             PlanStep::Unreachable if close && self.confirm_on_arrival(object) => None,
@@ -719,6 +820,7 @@ impl Agent {
                     steps: 0,
                     last_switch_question: None,
                     looked_again: false,
+                    bans_lifted: false,
                 });
                 self.stats.floors_visited += 1;
                 self.floors.len() - 1
@@ -774,6 +876,25 @@ impl Agent {
 /// stays within `CLIMB_BAND` of the line (or gets closer to it), and
 /// otherwise turns toward the lattice heading, at most 45 degrees off the
 /// run, whose next step lands nearest the line.
+/// The centre of the navigable cell of `map` nearest to `point` within
+/// `radius` on the side of `point` that `from` is on (so not behind the wall
+/// a tv hangs on), if any.
+fn nearest_free(map: &FloorMap, point: [f32; 2], from: [f32; 2], radius: f32) -> Option<[f32; 2]> {
+    let g = map.geometry();
+    let side = [from[0] - point[0], from[1] - point[1]];
+    let (c0, r0, c1, r1) = g.cell_box(
+        [point[0] - radius, point[1] - radius],
+        [point[0] + radius, point[1] + radius],
+    )?;
+    (r0..=r1)
+        .flat_map(|row| (c0..=c1).map(move |col| (col, row)))
+        .map(|(col, row)| (g.index(col, row), g.center(col, row)))
+        .filter(|&(i, c)| map.is_navigable(i) && dist(c, point) <= radius)
+        .filter(|&(_, c)| (c[0] - point[0]) * side[0] + (c[1] - point[1]) * side[1] > 0.0)
+        .map(|(_, c)| c)
+        .min_by(|a, b| dist(*a, point).total_cmp(&dist(*b, point)))
+}
+
 fn climb_command(lateral: f32, off: f32, step: f32, turn: f32) -> Command {
     use std::f32::consts::FRAC_PI_4;
     let along_run = |o: f32| o.abs() <= FRAC_PI_4 + 1e-3;

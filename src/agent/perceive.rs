@@ -28,7 +28,7 @@ const STAIR_REFRESH_STEPS: u32 = 8;
 const UNREACHABLE_RETRY_STEPS: u32 = 30;
 
 /// Suspect viewpoints stand this far from the object, metres.
-const VIEWPOINT_DISTANCE: f32 = 1.0;
+pub(super) const VIEWPOINT_DISTANCE: f32 = 1.0;
 
 impl Agent {
     pub(super) fn perceive(&mut self, obs: &Observation) {

@@ -35,6 +35,13 @@ const REVIEW_MAP_SIZE: u32 = 480;
 /// Fewest reference images for which the policy is asked (fewer: banned).
 pub(super) const MIN_REFERENCES: usize = 2;
 
+/// How far a ban's disk stays from the robot and from Stair PoIs, metres
+/// (the robot's radius and a cell or two).
+const BAN_CLEARANCE: f32 = 0.4;
+
+/// The smallest ban disk, metres: the PoI's own surroundings.
+const MIN_BAN_RADIUS: f32 = 0.5;
+
 /// One image of a review before its markers are drawn.
 #[derive(Debug, Clone)]
 pub(super) struct Picture {
@@ -142,10 +149,22 @@ impl Agent {
     }
 
     /// Ban `poi`: a disk of `r_ban` around it becomes impassable and every
-    /// other PoI of the floor in it is dropped, with `poi` itself.
+    /// other PoI of the floor in it is dropped, with `poi` itself. The disk
+    /// stops short of the robot and of the floor's Stair PoIs (never below
+    /// [`MIN_BAN_RADIUS`]): a ban the robot stands in leaves it no path
+    /// anywhere, and one over a stair leaves no way off the floor.
     pub(super) fn ban(&mut self, poi: &Poi) {
         let floor = self.floor;
-        let r = self.config.r_ban;
+        let (here, _) = self.here();
+        let clear = self
+            .pois
+            .iter()
+            .filter(|p| p.floor == floor && p.kind == PoiKind::Stair && p.id != poi.id)
+            .map(|p| p.point)
+            .chain(std::iter::once(here))
+            .map(|p| dist(p, poi.point) - BAN_CLEARANCE)
+            .fold(self.config.r_ban, f32::min);
+        let r = clear.max(MIN_BAN_RADIUS);
         self.floors[floor].map.ban_disk(poi.point, r);
         self.pois
             .retain(|p| p.floor != floor || p.id == poi.id || dist(p.point, poi.point) > r);

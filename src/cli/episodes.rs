@@ -10,7 +10,7 @@ use crate::cli::scene_input::expand_all;
 use crate::scene::Category;
 use crate::sim::episode::write_episodes;
 use crate::sim::motion::{MotionConfig, MotionModel};
-use crate::sim::sampler::{CategoryBalance, SamplerConfig, SceneSampler};
+use crate::sim::sampler::{CategoryBalance, FloorKind, SamplerConfig, SceneSampler};
 use crate::truth::{GroundTruth, TruthConfig};
 
 /// Episode commands.
@@ -54,9 +54,13 @@ pub struct SampleArgs {
     #[arg(long, value_delimiter = ',')]
     pub categories: Option<Vec<Category>>,
     /// Sampler settings as TOML (min_distance, max_distance, categories,
-    /// attempts); flags override it.
+    /// attempts, floors); flags override it.
     #[arg(long)]
     pub config: Option<PathBuf>,
+    /// Where the goal is: `any` floor, the start's floor only (`same`), or
+    /// only on other floors (`cross`: the agent must change floors).
+    #[arg(long, value_enum)]
+    pub floors: Option<FloorKind>,
 }
 
 /// Run an episodes command.
@@ -82,6 +86,9 @@ fn sampler_config(args: &SampleArgs) -> Result<SamplerConfig> {
     }
     if let Some(c) = &args.categories {
         config.categories = c.clone();
+    }
+    if let Some(f) = args.floors {
+        config.floors = f;
     }
     config.validate().map_err(|e| anyhow::anyhow!("sampler config: {e}"))?;
     Ok(config)

@@ -90,6 +90,10 @@ pub struct RunArgs {
     /// With --sample: the sampler's seed.
     #[arg(long, default_value_t = 0)]
     pub sample_seed: u64,
+    /// With --sample: `any`, `same` or `cross` (goal only on other floors),
+    /// as `pigeon episodes sample --floors`.
+    #[arg(long, value_enum)]
+    pub sample_floors: Option<crate::sim::sampler::FloorKind>,
     /// Who answers the agent's decisions: `vlm`, the served model, or a
     /// built-in policy (`oracle`, `epsilon`, `random`: the upper bound and the
     /// floor a checkpoint is read against). A built-in policy's run writes
@@ -234,6 +238,7 @@ fn draw_sample(args: &RunArgs, out: &std::path::Path) -> Result<PathBuf> {
         max_distance: None,
         categories: None,
         config: None,
+        floors: args.sample_floors,
     })?;
     Ok(path)
 }

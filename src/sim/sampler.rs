@@ -33,6 +33,20 @@ pub struct SamplerConfig {
     /// Random start draws per episode before its category is given up for
     /// the scene.
     pub attempts: u32,
+    /// Where the goal may be relative to the start's floor.
+    pub floors: FloorKind,
+}
+
+/// Which episodes to draw by the goal's floor: `cross` draws only starts on
+/// a floor without any instance of the goal category (the agent must change
+/// floors), `same` only starts on a floor with one.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "snake_case")]
+pub enum FloorKind {
+    #[default]
+    Any,
+    Same,
+    Cross,
 }
 
 impl Default for SamplerConfig {
@@ -42,6 +56,7 @@ impl Default for SamplerConfig {
             max_distance: None,
             categories: HM3D_GOALS.to_vec(),
             attempts: 2000,
+            floors: FloorKind::Any,
         }
     }
 }
@@ -195,6 +210,12 @@ impl SceneSampler<'_> {
             let yaw = rng.random_range(-std::f32::consts::PI..std::f32::consts::PI);
             if !self.world.is_navigable(floor, p) || self.motion.on_stair(floor, p) {
                 continue;
+            }
+            let goal_here = self.scene.floors[floor].objects.iter().any(|o| o.category == category);
+            match config.floors {
+                FloorKind::Same if !goal_here => continue,
+                FloorKind::Cross if goal_here => continue,
+                _ => {}
             }
             let Some(d0) = self.world.distance_to(category, floor, p) else {
                 continue;

@@ -299,6 +299,15 @@ impl FloorMap {
         self.finish(before)
     }
 
+    /// Lift every ban: its cells are again what the sensors made them.
+    pub fn clear_bans(&mut self) -> MapUpdate {
+        let before = self.begin();
+        for (center, radius) in std::mem::take(&mut self.bans) {
+            self.for_disk(center, radius, |map, i| map.set_flags(i, 0, flag::BANNED));
+        }
+        self.finish(before)
+    }
+
     /// Whether a plan point lies in a banned disk.
     pub fn is_banned(&self, point: [f32; 2]) -> bool {
         self.bans.iter().any(|&(c, r)| {
