@@ -503,14 +503,13 @@ impl ObjectMap {
     }
 
     /// Should object `id` get a Suspect Object PoI for `goal`? Not rejected,
-    /// not stairs, goal confidence above `tau_sus`, and the goal is the
-    /// object's highest-scoring label (a bed scored 0.3 on something the
-    /// detector more often calls a sofa at 0.6 is a sofa).
+    /// not stairs, goal confidence above `tau_sus`, whatever else the object
+    /// scores: a tv fused with the stand it sits on scores higher as a
+    /// cabinet, and only a look from near (the confirmation) tells.
     pub fn is_suspect(&self, id: u32, goal: Category, tau_sus: f32) -> bool {
         let goal = Label::Object(goal);
-        self.get(id).is_some_and(|o| {
-            !o.stairs && o.state != ObjectState::Rejected && o.confidence(goal) > tau_sus && o.goal_leads(goal)
-        })
+        self.get(id)
+            .is_some_and(|o| !o.stairs && o.state != ObjectState::Rejected && o.confidence(goal) > tau_sus)
     }
 
     /// Is object `id` the target? Not rejected, goal confidence at least
@@ -885,7 +884,7 @@ pub(crate) mod tests {
     }
 
     #[test]
-    fn agent_objects_is_suspect_needs_the_goal_to_lead() {
+    fn agent_objects_is_suspect_above_tau_sus_whatever_else_leads() {
         let mut map = ObjectMap::new();
         let p = pose(0.0, 0.0, 0.0);
         let sofa = ([2.0, -1.0, 0.0], [2.9, 1.0, 0.85]);
@@ -893,8 +892,9 @@ pub(crate) mod tests {
         assert!(map.is_suspect(id, Category::Bed, 0.25));
         assert!(!map.is_suspect(id, Category::Bed, 0.4), "strictly above tau_sus");
         see(&mut map, p, sofa.0, sofa.1, SOFA, 0.6, 1);
-        assert!(!map.is_suspect(id, Category::Bed, 0.25), "sofa scores higher");
+        assert!(map.is_suspect(id, Category::Bed, 0.25), "a sofa score does not hide the bed score");
         assert!(map.is_suspect(id, Category::Sofa, 0.25));
+        assert!(!map.is_target(id, Category::Bed, 0.35), "but the target needs the goal to lead");
         assert!(!map.is_suspect(id, Category::Chair, 0.0), "never seen as a chair");
     }
 
