@@ -28,7 +28,7 @@ const STAIR_REFRESH_STEPS: u32 = 8;
 const UNREACHABLE_RETRY_STEPS: u32 = 30;
 
 /// Suspect viewpoints stand this far from the object, metres.
-const VIEWPOINT_DISTANCE: f32 = 1.0;
+pub(super) const VIEWPOINT_DISTANCE: f32 = 1.0;
 
 /// A sinking region within this distance of a detected stair's PoI (its
 /// entry or the end of its run) is that stair's well, metres.
