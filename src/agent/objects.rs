@@ -892,9 +892,15 @@ pub(crate) mod tests {
         assert!(map.is_suspect(id, Category::Bed, 0.25));
         assert!(!map.is_suspect(id, Category::Bed, 0.4), "strictly above tau_sus");
         see(&mut map, p, sofa.0, sofa.1, SOFA, 0.6, 1);
-        assert!(map.is_suspect(id, Category::Bed, 0.25), "a sofa score does not hide the bed score");
+        assert!(
+            map.is_suspect(id, Category::Bed, 0.25),
+            "a sofa score does not hide the bed score"
+        );
         assert!(map.is_suspect(id, Category::Sofa, 0.25));
-        assert!(!map.is_target(id, Category::Bed, 0.35), "but the target needs the goal to lead");
+        assert!(
+            !map.is_target(id, Category::Bed, 0.35),
+            "but the target needs the goal to lead"
+        );
         assert!(!map.is_suspect(id, Category::Chair, 0.0), "never seen as a chair");
     }
 

@@ -59,9 +59,9 @@ pub struct EpisodeRecord {
     /// Largest share of a frame the goal covered (ground truth).
     #[serde(default)]
     pub goal_view_share: f32,
-    /// Why the episode failed (docs/agent.md, "Why episodes fail"); absent
+    /// Why the episode failed (docs/agent.md, "Why episodes fail"); null
     /// for a success.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(default)]
     pub failure: Option<FailureCause>,
 }
 
