@@ -16,9 +16,10 @@ from test_procthor import FIXTURES, pigeon_bin, run_import
 
 HOUSES = FIXTURES / "procthor-style-15.jsonl.gz"
 
-# Measured with the command in docs/agent.md; the band is the figure +- 0.05.
-SR_BAND = (SR_LOW, SR_HIGH) = (0.0, 1.0)
-SPL_BAND = (SPL_LOW, SPL_HIGH) = (0.0, 1.0)
+# Measured with the command in docs/agent.md (SR 0.883, SPL 0.496 here; the
+# 240-episode sample: 0.892, 0.516); the band is the figure +- 0.05.
+SR_LOW, SR_HIGH = 0.833, 0.933
+SPL_LOW, SPL_HIGH = 0.446, 0.546
 
 
 def test_oracle_on_the_fixture_houses_stays_in_its_band(tmp_path):
