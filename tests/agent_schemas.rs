@@ -11,6 +11,7 @@ mod agent_schemas {
     use pigeon::agent::AgentConfig;
     use pigeon::policy::PolicyKind;
     use pigeon::reward::answer::Task;
+    use pigeon::rollout::FailureCause;
     use pigeon::scene::Category;
     use serde_json::Value;
 
@@ -68,6 +69,11 @@ mod agent_schemas {
         assert_eq!(strings(&p["goal_category"]["enum"]), cats);
         let tasks = set(Task::ALL.iter().map(|t| t.as_str()));
         assert_eq!(strings(&p["decisions"]["propertyNames"]["enum"]), tasks);
+        // the causes as the code names them, and null for a success
+        let causes = set(FailureCause::ALL.iter().map(|c| c.as_str()));
+        let enum_ = p["failure"]["enum"].as_array().unwrap();
+        assert!(enum_.contains(&Value::Null));
+        assert_eq!(strings(&p["failure"]["enum"]), causes);
         // the metrics object is schemas/episode-metrics.schema.json, inlined
         let m = schema("episode-metrics.schema.json");
         assert_eq!(p["metrics"]["properties"], m["properties"]);
@@ -84,6 +90,11 @@ mod agent_schemas {
         let cats = set(Category::ALL.iter().map(|c| c.name()));
         assert_eq!(strings(&p["per_category"]["propertyNames"]["enum"]), cats);
         let group = &s["$defs"]["group"];
+        let causes = set(FailureCause::ALL.iter().map(|c| c.as_str()));
+        assert_eq!(
+            strings(&group["properties"]["failures"]["propertyNames"]["enum"]),
+            causes
+        );
         let tasks = set(Task::ALL.iter().map(|t| t.as_str()));
         assert_eq!(
             strings(&group["properties"]["decisions_per_episode"]["propertyNames"]["enum"]),

@@ -189,6 +189,48 @@ mod sim_sampler {
         assert!(err.contains("line 1") && err.contains("format_version 99"), "{err}");
     }
 
+    /// `floors = cross` draws only starts on a floor without the goal
+    /// category, `same` only starts on a floor with it (two- and three-floor
+    /// procedural houses).
+    #[test]
+    fn floor_kind_keeps_the_goal_off_or_on_the_start_floor() {
+        use pigeon::scene::procedural::{ProceduralConfig, generate};
+        use pigeon::sim::sampler::FloorKind;
+        use pigeon::truth::{GroundTruth, TruthConfig};
+        let mut cross = 0;
+        for seed in [1u64, 16, 21] {
+            let scene = generate(seed, &ProceduralConfig::default());
+            assert!(scene.floors.len() >= 2, "procedural:{seed} has one floor");
+            let truth = GroundTruth::build(&scene, &TruthConfig::default()).unwrap();
+            let motion = MotionModel::new(&scene, MotionConfig::default()).unwrap();
+            let sampler = SceneSampler {
+                scene: &scene,
+                scene_path: None,
+                world: &truth,
+                motion: &motion,
+            };
+            for (kind, goal_here) in [(FloorKind::Cross, false), (FloorKind::Same, true)] {
+                let config = SamplerConfig {
+                    floors: kind,
+                    ..SamplerConfig::default()
+                };
+                let mut balance = CategoryBalance::new(&config.categories, 1);
+                let got = sampler.sample(6, &config, 1, &mut balance, || {});
+                for e in &got.episodes {
+                    let on_start = scene.floors[e.start.floor]
+                        .objects
+                        .iter()
+                        .any(|o| o.category == e.goal_category);
+                    assert_eq!(on_start, goal_here, "{kind:?}: {}", e.episode_id);
+                }
+                if kind == FloorKind::Cross {
+                    cross += got.episodes.len();
+                }
+            }
+        }
+        assert!(cross > 0, "no cross-floor episode was drawn");
+    }
+
     #[test]
     fn config_validation() {
         assert!(
