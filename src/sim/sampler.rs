@@ -33,7 +33,10 @@ pub struct SamplerConfig {
     /// Random start draws per episode before its category is given up for
     /// the scene.
     pub attempts: u32,
-    /// Where the goal may be relative to the start's floor.
+    /// Where the goal may be relative to the start's floor (written only
+    /// when not `any`, so configs and manifests that never set it stay as
+    /// they were).
+    #[serde(skip_serializing_if = "FloorKind::is_any")]
     pub floors: FloorKind,
 }
 
@@ -47,6 +50,12 @@ pub enum FloorKind {
     Any,
     Same,
     Cross,
+}
+
+impl FloorKind {
+    pub fn is_any(&self) -> bool {
+        *self == FloorKind::Any
+    }
 }
 
 impl Default for SamplerConfig {
