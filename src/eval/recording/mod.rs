@@ -335,7 +335,8 @@ pub fn file_name(episode_id: &str) -> String {
 }
 
 /// The reward engine's reading of a reply, as a word: the number, or
-/// `yes`, `no`, `unconfirmed`, `outdoor`.
+/// `yes`, `no`, `unconfirmed`, `outdoor`, or a stair's way (`up`, `down`,
+/// `none`).
 pub fn answer_word(read: Option<ReadAnswer>) -> Option<String> {
     read.map(|a| match a {
         ReadAnswer::Number(n) => n.to_string(),
