@@ -15,9 +15,8 @@ use super::config::AgentConfig;
 use super::decision::{Choice, PoiKind, Policy, Task};
 use super::map::FloorMap;
 use super::memory::Memory;
-use super::objects::{ObjectMap, ObjectState, viewpoint};
+use super::objects::{ObjectMap, ObjectState};
 use super::observation::{Body, Command, Observation};
-use super::perceive::VIEWPOINT_DISTANCE;
 use super::planner::{PlanStep, Planner};
 use super::poi::{Poi, PoiSet, dist};
 use super::prompts::Prompts;
@@ -471,25 +470,8 @@ impl Agent {
             .map(|o| (o.id(), o.confidence(goal)))
             .filter(|&(_, c)| c > LAST_LOOK_MIN_CONFIDENCE)
             .max_by(|a, b| a.1.total_cmp(&b.1).then(b.0.cmp(&a.0)))?;
-        let map = &self.floors[self.floor].map;
-        let geometry = *map.geometry();
-        let free = |i: usize| map.is_navigable(i);
-        let obj = self.objects.get(best.0)?;
-        let (point, facing) = viewpoint(obj, &geometry, &free, VIEWPOINT_DISTANCE)?;
+        let id = self.add_suspect_poi(best.0)?;
         self.reviewed.insert(best.0);
-        let id = self.pois.add(Poi {
-            id: 0,
-            kind: PoiKind::SuspectObject,
-            point,
-            floor: self.floor,
-            object: Some(best.0),
-            stair_direction: 0,
-            heading: 0.0,
-            axis_origin: point,
-            facing,
-            created: self.step,
-        });
-        self.stats.suspect_pois_made += 1;
         Some(id)
     }
 

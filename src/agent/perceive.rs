@@ -28,7 +28,7 @@ const STAIR_REFRESH_STEPS: u32 = 8;
 const UNREACHABLE_RETRY_STEPS: u32 = 30;
 
 /// Suspect viewpoints stand this far from the object, metres.
-pub(super) const VIEWPOINT_DISTANCE: f32 = 1.0;
+const VIEWPOINT_DISTANCE: f32 = 1.0;
 
 /// A sinking region within this distance of a detected stair's PoI (its
 /// entry or the end of its run) is that stair's well, metres.
@@ -263,27 +263,33 @@ impl Agent {
             {
                 continue;
             }
-            let map = &self.floors[self.floor].map;
-            let geometry = *map.geometry();
-            let free = |i: usize| map.is_navigable(i);
-            let Some(obj) = self.objects.get(id) else { continue };
-            let Some((point, facing)) = viewpoint(obj, &geometry, &free, VIEWPOINT_DISTANCE) else {
-                continue;
-            };
-            self.pois.add(Poi {
-                id: 0,
-                kind: PoiKind::SuspectObject,
-                point,
-                floor: self.floor,
-                object: Some(id),
-                stair_direction: 0,
-                heading: 0.0,
-                axis_origin: point,
-                facing,
-                created: self.step,
-            });
-            self.stats.suspect_pois_made += 1;
+            self.add_suspect_poi(id);
         }
+    }
+
+    /// A Suspect Object PoI for object `id`: a viewpoint `VIEWPOINT_DISTANCE`
+    /// from it on navigable floor, facing it. `None` when no such cell is
+    /// in reach (or the object is unknown).
+    pub(super) fn add_suspect_poi(&mut self, id: u32) -> Option<u32> {
+        let map = &self.floors[self.floor].map;
+        let geometry = *map.geometry();
+        let free = |i: usize| map.is_navigable(i);
+        let obj = self.objects.get(id)?;
+        let (point, facing) = viewpoint(obj, &geometry, &free, VIEWPOINT_DISTANCE)?;
+        let poi = self.pois.add(Poi {
+            id: 0,
+            kind: PoiKind::SuspectObject,
+            point,
+            floor: self.floor,
+            object: Some(id),
+            stair_direction: 0,
+            heading: 0.0,
+            axis_origin: point,
+            facing,
+            created: self.step,
+        });
+        self.stats.suspect_pois_made += 1;
+        Some(poi)
     }
 
     /// The largest stair regions seen from this floor, each with a PoI where
