@@ -228,6 +228,59 @@ mod sim_motion {
         }
     }
 
+    /// Walk straight from `(x, y)` on `floor` along `yaw` until the floor
+    /// changes or a move is blocked (at most 60 moves): the pose reached.
+    fn walk_straight(model: &MotionModel, map: &dyn NavigableMap, floor: usize, p: [f32; 2], yaw: f32) -> Option<Pose> {
+        let mut pose = model.start(map, floor, p[0], p[1], yaw).ok()?;
+        for _ in 0..60 {
+            let (next, blocked) = model.apply(map, &pose, Action::MoveForward);
+            if blocked || next.floor != floor {
+                return Some(next);
+            }
+            pose = next;
+        }
+        Some(pose)
+    }
+
+    #[test]
+    fn every_procedural_stair_is_walked_up_and_down_its_centre_line() {
+        // Real houses and their ground truth: a stair's top edge can fall on
+        // a grid cell's centre, and a sample of a move can land a float's
+        // width past the band around the edge; neither may wall the stair off.
+        use pigeon::scene::procedural::{ProceduralConfig, generate};
+        use pigeon::truth::{GroundTruth, TruthConfig};
+        let config = ProceduralConfig {
+            floors: Some(2),
+            ..ProceduralConfig::default()
+        };
+        let mut walked = 0;
+        for seed in 0..12 {
+            let scene = generate(seed, &config);
+            let truth = GroundTruth::build(&scene, &TruthConfig::default()).unwrap();
+            let model = MotionModel::new(&scene, MotionConfig::default()).unwrap();
+            for st in &scene.stairs {
+                let dir = [st.yaw.cos(), st.yaw.sin()];
+                let at = |t: f32| [st.bottom[0] + dir[0] * t, st.bottom[1] + dir[1] * t];
+                let up = walk_straight(&model, &truth, st.lower_floor, at(-0.5), st.yaw)
+                    .unwrap_or_else(|| panic!("seed {seed} {}: no start below the stair", st.id));
+                assert_eq!(
+                    up.floor, st.upper_floor,
+                    "seed {seed} {}: walking up stopped at {up:?}",
+                    st.id
+                );
+                let down = walk_straight(&model, &truth, st.upper_floor, at(st.run + 0.6), st.yaw + PI)
+                    .unwrap_or_else(|| panic!("seed {seed} {}: no start above the stair", st.id));
+                assert_eq!(
+                    down.floor, st.lower_floor,
+                    "seed {seed} {}: walking down stopped at {down:?}",
+                    st.id
+                );
+                walked += 1;
+            }
+        }
+        assert!(walked >= 10, "only {walked} stairs");
+    }
+
     #[test]
     fn stepping_off_the_side_of_a_stair_high_up_is_blocked() {
         let model = MotionModel::new(

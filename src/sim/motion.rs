@@ -288,7 +288,7 @@ impl StairRamp {
     /// On the footprint, or past its top edge by at most `tol`.
     fn on_ramp(&self, p: [f32; 2], tol: f32) -> bool {
         let (along, lateral) = self.local(p);
-        (0.0..=self.run() + tol).contains(&along) && lateral.abs() <= self.stair.half_width()
+        along >= 0.0 && along - self.run() <= tol && lateral.abs() <= self.stair.half_width()
     }
 
     /// Within `tol` of the top edge, on either side, inside the stair's width.
@@ -300,7 +300,8 @@ impl StairRamp {
     /// Past the top edge by more than `tol`, inside the stair's width.
     fn beyond_top(&self, p: [f32; 2], tol: f32) -> bool {
         let (along, lateral) = self.local(p);
-        along > self.run() + tol && lateral.abs() <= self.stair.half_width()
+        // `along - run` as in `in_top_band`, so in floats no point is in neither
+        along - self.run() > tol && lateral.abs() <= self.stair.half_width()
     }
 
     fn z_at(&self, p: [f32; 2]) -> f32 {

@@ -382,8 +382,12 @@ fn build_floor(scene: &Scene, fi: usize, g: GridGeometry, config: &TruthConfig, 
         .map(|i| free[i] && !walls[i] && !blocking[i] && !fence[i])
         .collect();
     let mut navigable = crate::grid::erode(&clear, &g, config.agent_radius);
+    // A cell whose centre lies exactly on a stair's top edge belongs to the
+    // stair's footprint, to its stairwell on the upper floor and to the band
+    // past its top: the stair keeps it, or neither floor could walk across
+    // the edge.
     for (i, nav) in navigable.iter_mut().enumerate() {
-        *nav = *nav && stairwell[i] == 0 && !top_band[i];
+        *nav = *nav && stairwell[i] == 0 && (!top_band[i] || stairs[i] > 0);
     }
     for r in 0..g.height {
         for c in 0..g.width {
