@@ -3,7 +3,7 @@
 //! and [`Command`]s out.
 //!
 //! The agent sees only what a robot sees. It must not name ground truth or
-//! scene geometry; `tests/agent_boundary.rs` fails the build if a file here
+//! scene geometry; `tests/it/agent_boundary.rs` fails the build if a file here
 //! does. Its grids come from the neutral [`crate::grid`] module.
 
 mod ask;

@@ -7,7 +7,7 @@
 //!   two-room synthetic house, from a fresh map; targets 1 ms and 2 ms. The
 //!   detail gives the frontier share and the update time on a second tour of
 //!   the same, now warm, map, with how many bytes its buffers grew by (0: no
-//!   allocation in a warm update; `tests/agent_maps_alloc.rs` counts
+//!   allocation in a warm update; `tests/it/agent_maps_alloc.rs` counts
 //!   allocations directly).
 //! - `plan_20m*_grid_astar` / `plan_20m*_pathfinding_astar`: one shortest
 //!   path of about 20 m through the doors of a 5 x 5-room house mapped on the

@@ -195,6 +195,6 @@ pub fn run(args: &BenchRenderArgs) -> Result<()> {
         );
     }
     println!("exact instance pixel counts of a 640x480 frame: {count_ms:.3} ms");
-    println!("one thread; allocations per warmed frame are counted by tests/render_alloc.rs");
+    println!("one thread; allocations per warmed frame are counted by tests/it/render_alloc.rs");
     Ok(())
 }

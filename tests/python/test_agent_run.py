@@ -22,7 +22,7 @@ BIN = pigeon_bin()
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
 # AgentConfig::default() (src/agent/config.rs), written out as a user would.
-# tests/agent_schemas.rs checks that the schema lists exactly these keys.
+# tests/it/agent_schemas.rs checks that the schema lists exactly these keys.
 DEFAULT_CONFIG = """\
 tau_stair = 0.15
 tau_sus = 0.25

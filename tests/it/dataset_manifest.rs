@@ -3,7 +3,7 @@
 //! (shards and counts join; different recipes, layouts or repeated pieces
 //! are refused with a clear error).
 
-mod dataset_common;
+use crate::dataset_common;
 
 use std::collections::BTreeMap;
 

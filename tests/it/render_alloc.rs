@@ -1,12 +1,8 @@
 //! A warmed-up renderer allocates nothing per frame: a counting global
-//! allocator (this test binary only) proves it for every layer choice.
+//! allocator (per thread) proves it for every layer choice.
 
-mod counting_alloc;
-mod render_common;
-
-use std::sync::atomic::Ordering;
-
-use counting_alloc::ALLOCATIONS;
+use crate::counting_alloc::allocations;
+use crate::render_common;
 
 use pigeon::sim::render::{Camera, Layers, Renderer, SceneMesh, instance_pixel_counts_into, viewpoints};
 
@@ -34,12 +30,12 @@ fn render_warmed_renderer_allocates_nothing_per_frame() {
             instance_pixel_counts_into(frame.instance, &mut counts);
         }
         let frames = 3 * poses.len();
-        let before = ALLOCATIONS.load(Ordering::Relaxed);
+        let before = allocations();
         for i in 0..frames {
             let frame = renderer.render(&mesh, &poses[i % poses.len()], layers);
             instance_pixel_counts_into(frame.instance, &mut counts);
         }
-        let allocations = ALLOCATIONS.load(Ordering::Relaxed) - before;
+        let allocations = allocations() - before;
         eprintln!(
             "{layers:?} {}x{}: {allocations} allocations in {frames} frames",
             camera.width, camera.height

@@ -2,7 +2,7 @@
 //! house: the pictures have the camera's size and bad input fails with a
 //! message naming what is wrong.
 
-mod render_common;
+use crate::render_common;
 
 use std::path::Path;
 use std::process::Command;

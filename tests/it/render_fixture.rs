@@ -2,7 +2,7 @@
 //! with `PIGEON_WRITE_HAND_HOUSE=path` it is also written out for
 //! `pigeon sim render` by hand.
 
-mod render_common;
+use crate::render_common;
 
 #[test]
 fn render_hand_house_round_trips_through_json() {

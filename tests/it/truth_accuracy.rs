@@ -5,7 +5,7 @@
 //! tests only). Figures print with `--nocapture`; docs/benchmarks.md quotes
 //! them.
 
-mod truth_fixtures;
+use crate::truth_fixtures;
 
 use std::path::Path;
 

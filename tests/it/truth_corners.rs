@@ -5,7 +5,7 @@
 //! from the inside of the corner, its footprint overlapping the wall bands
 //! by less than a cell.
 
-mod truth_fixtures;
+use crate::truth_fixtures;
 
 use std::path::{Path, PathBuf};
 

@@ -4,7 +4,7 @@
 //! column is ZSTD, rows come back in push order with their images, and the
 //! bytes are the same on a second run.
 
-mod dataset_common;
+use crate::dataset_common;
 
 use std::sync::Arc;
 

@@ -1,6 +1,6 @@
 //! BEV layers, goal regions, scene checks and input errors on hand-built scenes.
 
-mod truth_fixtures;
+use crate::truth_fixtures;
 
 use pigeon::scene::{Category, RoomType};
 use pigeon::truth::{GroundTruth, Problem, TruthConfig, TruthError, check_scene};

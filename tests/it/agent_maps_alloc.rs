@@ -1,12 +1,8 @@
 //! A warm floor map allocates nothing per depth update, and a warm planner
-//! nothing per replan: a counting global allocator (this test binary only)
-//! proves it at both depth resolutions the agent is benchmarked at.
+//! nothing per replan: a counting global allocator (per thread) proves it
+//! at both depth resolutions the agent is benchmarked at.
 
-mod counting_alloc;
-
-use std::sync::atomic::Ordering;
-
-use counting_alloc::ALLOCATIONS;
+use crate::counting_alloc::allocations;
 
 use pigeon::agent::map::synthetic::{BoxWorld, TWO_ROOMS_TOUR, tour};
 use pigeon::agent::{AgentConfig, Body, FloorMap, Intrinsics, PlanStep, Planner};
@@ -29,9 +25,9 @@ fn agent_maps_warm_updates_and_replans_allocate_nothing() {
         let mut updates = 0;
         for pose in &poses {
             world.render_depth(&k, pose, &mut depth);
-            let before = ALLOCATIONS.load(Ordering::Relaxed);
+            let before = allocations();
             let u = map.integrate(&depth, &k, pose, &body, &config);
-            counted += ALLOCATIONS.load(Ordering::Relaxed) - before;
+            counted += allocations() - before;
             updates += 1;
             assert!(u.newly_explored < 2000, "{w}x{h}: a revisit explores little");
         }
@@ -43,7 +39,7 @@ fn agent_maps_warm_updates_and_replans_allocate_nothing() {
             planner.next(&map, from, 0.0, goal, 0.35),
             PlanStep::Command(_)
         ));
-        let before = ALLOCATIONS.load(Ordering::Relaxed);
+        let before = allocations();
         for _ in 0..10 {
             planner.reset();
             assert!(matches!(
@@ -52,7 +48,7 @@ fn agent_maps_warm_updates_and_replans_allocate_nothing() {
             ));
             assert!(planner.path_length_to(&map, from, goal).is_some());
         }
-        let n = ALLOCATIONS.load(Ordering::Relaxed) - before;
+        let n = allocations() - before;
         assert_eq!(n, 0, "{w}x{h}: {n} allocations in 10 warm replans");
     }
 }

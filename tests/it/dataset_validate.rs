@@ -4,8 +4,6 @@
 //! not decode, a repeated sample id, a scene in both splits, stray files in a
 //! split folder and counts that do not match.
 
-mod dataset_common;
-
 use std::path::Path;
 use std::sync::Arc;
 

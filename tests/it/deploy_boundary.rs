@@ -1,5 +1,5 @@
 //! The deploy server runs on robots, where there is no ground truth: like
-//! the agent (tests/agent_boundary.rs), no file under `src/deploy/` may
+//! the agent (tests/it/agent_boundary.rs), no file under `src/deploy/` may
 //! name ground truth, the scene's geometry, the simulator or the policies
 //! that judge with ground truth. Comments are skipped.
 

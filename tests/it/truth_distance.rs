@@ -1,7 +1,7 @@
 //! Geodesic distance accuracy: open space against Euclid, around a wall end
 //! against the analytic taut-string length, across a staircase.
 
-mod truth_fixtures;
+use crate::truth_fixtures;
 
 use pigeon::scene::Category;
 use pigeon::truth::{GroundTruth, TruthConfig};

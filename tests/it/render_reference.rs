@@ -1,7 +1,7 @@
 //! The rasterizer against an independent reference: parry3d ray casts through
 //! every pixel centre of the same triangles, and analytic answers for a box.
 
-mod render_common;
+use crate::render_common;
 
 use parry3d::math::Vector;
 use parry3d::query::Ray;

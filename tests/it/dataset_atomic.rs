@@ -2,7 +2,7 @@
 //! written the folder holds only finished shards, and a writer dropped
 //! mid-shard (a collector that fails or panics) leaves nothing behind.
 
-mod dataset_common;
+use crate::dataset_common;
 
 use dataset_common::{entries, open, samples};
 use pigeon::dataset::shards::TEMP_DIR;
