@@ -376,7 +376,7 @@ fn thread_cpu_seconds() -> Option<f64> {
     Some(ns as f64 * 1e-9)
 }
 
-/// SPEC: a whole step (motion, RGB + depth + ids at 640 x 480, sensor
+/// The target: a whole step (motion, RGB + depth + ids at 640 x 480, sensor
 /// depth, detector) at 150 steps/s or more on one core. Run with
 /// `cargo test --release --test it sim_env -- --ignored --nocapture`.
 #[test]
