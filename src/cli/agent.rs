@@ -78,9 +78,15 @@ pub struct RunArgs {
     pub model: Option<String>,
     /// vlm: a TOML file with a `[vlm]` table (temperature, max_tokens,
     /// timeout_s, retries, backoff_ms, max_in_flight, api_key_env,
-    /// jpeg_quality; docs/eval.md); --endpoint and --model override it.
+    /// jpeg_quality, ca_file; docs/eval.md); --endpoint, --model and
+    /// --vlm-ca-file override it.
     #[arg(long)]
     pub vlm_config: Option<PathBuf>,
+    /// vlm: a PEM file of CA certificates trusted for an https endpoint
+    /// besides the public roots (a private CA, a self-signed server);
+    /// overrides `[vlm] ca_file`.
+    #[arg(long, value_name = "PEM")]
+    pub vlm_ca_file: Option<PathBuf>,
     /// Output directory (created if missing).
     #[arg(long)]
     pub out: PathBuf,
@@ -204,8 +210,8 @@ pub(crate) fn run_agent(args: &RunArgs) -> Result<()> {
 /// The run's shared VLM client, for `--policy vlm`; `None` otherwise.
 fn vlm_client(args: &RunArgs) -> Result<Option<Arc<VlmClient>>> {
     if args.policy != PolicyKind::Vlm {
-        if args.endpoint.is_some() || args.model.is_some() || args.vlm_config.is_some() {
-            bail!("--endpoint, --model and --vlm-config are for --policy vlm");
+        if args.endpoint.is_some() || args.model.is_some() || args.vlm_config.is_some() || args.vlm_ca_file.is_some() {
+            bail!("--endpoint, --model, --vlm-config and --vlm-ca-file are for --policy vlm");
         }
         return Ok(None);
     }
@@ -218,6 +224,9 @@ fn vlm_client(args: &RunArgs) -> Result<Option<Arc<VlmClient>>> {
     }
     if let Some(m) = &args.model {
         config.model = m.clone();
+    }
+    if let Some(ca) = &args.vlm_ca_file {
+        config.ca_file = Some(ca.clone());
     }
     Ok(Some(Arc::new(VlmClient::new(config)?)))
 }

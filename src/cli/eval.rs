@@ -67,6 +67,10 @@ pub struct OfflineArgs {
     /// TOML with a `[vlm]` table (as `pigeon eval --config`; other tables are ignored here).
     #[arg(long)]
     pub config: Option<PathBuf>,
+    /// A PEM file of CA certificates trusted for an https endpoint besides
+    /// the public roots; overrides `[vlm] ca_file`.
+    #[arg(long, value_name = "PEM")]
+    pub vlm_ca_file: Option<PathBuf>,
     /// Also write the figures as JSON to this file.
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -114,11 +118,16 @@ pub struct RunArgs {
     pub model: Option<String>,
     /// TOML with `[vlm]` (endpoint, model, temperature, max_tokens,
     /// timeout_s, retries, backoff_ms, max_in_flight, api_key_env,
-    /// jpeg_quality), `[eval]` (episodes_in_flight, bootstrap_resamples,
+    /// jpeg_quality, ca_file), `[eval]` (episodes_in_flight, bootstrap_resamples,
     /// bootstrap_seed) and `[record]` (camera_every, depth, jpeg_quality,
     /// map_size, step_ms) tables; docs/eval.md.
     #[arg(long)]
     pub config: Option<PathBuf>,
+    /// A PEM file of CA certificates trusted for an https endpoint besides
+    /// the public roots (a private CA, a self-signed server); overrides
+    /// `[vlm] ca_file`.
+    #[arg(long, value_name = "PEM")]
+    pub vlm_ca_file: Option<PathBuf>,
     /// Agent parameters as TOML (as `pigeon agent run --config`).
     #[arg(long)]
     pub agent_config: Option<PathBuf>,
@@ -177,6 +186,9 @@ fn run_eval(args: RunArgs) -> Result<()> {
     }
     if let Some(m) = args.model {
         config.vlm.model = m;
+    }
+    if let Some(ca) = args.vlm_ca_file {
+        config.vlm.ca_file = Some(ca);
     }
     config.vlm.validate()?;
     let agent = match &args.agent_config {
@@ -246,8 +258,14 @@ fn draw_sample(args: &RunArgs, out: &std::path::Path) -> Result<PathBuf> {
 /// A built-in policy: the episodes run as `pigeon agent run` runs them,
 /// then the failures are printed by cause.
 fn run_builtin(args: &RunArgs, episodes: PathBuf, out: PathBuf) -> Result<()> {
-    if args.endpoint.is_some() || args.model.is_some() || args.config.is_some() || args.record || args.resume {
-        bail!("--endpoint, --model, --config, --record and --resume are for --policy vlm");
+    if args.endpoint.is_some()
+        || args.model.is_some()
+        || args.config.is_some()
+        || args.vlm_ca_file.is_some()
+        || args.record
+        || args.resume
+    {
+        bail!("--endpoint, --model, --config, --vlm-ca-file, --record and --resume are for --policy vlm");
     }
     crate::cli::agent::run_agent(&crate::cli::agent::RunArgs {
         episodes,
@@ -259,6 +277,7 @@ fn run_builtin(args: &RunArgs, episodes: PathBuf, out: PathBuf) -> Result<()> {
         endpoint: None,
         model: None,
         vlm_config: None,
+        vlm_ca_file: None,
         out: out.clone(),
         pictures: 0,
         picture_episodes: 0,
@@ -294,6 +313,9 @@ fn run_offline(args: OfflineArgs) -> Result<()> {
     }
     if let Some(m) = args.model {
         config.vlm.model = m;
+    }
+    if let Some(ca) = args.vlm_ca_file {
+        config.vlm.ca_file = Some(ca);
     }
     config.vlm.validate()?;
     let split = crate::dataset::Split::from_name(&args.split).expect("clap checks the split");

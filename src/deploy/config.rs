@@ -105,7 +105,8 @@ struct File {
 }
 
 impl DeployConfig {
-    /// Read `path`; a relative `record_dir` is taken from the file's folder.
+    /// Read `path`; a relative `record_dir` or `[vlm] ca_file` is taken from
+    /// the file's folder.
     pub fn load(path: &Path) -> Result<DeployConfig> {
         let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
         let mut config =
@@ -115,6 +116,9 @@ impl DeployConfig {
         {
             let base = path.parent().unwrap_or(Path::new("."));
             config.deploy.record_dir = Some(base.join(dir));
+        }
+        if let Some(vlm) = &mut config.vlm {
+            vlm.paths_relative_to(path);
         }
         Ok(config)
     }
@@ -193,7 +197,7 @@ mod tests {
             "[deploy]\npolicy = \"oracle\"\n",
             "[deploy]\npolicy = \"random\"\n[server]\nmax_body = 3\n",
             "[deploy]\npolicy = \"random\"\nmax_sessions = 0\n",
-            "[vlm]\nendpoint = \"https://x\"\nmodel = \"m\"\n",
+            "[vlm]\nendpoint = \"ftp://x\"\nmodel = \"m\"\n",
             "[deploy]\npolicy = \"random\"\n[record]\ncamera_every = 0\n",
         ] {
             assert!(DeployConfig::from_toml(bad).is_err(), "{bad}");

@@ -104,11 +104,12 @@ impl RecordSettings {
 }
 
 impl EvalConfig {
-    /// Read `path` (TOML).
+    /// Read `path` (TOML); a relative `[vlm] ca_file` is taken from its folder.
     pub fn from_toml_file(path: &Path) -> Result<EvalConfig> {
         let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-        let config: EvalConfig =
+        let mut config: EvalConfig =
             toml::from_str(&text).with_context(|| format!("{}: not an eval config", path.display()))?;
+        config.vlm.paths_relative_to(path);
         config
             .check()
             .with_context(|| format!("{}: bad eval config", path.display()))?;

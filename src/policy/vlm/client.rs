@@ -2,7 +2,8 @@
 //! a timeout per request, retries with backoff on what a busy or restarting
 //! server answers (5xx, 429, timeouts, refused connections), and counters for
 //! the report. Episodes run on plain threads and block on `complete`; the
-//! client's own small tokio runtime does the I/O.
+//! client's own small tokio runtime does the I/O. `https` endpoints are
+//! spoken to over rustls, trusting the public roots and `ca_file`'s.
 
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::{Duration, Instant};
@@ -128,9 +129,7 @@ impl VlmClient {
     pub fn new(config: VlmConfig) -> anyhow::Result<VlmClient> {
         config.validate()?;
         let api_key = std::env::var(&config.api_key_env).ok().filter(|k| !k.is_empty());
-        let http = reqwest::Client::builder()
-            .timeout(Duration::from_secs_f64(config.timeout_s))
-            .build()?;
+        let http = http_client(&config)?;
         let runtime = tokio::runtime::Builder::new_multi_thread()
             .worker_threads(1)
             .thread_name("pigeon-vlm")
@@ -211,11 +210,9 @@ impl VlmClient {
                         }
                         e
                     }
-                    Err(e) => VlmError::Transport {
-                        url: url.clone(),
-                        cause: error_chain(&e),
-                        attempts,
-                        connect: e.is_connect(),
+                    Err(e) => match send_failure(&url, &e, attempts) {
+                        (e, true) => e,
+                        (e, false) => return Err(e),
                     },
                 };
                 if attempts > self.config.retries {
@@ -287,12 +284,10 @@ impl VlmClient {
         let response = match request.send().await {
             Ok(r) => r,
             Err(e) => {
-                return Attempt::Retry(VlmError::Transport {
-                    url: url(),
-                    cause: error_chain(&e),
-                    attempts,
-                    connect: e.is_connect(),
-                });
+                return match send_failure(&self.url, &e, attempts) {
+                    (e, true) => Attempt::Retry(e),
+                    (e, false) => Attempt::Fail(e),
+                };
             }
         };
         let status = response.status();
@@ -336,6 +331,48 @@ impl VlmClient {
             counters.answers_with_usage.fetch_add(1, Ordering::Relaxed);
         }
     }
+}
+
+/// A request that got no response, and whether another try may get one. A
+/// server certificate the client does not trust is final (waiting does not
+/// make it trusted: no retry), and when its issuer is unknown the message
+/// says what to give.
+fn send_failure(url: &str, e: &reqwest::Error, attempts: u32) -> (VlmError, bool) {
+    let mut cause = error_chain(e);
+    // rustls's words for every certificate verdict (UnknownIssuer, Expired,
+    // NotValidForName, ...); reqwest hands the error over only as text
+    let untrusted = cause.contains("invalid peer certificate");
+    if cause.contains("UnknownIssuer") {
+        cause.push_str(
+            " (the server's certificate does not chain to a trusted root: give its CA as `ca_file`, or --vlm-ca-file)",
+        );
+    }
+    let error = VlmError::Transport {
+        url: url.to_string(),
+        cause,
+        attempts,
+        connect: e.is_connect(),
+    };
+    (error, !untrusted)
+}
+
+/// The HTTP client for `config`: its timeout, and for an `https` endpoint
+/// the public webpki roots plus the certificates of `ca_file`.
+fn http_client(config: &VlmConfig) -> anyhow::Result<reqwest::Client> {
+    let mut builder = reqwest::Client::builder().timeout(Duration::from_secs_f64(config.timeout_s));
+    for cert in config.ca_certificates()? {
+        builder = builder.add_root_certificate(cert);
+    }
+    builder.build().map_err(|e| match &config.ca_file {
+        // the roots are parsed here, so a PEM block that decodes to
+        // something other than a certificate fails now, not at the handshake
+        Some(path) => anyhow::anyhow!(
+            "vlm `ca_file`: {}: not a usable CA certificate ({})",
+            path.display(),
+            error_chain(&e)
+        ),
+        None => e.into(),
+    })
 }
 
 /// The text of the first choice of a chat completion (a string, or a list

@@ -1,9 +1,9 @@
 //! How to reach the served model: the `[vlm]` table of a TOML config, with
 //! command-line flags over it.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result, anyhow, bail};
 use serde::{Deserialize, Serialize};
 
 use crate::codec::{ImageEncoding, ImageOptions};
@@ -16,9 +16,9 @@ use crate::codec::{ImageEncoding, ImageOptions};
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct VlmConfig {
-    /// Base URL of the OpenAI-compatible server (`http://localhost:8000`);
-    /// requests go to `{endpoint}/v1/chat/completions` (a trailing `/v1` is
-    /// accepted too).
+    /// Base URL of the OpenAI-compatible server (`http://localhost:8000`,
+    /// or `https://...`); requests go to `{endpoint}/v1/chat/completions` (a
+    /// trailing `/v1` is accepted too).
     pub endpoint: String,
     /// The served model name (vLLM's `--served-model-name`).
     pub model: String,
@@ -28,8 +28,9 @@ pub struct VlmConfig {
     pub max_tokens: u32,
     /// Seconds one request may take before it is abandoned (and retried).
     pub timeout_s: f64,
-    /// Retries after a 5xx, a 429, a timeout or a connection error; then the
-    /// decision counts as unreadable.
+    /// Retries after a 5xx, a 429, a timeout or a connection error (not after
+    /// a TLS certificate the client does not trust); then the decision counts
+    /// as unreadable.
     pub retries: u32,
     /// Wait before the first retry, milliseconds; doubled each time, at most 8 s.
     pub backoff_ms: u64,
@@ -55,6 +56,13 @@ pub struct VlmConfig {
     /// vLLM's default `--max-logprobs`): the entropy is over these plus the
     /// probability they leave over.
     pub top_logprobs: u32,
+    /// A PEM file of one or more CA certificates an `https` endpoint's
+    /// certificate may chain to, besides the public roots built in: a
+    /// cluster's own CA, or a server's self-signed certificate. Read when the
+    /// client is made; relative to the config file's folder when it came
+    /// from one.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub ca_file: Option<PathBuf>,
 }
 
 /// The most alternatives per token a request may ask for.
@@ -76,6 +84,7 @@ impl Default for VlmConfig {
             jpeg_quality: 90,
             logprobs: true,
             top_logprobs: 5,
+            ca_file: None,
         }
     }
 }
@@ -93,7 +102,44 @@ impl VlmConfig {
     pub fn from_toml_file(path: &Path) -> Result<VlmConfig> {
         let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
         let file: File = toml::from_str(&text).with_context(|| format!("{}: not a vlm config", path.display()))?;
-        Ok(file.vlm)
+        let mut config = file.vlm;
+        config.paths_relative_to(path);
+        Ok(config)
+    }
+
+    /// Take a relative `ca_file` from the folder of `config_file`, the TOML
+    /// it was read from, so a config and its CA can move together; a path
+    /// given on the command line stays relative to the working directory.
+    pub fn paths_relative_to(&mut self, config_file: &Path) {
+        if let Some(ca) = &self.ca_file
+            && ca.is_relative()
+        {
+            let base = config_file.parent().unwrap_or(Path::new("."));
+            self.ca_file = Some(base.join(ca));
+        }
+    }
+
+    /// The certificates of `ca_file` (none without one), read now. The
+    /// error names the key and the file and says what is wrong with it.
+    pub fn ca_certificates(&self) -> Result<Vec<reqwest::Certificate>> {
+        let Some(path) = &self.ca_file else {
+            return Ok(Vec::new());
+        };
+        let pem = std::fs::read(path).map_err(|e| anyhow!("vlm `ca_file`: cannot read {}: {e}", path.display()))?;
+        let certs = reqwest::Certificate::from_pem_bundle(&pem).map_err(|e| {
+            anyhow!(
+                "vlm `ca_file`: {}: a PEM certificate in it does not decode ({})",
+                path.display(),
+                super::client::error_chain(&e)
+            )
+        })?;
+        if certs.is_empty() {
+            bail!(
+                "vlm `ca_file`: {} holds no PEM certificate (a `-----BEGIN CERTIFICATE-----` block)",
+                path.display()
+            );
+        }
+        Ok(certs)
     }
 
     /// How the request's images are compressed.
@@ -111,17 +157,13 @@ impl VlmConfig {
         format!("{base}/v1/chat/completions")
     }
 
-    /// Refuse settings that cannot work, naming the key.
+    /// Refuse settings that cannot work, naming the key. Touches no file:
+    /// `ca_file` is read when the client is made (a deploy config is checked
+    /// before its relative paths are resolved).
     pub fn validate(&self) -> Result<()> {
-        if self.endpoint.starts_with("https://") {
+        if !(self.endpoint.starts_with("http://") || self.endpoint.starts_with("https://")) {
             bail!(
-                "vlm `endpoint`: '{}': this build speaks plain http only (no TLS); reach the server over http on the cluster network or through a local proxy",
-                self.endpoint
-            );
-        }
-        if !self.endpoint.starts_with("http://") {
-            bail!(
-                "vlm `endpoint`: '{}' is not an http:// URL (give --endpoint)",
+                "vlm `endpoint`: '{}' is not an http:// or https:// URL (give --endpoint)",
                 self.endpoint
             );
         }

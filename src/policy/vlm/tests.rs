@@ -306,3 +306,278 @@ fn a_completion_with_logprobs_carries_its_entropy_and_one_without_none() {
     .unwrap();
     assert_eq!((odd.text.as_str(), odd.entropy), ("a", None));
 }
+
+/// A CA made for one test, and a server certificate for 127.0.0.1 it signed.
+struct TestPki {
+    ca_pem: String,
+    server_cert: tokio_rustls::rustls::pki_types::CertificateDer<'static>,
+    server_key: Vec<u8>,
+}
+
+impl TestPki {
+    fn new(ca_name: &str) -> TestPki {
+        use rcgen::{BasicConstraints, CertificateParams, DnType, IsCa, Issuer, KeyPair, KeyUsagePurpose};
+        let ca_key = KeyPair::generate().unwrap();
+        let mut ca = CertificateParams::new(Vec::<String>::new()).unwrap();
+        ca.is_ca = IsCa::Ca(BasicConstraints::Unconstrained);
+        ca.distinguished_name.push(DnType::CommonName, ca_name);
+        ca.key_usages = vec![KeyUsagePurpose::KeyCertSign, KeyUsagePurpose::CrlSign];
+        let ca_pem = ca.self_signed(&ca_key).unwrap().pem();
+        let issuer = Issuer::new(ca, ca_key);
+        let server_key = KeyPair::generate().unwrap();
+        // an IP address SAN, so the client checks the name it dialled
+        let server = CertificateParams::new(vec!["127.0.0.1".to_string()]).unwrap();
+        let server_cert = server.signed_by(&server_key, &issuer).unwrap();
+        TestPki {
+            ca_pem,
+            server_cert: server_cert.der().clone(),
+            server_key: server_key.serialize_der(),
+        }
+    }
+}
+
+/// An OpenAI chat-completions server over HTTPS on a loopback port: every
+/// POST gets one completion naming the model the request asked for (so the
+/// body is seen to cross the TLS connection), every GET a model list.
+/// Handshakes the client aborts are counted.
+struct TlsServer {
+    url: String,
+    failed_handshakes: Arc<std::sync::atomic::AtomicUsize>,
+    shutdown: Option<tokio::sync::oneshot::Sender<()>>,
+    thread: Option<std::thread::JoinHandle<()>>,
+}
+
+impl TlsServer {
+    fn start(pki: &TestPki) -> TlsServer {
+        use http_body_util::{BodyExt, Full};
+        use tokio_rustls::rustls;
+
+        let key = rustls::pki_types::PrivatePkcs8KeyDer::from(pki.server_key.clone());
+        // ring, named, as the client's: rustls marks it deprecated for its
+        // lack of post-quantum key exchange, which a loopback test does not need
+        #[allow(deprecated)]
+        let tls = rustls::ServerConfig::builder_with_provider(Arc::new(rustls::crypto::ring::default_provider()))
+            .with_safe_default_protocol_versions()
+            .unwrap()
+            .with_no_client_auth()
+            .with_single_cert(vec![pki.server_cert.clone()], key.into())
+            .unwrap();
+        let acceptor = tokio_rustls::TlsAcceptor::from(Arc::new(tls));
+        let runtime = tokio::runtime::Builder::new_multi_thread()
+            .worker_threads(1)
+            .enable_all()
+            .build()
+            .unwrap();
+        let listener = runtime.block_on(tokio::net::TcpListener::bind("127.0.0.1:0")).unwrap();
+        let url = format!("https://{}", listener.local_addr().unwrap());
+        let failed_handshakes = Arc::new(std::sync::atomic::AtomicUsize::new(0));
+        let failed = failed_handshakes.clone();
+        let (tx, mut rx) = tokio::sync::oneshot::channel::<()>();
+        let serve = async move {
+            loop {
+                let (tcp, _) = tokio::select! {
+                    accepted = listener.accept() => accepted.unwrap(),
+                    _ = &mut rx => return,
+                };
+                let (acceptor, failed) = (acceptor.clone(), failed.clone());
+                tokio::spawn(async move {
+                    let Ok(stream) = acceptor.accept(tcp).await else {
+                        failed.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                        return;
+                    };
+                    let service = hyper::service::service_fn(
+                        |request: hyper::Request<hyper::body::Incoming>| async move {
+                            let post = request.method() == hyper::Method::POST;
+                            let body = request.into_body().collect().await?.to_bytes();
+                            let answer = if post {
+                                let asked: serde_json::Value = serde_json::from_slice(&body).unwrap_or_default();
+                                serde_json::json!({
+                                    "object": "chat.completion",
+                                    "choices": [{"index": 0, "finish_reason": "stop", "message": {
+                                        "role": "assistant",
+                                        "content": format!("<answer>2</answer> from {}", asked["model"].as_str().unwrap_or("?")),
+                                    }}],
+                                    "usage": {"prompt_tokens": 9, "completion_tokens": 4, "total_tokens": 13},
+                                })
+                            } else {
+                                serde_json::json!({"object": "list", "data": [{"id": "qwen"}]})
+                            };
+                            let mut response = hyper::Response::new(Full::new(bytes_of(&answer)));
+                            response.headers_mut().insert(
+                                hyper::header::CONTENT_TYPE,
+                                hyper::header::HeaderValue::from_static("application/json"),
+                            );
+                            Ok::<_, hyper::Error>(response)
+                        },
+                    );
+                    let io = hyper_util::rt::TokioIo::new(stream);
+                    let _ = hyper::server::conn::http1::Builder::new()
+                        .serve_connection(io, service)
+                        .await;
+                });
+            }
+        };
+        let thread = std::thread::spawn(move || runtime.block_on(serve));
+        TlsServer {
+            url,
+            failed_handshakes,
+            shutdown: Some(tx),
+            thread: Some(thread),
+        }
+    }
+}
+
+fn bytes_of(v: &serde_json::Value) -> hyper::body::Bytes {
+    hyper::body::Bytes::from(serde_json::to_vec(v).unwrap())
+}
+
+impl Drop for TlsServer {
+    fn drop(&mut self) {
+        if let Some(tx) = self.shutdown.take() {
+            let _ = tx.send(());
+        }
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
+
+fn tls_config(server: &TlsServer, ca_file: Option<std::path::PathBuf>) -> VlmConfig {
+    VlmConfig {
+        endpoint: server.url.clone(),
+        retries: 0,
+        timeout_s: 10.0,
+        ca_file,
+        ..config()
+    }
+}
+
+#[test]
+fn an_https_endpoint_answers_when_its_ca_is_given() {
+    let pki = TestPki::new("pigeon test CA");
+    let server = TlsServer::start(&pki);
+    let dir = tempfile::tempdir().unwrap();
+    // a bundle: an unrelated CA first, so every certificate of the file
+    // must be trusted, not only the first
+    let other = TestPki::new("another CA");
+    let ca_file = dir.path().join("bundle.pem");
+    std::fs::write(&ca_file, format!("{}{}", other.ca_pem, pki.ca_pem)).unwrap();
+    let client = VlmClient::new(tls_config(&server, Some(ca_file))).unwrap();
+    let body = chat_body(client.config(), &decision(Task::FrontierSelect, &[1, 2], 1)).unwrap();
+    let c = client.complete(&body).unwrap();
+    assert_eq!(c.text, "<answer>2</answer> from qwen");
+    assert_eq!((c.completion_tokens, c.attempts), (Some(4), 1));
+    assert_eq!(client.served_models().unwrap(), Some(vec!["qwen".to_string()]));
+    // and the policy reads it as over plain http
+    let mut policy = VlmPolicy::new(Arc::new(client));
+    let reply = policy.decide(&decision(Task::FrontierSelect, &[1, 2], 1));
+    assert_eq!((reply.choice, reply.unreadable), (Choice::Select(2), false));
+    assert_eq!(server.failed_handshakes.load(std::sync::atomic::Ordering::Relaxed), 0);
+}
+
+#[test]
+fn an_https_endpoint_of_an_unknown_ca_is_a_transport_error_naming_the_certificate() {
+    let pki = TestPki::new("pigeon test CA");
+    let server = TlsServer::start(&pki);
+    // only the public roots: the test CA is not among them
+    let client = VlmClient::new(VlmConfig {
+        retries: 3,
+        backoff_ms: 1,
+        ..tls_config(&server, None)
+    })
+    .unwrap();
+    let e = client.complete(&serde_json::json!({"model": "qwen"})).unwrap_err();
+    let VlmError::Transport { cause, attempts, .. } = &e else {
+        panic!("not a transport error: {e}");
+    };
+    assert!(
+        cause.contains("certificate") && cause.contains("UnknownIssuer"),
+        "{cause}"
+    );
+    assert!(cause.contains("`ca_file`"), "the message says what to give: {cause}");
+    assert!(e.to_string().contains(&server.url), "{e}");
+    // not retried: waiting does not make a certificate trusted
+    let s = client.stats();
+    assert_eq!((*attempts, s.retries, s.failed), (1, 0, 1));
+    // a CA file with another CA in it does not vouch for this server either
+    let dir = tempfile::tempdir().unwrap();
+    let ca_file = dir.path().join("other.pem");
+    std::fs::write(&ca_file, TestPki::new("another CA").ca_pem).unwrap();
+    let client = VlmClient::new(tls_config(&server, Some(ca_file))).unwrap();
+    let e = client.served_models().unwrap_err();
+    assert!(e.to_string().contains("UnknownIssuer"), "{e}");
+    // the server saw both handshakes end without a connection (it learns of
+    // the client's alert a moment after the client gave up: wait for it)
+    let since = std::time::Instant::now();
+    while server.failed_handshakes.load(std::sync::atomic::Ordering::Relaxed) < 2 {
+        assert!(
+            since.elapsed() < std::time::Duration::from_secs(5),
+            "the server saw no failed handshake"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+}
+
+#[test]
+fn a_ca_file_that_is_missing_or_holds_no_certificate_is_refused_by_name() {
+    let dir = tempfile::tempdir().unwrap();
+    let err = |path: &std::path::Path| {
+        let config = VlmConfig {
+            endpoint: "https://127.0.0.1:9".into(),
+            ca_file: Some(path.to_path_buf()),
+            ..config()
+        };
+        VlmClient::new(config).err().map(|e| e.to_string()).unwrap_or_default()
+    };
+    let missing = dir.path().join("missing.pem");
+    let e = err(&missing);
+    assert!(
+        e.contains("`ca_file`") && e.contains(&missing.display().to_string()) && e.contains("cannot read"),
+        "{e}"
+    );
+    // a key, or text, is no certificate
+    let key = dir.path().join("key.pem");
+    std::fs::write(&key, rcgen::KeyPair::generate().unwrap().serialize_pem()).unwrap();
+    let text = dir.path().join("notes.pem");
+    std::fs::write(&text, "not a certificate\n").unwrap();
+    for path in [&key, &text] {
+        let e = err(path);
+        assert!(
+            e.contains("`ca_file`") && e.contains(&path.display().to_string()) && e.contains("no PEM certificate"),
+            "{e}"
+        );
+    }
+    // a certificate block whose bytes are no certificate
+    let garbage = dir.path().join("garbage.pem");
+    std::fs::write(
+        &garbage,
+        "-----BEGIN CERTIFICATE-----\nAAAA\n-----END CERTIFICATE-----\n",
+    )
+    .unwrap();
+    let e = err(&garbage);
+    assert!(
+        e.contains("`ca_file`") && e.contains(&garbage.display().to_string()),
+        "{e}"
+    );
+}
+
+#[test]
+fn a_relative_ca_file_is_taken_from_the_config_files_folder() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("vlm.toml");
+    std::fs::write(
+        &path,
+        "[vlm]\nendpoint = \"https://h:8443\"\nmodel = \"m\"\nca_file = \"certs/ca.pem\"\n",
+    )
+    .unwrap();
+    let c = VlmConfig::from_toml_file(&path).unwrap();
+    assert_eq!(c.ca_file, Some(dir.path().join("certs/ca.pem")));
+    c.validate().unwrap();
+    let absolute = VlmConfig {
+        ca_file: Some("/etc/ca.pem".into()),
+        ..config()
+    };
+    let mut moved = absolute.clone();
+    moved.paths_relative_to(&path);
+    assert_eq!(moved, absolute);
+}
